@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.25)
+project(fmeanet VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+option(FMEA_BUILD_TESTS "Build the unit tests" ON)
+option(FMEA_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(FMEA_BUILD_POLICY "Build the LibTorch layers (policy, experiments, fmeanet-learn)" ON)
+
+include(GNUInstallDirs)
+include(cmake/FmeaHelpers.cmake)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED COMPONENTS graph)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_subdirectory(semantics)
+add_subdirectory(cli)
+add_subdirectory(examples)
+
+if(FMEA_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(FMEA_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+
+# Installation: libraries, public headers, presets and a package config, so that another CMake
+# project can `find_package(fmeanet)` and link `fmea::semantics`.
+include(CMakePackageConfigHelpers)
+install(EXPORT fmeanetTargets NAMESPACE fmea:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmeanet)
+configure_package_config_file(cmake/fmeanetConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/fmeanetConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmeanet)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/fmeanetConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/fmeanetConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/fmeanetConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmeanet)

@@ -1,0 +1,10 @@
+# `fmeanet`: the front end. It links only the layers without LibTorch, so graph, calibrate,
+# simulate-events and render start fast; train/eval/reproduce are handed to `fmeanet-learn`.
+add_executable(fmeanet
+  src/main.cpp
+  src/graph_command.cpp
+  src/demo_command.cpp)
+target_link_libraries(fmeanet PRIVATE fmea::semantics CLI11::CLI11)
+target_include_directories(fmeanet PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+fmea_warnings(fmeanet)
+install(TARGETS fmeanet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

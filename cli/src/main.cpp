@@ -1,0 +1,21 @@
+#include "commands.hpp"
+
+#include <exception>
+#include <iostream>
+
+int main(int argc, char** argv) {
+  CLI::App app{"fmeanet: differentiable, calibratable FMEA for safe multi-agent coverage"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "fmeanet 0.1.0");
+  fmea::cli::register_graph_commands(app);
+  fmea::cli::register_demo_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "fmeanet: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

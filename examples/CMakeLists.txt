@@ -1,0 +1,3 @@
+add_executable(declare_custom_graph declare_custom_graph.cpp)
+target_link_libraries(declare_custom_graph PRIVATE fmea::semantics)
+fmea_warnings(declare_custom_graph)

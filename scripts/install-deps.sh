@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages fmeanet builds against. Idempotent: packages already installed are
+# skipped, so a second run costs a few dpkg queries. Set FMEA_SKIP_DEPS=1 to skip entirely.
+set -euo pipefail
+
+if [[ "${FMEA_SKIP_DEPS:-0}" == "1" ]]; then
+  echo "install-deps: FMEA_SKIP_DEPS=1, skipping"
+  exit 0
+fi
+
+packages=(
+  build-essential cmake pkg-config
+  libeigen3-dev libboost-graph-dev nlohmann-json3-dev libcli11-dev
+  libceres-dev libnlopt-cxx-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libcairo2-dev
+  libtorch-dev libopenblas0-openmp libgloo-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+echo "install-deps: installing ${#missing[@]} package(s): ${missing[*]}"
+sudo_cmd=()
+if [[ $(id -u) -ne 0 ]]; then
+  if command -v sudo >/dev/null; then sudo_cmd=(sudo); else
+    echo "install-deps: need root (or sudo) to install: ${missing[*]}" >&2; exit 1
+  fi
+fi
+export DEBIAN_FRONTEND=noninteractive
+if ! "${sudo_cmd[@]}" apt-get update -qq; then
+  echo "install-deps: 'apt-get update' failed; check the network or /etc/apt/sources.list" >&2
+  exit 1
+fi
+if ! "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"; then
+  failed=()
+  for p in "${missing[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || failed+=("$p")
+  done
+  echo "install-deps: these packages failed to install: ${failed[*]}" >&2
+  exit 1
+fi
+echo "install-deps: done"

@@ -1,0 +1,42 @@
+// The JSON graph format (docs/formats.md):
+//
+//   { "name": "...",
+//     "causes":  [{"id": "slippery_terrain", "label": "Slippery terrain"}],
+//     "modes":   [{"id": "slip"}],
+//     "effects": [{"id": "delay", "severity": 0.2}],
+//     "links":   [{"from": "slippery_terrain", "to": "slip", "p": 0.7}],
+//     "normalize": false }
+//
+// Reading validates: malformed JSON (with line and column), unknown keys or wrong types,
+// unknown or duplicate ids, bad id syntax and every FmeaGraph::validate() problem are reported in
+// one GraphError whose lines start with the source name. No graph is returned on error.
+// Writing then reading gives back an equal graph, and writing again gives the same text.
+#pragma once
+
+#include "fmea/semantics/graph.hpp"
+
+#include <nlohmann/json_fwd.hpp>
+
+#include <string>
+
+namespace fmea::semantics {
+
+// Parses `text`; `source` names it in errors (a file name, "<string>").
+FmeaGraph parse_graph(const std::string& text, const std::string& source = "<string>");
+// Reads and parses a file; a missing file is a GraphError naming it.
+FmeaGraph load_graph(const std::string& path);
+// A file path or a preset name (see presets.hpp): presets are tried when no such file exists.
+FmeaGraph load_graph_or_preset(const std::string& path_or_preset);
+
+nlohmann::json graph_to_json(const FmeaGraph& graph);
+// Pretty-printed JSON text with a trailing newline.
+std::string graph_to_string(const FmeaGraph& graph);
+// Writes atomically: a temporary file beside `path`, then rename. Throws std::runtime_error.
+void save_graph(const FmeaGraph& graph, const std::string& path);
+
+// Writes `content` to `path` atomically (temporary file in the same folder, then rename).
+void write_file_atomic(const std::string& path, const std::string& content);
+// Reads a whole file; throws std::runtime_error naming the file if it cannot.
+std::string read_file(const std::string& path);
+
+}  // namespace fmea::semantics

@@ -1,0 +1,12 @@
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace fmea::semantics::internal {
+
+// (name, JSON text) of every preset compiled into the library.
+const std::vector<std::pair<std::string, std::string>>& preset_table();
+
+}  // namespace fmea::semantics::internal

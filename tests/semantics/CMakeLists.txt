@@ -1,0 +1,3 @@
+fmea_test(semantics_tests
+  SOURCES graph_test.cpp
+  LIBS fmea::semantics)
