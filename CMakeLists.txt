@@ -23,6 +23,8 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 REQUIRED)
 
 add_subdirectory(semantics)
+add_subdirectory(solvers)
+add_subdirectory(env)
 add_subdirectory(cli)
 add_subdirectory(examples)
 

@@ -1,0 +1,1 @@
+# fmea::env — the hazardous coverage world. Filled in by the env work.

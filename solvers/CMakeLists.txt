@@ -1,0 +1,1 @@
+# fmea::solvers — calibration (Ceres, NLopt). Filled in by the calibration work.
