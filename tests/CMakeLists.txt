@@ -2,3 +2,9 @@ include(GoogleTest)
 add_subdirectory(semantics)
 add_subdirectory(solvers)
 add_subdirectory(env)
+
+# Installs into a temporary prefix and builds a find_package(fmeanet) consumer against it.
+add_test(NAME install.find_package_consumer
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${PROJECT_BINARY_DIR}
+          ${PROJECT_SOURCE_DIR})
+set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 300)
