@@ -1,3 +1,4 @@
 fmea_test(semantics_tests
-  SOURCES graph_test.cpp
-  LIBS fmea::semantics)
+  SOURCES
+    graph_test.cpp
+  LIBS fmea::semantics GTest::gmock)
