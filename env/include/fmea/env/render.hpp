@@ -1,0 +1,73 @@
+// Drawing maps, agents and their trails: PNG / SVG / PDF through Cairo (Fig. 1 of the paper) and
+// ASCII for the terminal.
+//
+// Hazards are coloured by the risk weight w_k of their class (expected severity of the cause under
+// the given tables), from pink (lowest) through brown to black (highest) as in Fig. 1; safe cells
+// are light, credited (covered) safe cells a little darker; start cells are outlined; each agent
+// has its own colour, its trail is a line through the cells it occupied and its current cell a
+// disc (a cross once it aborted). A legend lists the causes with w_k.
+#pragma once
+
+#include "fmea/env/map.hpp"
+#include "fmea/semantics/tables.hpp"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace fmea::env {
+
+class CoverageWorld;
+
+struct Scene {
+  Map map;
+  // Names (schema.cause_ids) and risk weights (class_risk_weights) of the classes, for colours
+  // and the legend. Empty: classes numbered, shades evenly spaced.
+  std::vector<std::string> cause_ids;
+  std::vector<double> class_weights;  // K + 1 entries, index 0 = safe
+  std::vector<std::uint8_t> covered;  // W * H, 1 = credited; empty = none
+  std::vector<std::vector<Cell>> trails;  // per agent, oldest first; the last is where it is
+  std::vector<bool> alive;                // per agent; empty = all
+  std::string title;
+};
+
+// A scene of a map alone under the given true tables.
+Scene make_scene(const Map& map, const semantics::Tables& truth);
+// The world's current map, coverage and agents (trails of one cell each; extend them with
+// TrailRecorder).
+Scene make_scene(const CoverageWorld& world);
+
+// Records the positions of a world's agents step by step.
+class TrailRecorder {
+ public:
+  void record(const CoverageWorld& world);  // call after reset() and after every step()
+  void clear() { trails_.clear(); }
+  const std::vector<std::vector<Cell>>& trails() const { return trails_; }
+
+ private:
+  std::vector<std::vector<Cell>> trails_;
+};
+
+struct RenderOptions {
+  int cell_size = 28;  // pixels per cell
+  bool legend = true;
+  bool grid_lines = true;
+};
+
+// Writes the scene; the format follows the extension: .png, .svg or .pdf. Throws
+// std::invalid_argument for another extension, std::runtime_error naming the file if Cairo fails.
+void render_image(const Scene& scene, const std::string& path, const RenderOptions& options = {});
+
+// Text picture, one line per row: '.' safe, ':' credited safe cell, hazard classes as in
+// map_from_rows ('1'..'9', 'A'..), agents '0'..'9' then 'a'..'z' (the lowest index wins a shared
+// cell), 'x' an aborted agent, '+' a trail cell. With `color`, ANSI colours by severity. A legend
+// line per class follows when cause ids are known.
+std::string render_ascii(const Scene& scene, bool color = false);
+
+// Colour of a class in [0, 1]^3 (pink -> brown -> black by normalized weight).
+struct Rgb {
+  double r = 0, g = 0, b = 0;
+};
+Rgb hazard_color(double weight, double min_weight, double max_weight);
+
+}  // namespace fmea::env

@@ -1,0 +1,106 @@
+// VecEnv: B coverage worlds stepped in one call into contiguous buffers, with auto-reset.
+//
+// Every buffer is one allocation made at construction, agent-major within env-major order
+// (row b * N + i is agent i of env b), so the policy wraps them without copying, e.g. with
+// torch::from_blob(env.observations().data(), {B * N, C, V, V}). The layout of each row is the
+// one of CoverageWorld (world.hpp). step() allocates nothing, auto-resets included.
+//
+//   observations       float [B*N, C, V, V]
+//   features           float [B*N, F]
+//   next_cell_classes  int64 [B*N, 5]   true class of the cell each action leads to
+//   rewards            float [B*N]      team reward of the env, repeated per agent
+//   costs              float [B*N]      w_k of the cell the agent stands in (true risk)
+//   violations         float [B*N]      1 in a hazard
+//   alive              float [B*N]      0 once aborted
+//   state_grid         float [B, K+2, H, W]
+//   state_features     float [B, 2+6N]
+//   done / terminated / truncated  float [B]  1 when this step ended the env's episode
+//
+// Auto-reset: when an env's episode ends in step(), rewards, costs, violations and the done flags
+// are those of its last transition, but observations, features, next_cell_classes, alive and the
+// state already belong to the first step of its next episode; the last ones are copied to the
+// final_* buffers (same shapes, only the rows of envs with done = 1 are meaningful) so a learner
+// can bootstrap a truncated episode. Its statistics are in finished_episodes().
+//
+// Episodes get global ids 0, 1, 2, ... in the order they start (reset() starts envs 0..B-1, then
+// ends are processed in env order); episode e plays map e mod |maps| with every draw seeded from
+// (seed, e). Same config and seed, same actions: same rollout, bit for bit.
+#pragma once
+
+#include "fmea/env/world.hpp"
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+namespace fmea::env {
+
+struct VecEnvOptions {
+  // Write observations, features and next-cell classes (false: dynamics only, e.g. for a
+  // scripted policy reading world(b)).
+  bool observations = true;
+  // Keep the centralized state buffers up to date.
+  bool state = true;
+  // Copy the last observation/features/state of finished episodes to the final_* buffers.
+  bool final_observations = true;
+};
+
+class VecEnv {
+ public:
+  // Validates config (std::invalid_argument) and num_envs >= 1, then reset().
+  VecEnv(EnvConfig config, int num_envs, std::uint64_t seed, VecEnvOptions options = {});
+  VecEnv(VecEnv&&) noexcept;
+  VecEnv& operator=(VecEnv&&) noexcept;
+  ~VecEnv();
+
+  // Starts new episodes in every env (continuing the episode ids).
+  void reset();
+  // Restarts from `seed` as if freshly built with it (episode ids from 0).
+  void reset(std::uint64_t seed);
+  // One step of every env; actions [B*N], Action values 0..4. Throws std::invalid_argument
+  // naming the env, agent and value of a bad action, or a wrong count.
+  void step(std::span<const int> actions);
+
+  int num_envs() const;
+  int num_agents() const;
+  const ObservationLayout& layout() const;
+  const EnvConfig& config() const;
+  const MapSet& maps() const;
+
+  std::span<const float> observations() const;
+  std::span<const float> features() const;
+  std::span<const std::int64_t> next_cell_classes() const;
+  std::span<const float> rewards() const;
+  std::span<const float> costs() const;
+  std::span<const float> violations() const;
+  std::span<const float> alive() const;
+  std::span<const float> state_grid() const;
+  std::span<const float> state_features() const;
+  std::span<const float> done() const;
+  std::span<const float> terminated() const;
+  std::span<const float> truncated() const;
+
+  std::span<const float> final_observations() const;
+  std::span<const float> final_features() const;
+  std::span<const float> final_state_grid() const;
+  std::span<const float> final_state_features() const;
+
+  // Diagnostic events of this step over all envs, `episode` the global id, `t` the step of that
+  // episode, `agent` the index in its env; failures() is parallel and names the env.
+  std::span<const semantics::Event> events() const;
+  std::span<const Failure> failures() const;
+  // Episodes that ended in the last step() (at most one per env), in env order.
+  std::span<const EpisodeStats> finished_episodes() const;
+  // Steps taken by all envs since construction (B per step()).
+  std::int64_t total_env_steps() const;
+
+  // Read access to one env (positions, map, infos of the last step, running statistics).
+  const CoverageWorld& world(int env) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace fmea::env
