@@ -98,6 +98,20 @@ FmeaGraph parse_graph(const std::string& text, const std::string& source) {
     if (auto pos = msg.find(": "); pos != std::string::npos) msg = msg.substr(pos + 2);
     throw GraphError({source + ":" + std::to_string(line) + ":" + std::to_string(col) +
                       ": malformed JSON: " + msg});
+  } catch (const json::exception& e) {
+    // A number too large for a double ("1e400") is an out_of_range error without a position;
+    // locate the literal it quotes.
+    std::string msg = e.what();
+    if (auto pos = msg.find("] "); pos != std::string::npos) msg = msg.substr(pos + 2);
+    std::string where = source;
+    const auto open = msg.find('\''), close = msg.rfind('\'');
+    if (open != std::string::npos && close > open) {
+      if (auto at = text.find(msg.substr(open + 1, close - open - 1)); at != std::string::npos) {
+        const auto [line, col] = line_column(text, at);
+        where += ":" + std::to_string(line) + ":" + std::to_string(col);
+      }
+    }
+    throw GraphError({where + ": malformed JSON: " + msg});
   }
   Reader r(source);
   if (!doc.is_object()) {

@@ -1,4 +1,5 @@
 fmea_test(semantics_tests
   SOURCES
     graph_test.cpp
+    json_io_test.cpp
   LIBS fmea::semantics GTest::gmock)

@@ -19,6 +19,14 @@ struct Shape {
   int causes = 0, modes = 0, effects = 0;
 };
 
+// prefix followed by i ("c3"). Appending avoids a GCC 12 -Wrestrict false positive on
+// "literal" + std::to_string(i).
+inline std::string numbered(const char* prefix, int i) {
+  std::string s(prefix);
+  s += std::to_string(i);
+  return s;
+}
+
 // A random row over `n` columns: each column is a structural zero with probability
 // `zero_fraction`, at least one column is supported, and supported entries are positive and sum
 // to 1 (up to rounding).
@@ -45,17 +53,19 @@ inline FmeaGraph random_graph(int num_causes, int num_modes, int num_effects, st
                               double zero_fraction = 0.3) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  FmeaGraph g("random_" + std::to_string(num_causes) + "x" + std::to_string(num_modes) + "x" +
-              std::to_string(num_effects));
+  std::string name = numbered("random_", num_causes);
+  name += numbered("x", num_modes);
+  name += numbered("x", num_effects);
+  FmeaGraph g(name);
   std::vector<NodeRef> causes, modes, effects;
   for (int c = 0; c < num_causes; ++c) {
-    causes.push_back(g.cause("c" + std::to_string(c), c % 2 ? "Cause " + std::to_string(c) : ""));
+    causes.push_back(g.cause(numbered("c", c), c % 2 ? numbered("Cause ", c) : ""));
   }
   for (int m = 0; m < num_modes; ++m) {
-    modes.push_back(g.mode("m" + std::to_string(m), m % 2 ? "" : "Mode " + std::to_string(m)));
+    modes.push_back(g.mode(numbered("m", m), m % 2 ? "" : numbered("Mode ", m)));
   }
   for (int e = 0; e < num_effects; ++e) {
-    effects.push_back(g.effect("e" + std::to_string(e), u(rng), e % 2 ? "Effect" : ""));
+    effects.push_back(g.effect(numbered("e", e), u(rng), e % 2 ? "Effect" : ""));
   }
   for (int c = 0; c < num_causes; ++c) {
     const auto row = random_row(num_modes, zero_fraction, rng);
