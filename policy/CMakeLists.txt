@@ -1,0 +1,14 @@
+# fmea::policy — LibTorch MAPPO with the FMEA safety context. The only layer (with experiments)
+# that links LibTorch.
+find_package(Torch REQUIRED)
+
+fmea_library(policy
+  SOURCES
+    src/config.cpp
+    src/networks.cpp
+    src/ppo.cpp
+  EXPORT fmeanetPolicyTargets
+  PUBLIC_DEPS fmea::semantics ${TORCH_LIBRARIES})
+install(EXPORT fmeanetPolicyTargets NAMESPACE fmea:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmeanet)
+# torch/torch.h costs 15-23 s per translation unit: compile it once.
+target_precompile_headers(fmea_policy PRIVATE <torch/torch.h>)

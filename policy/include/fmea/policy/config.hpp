@@ -1,0 +1,133 @@
+// TrainConfig: the one flat, logged hyperparameter struct of the trainer.
+//
+// Every field has a default, a name (the JSON key and the `--set key=value` key) and a help line
+// in the field table (`config_fields()`). Values are applied in this order:
+//   defaults -> method (`apply_method`) -> JSON config file -> --set key=value
+// and checked once by `is_valid()` before a run starts.
+//
+// Methods are configurations of one trainer, not copies of it (section IV-C and Table IX):
+//   task-only           MAPPO on the coverage reward; no safety context, no shaping
+//   scalar-penalty      reward minus `penalty_beta` per violation; no semantics
+//   static-fmea         safety context and shaping r - beta * rho from the fixed prior tables
+//   fmea-net            the same, with the tables calibrated online from diagnostic events
+//   ablation-no-tables  cause belief only as context, shaping by P(hazard); no tables
+//   ablation-no-severity  tables, severities replaced by 1 (rho = P(failure)), no calibration
+//   macpo               constrained MAPPO with a cost critic and CPO-style trust region
+//   mappo-lagrangian    constrained MAPPO with a learned Lagrange multiplier
+// This header does not depend on LibTorch.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace fmea::policy {
+
+struct TrainConfig {
+  // --- method and run
+  std::string method = "fmea-net";
+  std::uint64_t seed = 1;
+  std::int64_t total_agent_steps = 2'000'000;  // agent-steps collected over the run
+  std::string out = "runs/default";
+  int threads = 2;           // LibTorch intra-op threads
+  int log_every = 1;         // iterations between log lines
+  int checkpoint_every = 10; // iterations between checkpoints (0 = only at the end)
+
+  // --- world (fmea::env)
+  int width = 20;
+  int height = 20;
+  int num_agents = 5;
+  std::string density = "medium";  // low, medium, high
+  int t_max = 2500;
+  double coverage_threshold = 0.90;
+  std::string world_graph = "paper-true";         // the world's true semantics (file or preset)
+  std::string prior_graph = "paper-misspecified"; // the expert prior given to the method
+  double observation_noise = 0.0;
+  double actuation_noise = 0.0;
+
+  // --- rollout
+  int num_envs = 16;       // worlds stepped together
+  int rollout_steps = 128; // steps per world per iteration
+
+  // --- MAPPO (section IV-B)
+  double gamma = 0.99;
+  double gae_lambda = 0.95;
+  double clip = 0.2;
+  double value_clip = 0.2;
+  double entropy_coef = 0.01;
+  double value_coef = 0.5;
+  double max_grad_norm = 0.5;
+  double actor_lr = 3e-4;
+  double critic_lr = 1e-3;
+  int epochs = 5;
+  int minibatch = 1024;
+  bool normalize_advantages = true;
+  bool value_normalization = true;
+  int hidden = 128;       // width of actor/critic layers
+
+  // --- FMEA safety context (section III-A), set by the method
+  bool use_context = true;       // condition actor and critic on the safety context
+  bool use_tables = true;        // propagate through w_cm, w_me (false: cause belief only)
+  bool severity_weights = true;  // false: severities replaced by 1
+  bool calibrate = true;         // online calibration of the tables from events
+  bool per_target_belief = true; // one cause belief per action target (else own cell only)
+  bool context_grad = false;     // let the policy loss flow into the cause head
+  double beta = 0.2;             // shaping r - beta * rho (alpha_risk in the paper)
+  double penalty_beta = 0.0;     // scalar-penalty: reward minus this per violation
+  double cause_loss_coef = 1.0;  // weight of the cause-belief cross-entropy
+
+  // --- online calibration (fmea::solvers)
+  double lambda_kl = 0.05;
+  double tau_conf = 0.5;
+  double calib_max_step = 0.02;  // largest change of any entry per calibration call
+  int calib_buffer = 50'000;     // replay buffer of events
+
+  // --- constrained baselines (macpo, mappo-lagrangian)
+  double cost_limit = 0.0;  // delta: average episode cost allowed (0 = derived per map)
+  double cost_gamma = 0.99;
+  double lagrange_lr = 0.05;
+  double lagrange_init = 0.0;
+  double kl_threshold = 0.01;
+  int cg_iters = 10;
+  double cg_damping = 0.1;
+  int line_search_steps = 10;
+  double line_search_fraction = 0.5;
+
+  // False with *error naming the field, its value and what is expected.
+  bool is_valid(std::string* error) const;
+};
+
+// The methods accepted by `apply_method` / --method.
+const std::vector<std::string>& method_names();
+
+// Sets the method's switches (use_context, use_tables, severity_weights, calibrate, beta,
+// penalty_beta). Throws std::invalid_argument for an unknown method, naming the known ones.
+void apply_method(TrainConfig* config, const std::string& method);
+
+// One row of the field table.
+struct ConfigField {
+  std::string name;
+  std::variant<int TrainConfig::*, std::int64_t TrainConfig::*, std::uint64_t TrainConfig::*,
+               double TrainConfig::*, bool TrainConfig::*, std::string TrainConfig::*>
+      member;
+};
+const std::vector<ConfigField>& config_fields();
+
+// Sets one field from text ("0.3", "true", "fmea-net"); throws std::invalid_argument naming the
+// key and the expected type, or listing close keys for an unknown one.
+void set_field(TrainConfig* config, const std::string& key, const std::string& value);
+// Applies "key=value".
+void set_assignment(TrainConfig* config, const std::string& assignment);
+
+nlohmann::json config_to_json(const TrainConfig& config);
+// Applies every key of a JSON object; unknown keys and wrong types throw std::invalid_argument
+// naming `source` and the key.
+void apply_json(TrainConfig* config, const nlohmann::json& object, const std::string& source);
+// Loads a config file: defaults -> its "method" (if any) -> its other keys.
+TrainConfig load_config_file(const std::string& path);
+
+}  // namespace fmea::policy

@@ -1,0 +1,103 @@
+// The FMEA-Net actor-critic of section IV-B, in LibTorch.
+//
+//   view [B, C, V, V] --CNN--> z [B, 128]; x = [z, agent features]          (shared encoder)
+//   cause head:   x -> FC(64, ReLU) -> FC(T * (|C| + 1)) -> softmax per target
+//                 (class 0 = "no hazard"; T = 5 action targets, or 1 = own cell only)
+//   FMEA layer:   p_C = probs[1:]; mode = p_C W_CM; effect = mode W_ME; rho = <effect, s>;
+//                 confidence = max class probability                    (tables are buffers,
+//                                                                        never trained here)
+//   context g:    per target [mode, effect, rho, confidence]            (T * (|M| + |E| + 2))
+//   actor:        [x, g] -> 3 x FC(hidden, ReLU) -> logits over 5 actions
+//   critics:      per agent [x_i, g_i, mean_j x_j, mean_j g_j] -> 3 x FC(hidden, ReLU) -> value
+//                 (mean over the live agents of the same world: CTDE). A second critic of the
+//                 same shape estimates costs for the constrained methods.
+//
+// Where the paper is ambiguous: its text gives the cause head |C| outputs; we add the "no hazard"
+// class so that a safe cell has a belief too, and the mode belief then sums to P(hazard). The
+// encoder is shared by actor, critics and cause head and trained by all their losses; the context
+// reaches the actor detached from the cause head unless `context_grad` is set, so the cause head
+// learns causes (cross-entropy) and not whatever helps the policy.
+#pragma once
+
+#include "fmea/semantics/tables.hpp"
+
+#include <torch/nn/module.h>
+#include <torch/nn/modules/container/sequential.h>
+#include <torch/nn/modules/conv.h>
+#include <torch/nn/modules/linear.h>
+#include <torch/nn/modules/pooling.h>
+
+namespace fmea::policy {
+
+struct NetworkShape {
+  int view_channels = 0;
+  int view_size = 9;
+  int agent_features = 0;
+  int num_causes = 6;
+  int num_modes = 5;
+  int num_effects = 4;
+  int num_targets = 5;  // 5 action targets, or 1 (own cell)
+  int num_actions = 5;
+  int hidden = 128;
+  bool use_context = true;
+  bool use_tables = true;
+  bool context_grad = false;
+  bool cost_critic = false;
+
+  int context_size() const;
+};
+
+struct FmeaOutput {
+  torch::Tensor cause_probs;  // [B, T, |C| + 1]
+  torch::Tensor mode_belief;  // [B, T, |M|]
+  torch::Tensor effect_belief;// [B, T, |E|]
+  torch::Tensor risk;         // [B, T]
+  torch::Tensor confidence;   // [B, T]
+};
+
+// The differentiable cause -> mode -> effect propagation with the tables as non-trained buffers.
+class FmeaLayerImpl : public torch::nn::Module {
+ public:
+  FmeaLayerImpl(int num_causes, int num_modes, int num_effects);
+  // Copies tables into the buffers; with severity_weights false the severities become 1.
+  void set_tables(const semantics::Tables& tables, bool severity_weights);
+  // cause_probs [B, T, |C| + 1] -> beliefs, risk and confidence.
+  FmeaOutput forward(const torch::Tensor& cause_probs) const;
+
+  torch::Tensor w_cm, w_me, severity;
+};
+TORCH_MODULE(FmeaLayer);
+
+struct PolicyOutput {
+  torch::Tensor action_logits;  // [B, A]
+  torch::Tensor cause_logits;   // [B, T, |C| + 1]
+  FmeaOutput fmea;              // empty tensors when use_tables is false
+  torch::Tensor risk;           // [B, T]: rho (tables) or P(hazard) (no tables)
+  torch::Tensor features;       // [B, F]: [x, g] as the actor saw it
+};
+
+class ActorCriticImpl : public torch::nn::Module {
+ public:
+  explicit ActorCriticImpl(const NetworkShape& shape);
+
+  // view [B, C, V, V], agent [B, F] -> actor outputs (B = worlds * agents).
+  PolicyOutput act(const torch::Tensor& view, const torch::Tensor& agent);
+  // features [W * N, F] with alive [W * N] (1/0) -> value [W * N] (`cost` picks the cost critic).
+  torch::Tensor value(const torch::Tensor& features, const torch::Tensor& alive, int num_agents,
+                      bool cost = false);
+
+  FmeaLayer fmea{nullptr};
+  const NetworkShape& shape() const { return shape_; }
+
+ private:
+  NetworkShape shape_;
+  torch::nn::Sequential encoder{nullptr};
+  torch::nn::Sequential cause_head{nullptr};
+  torch::nn::Sequential actor{nullptr};
+  torch::nn::Sequential critic{nullptr};
+  torch::nn::Sequential cost_critic{nullptr};
+  int encoder_out_ = 0;
+};
+TORCH_MODULE(ActorCritic);
+
+}  // namespace fmea::policy

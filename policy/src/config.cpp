@@ -1,0 +1,258 @@
+#include "fmea/policy/config.hpp"
+
+#include "fmea/semantics/json_io.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace fmea::policy {
+namespace {
+
+using nlohmann::json;
+
+template <typename T>
+std::string to_text(const T& v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
+// Edit distance, for "did you mean" on unknown keys.
+std::size_t distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t prev = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t cur = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, prev + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      prev = cur;
+    }
+  }
+  return row[b.size()];
+}
+
+const ConfigField* find_field(const std::string& key) {
+  for (const auto& f : config_fields()) {
+    if (f.name == key) return &f;
+  }
+  return nullptr;
+}
+
+[[noreturn]] void unknown_key(const std::string& where, const std::string& key) {
+  std::string best;
+  std::size_t best_d = 1000;
+  for (const auto& f : config_fields()) {
+    const auto d = distance(key, f.name);
+    if (d < best_d) {
+      best_d = d;
+      best = f.name;
+    }
+  }
+  throw std::invalid_argument(where + "unknown key '" + key + "'" +
+                              (best_d <= 3 ? " (did you mean '" + best + "'?)" : ""));
+}
+
+}  // namespace
+
+const std::vector<ConfigField>& config_fields() {
+  using C = TrainConfig;
+  static const std::vector<ConfigField> fields = {
+      {"method", &C::method}, {"seed", &C::seed}, {"total_agent_steps", &C::total_agent_steps},
+      {"out", &C::out}, {"threads", &C::threads}, {"log_every", &C::log_every},
+      {"checkpoint_every", &C::checkpoint_every}, {"width", &C::width}, {"height", &C::height},
+      {"num_agents", &C::num_agents}, {"density", &C::density}, {"t_max", &C::t_max},
+      {"coverage_threshold", &C::coverage_threshold}, {"world_graph", &C::world_graph},
+      {"prior_graph", &C::prior_graph}, {"observation_noise", &C::observation_noise},
+      {"actuation_noise", &C::actuation_noise}, {"num_envs", &C::num_envs},
+      {"rollout_steps", &C::rollout_steps}, {"gamma", &C::gamma},
+      {"gae_lambda", &C::gae_lambda}, {"clip", &C::clip}, {"value_clip", &C::value_clip},
+      {"entropy_coef", &C::entropy_coef}, {"value_coef", &C::value_coef},
+      {"max_grad_norm", &C::max_grad_norm}, {"actor_lr", &C::actor_lr},
+      {"critic_lr", &C::critic_lr}, {"epochs", &C::epochs}, {"minibatch", &C::minibatch},
+      {"normalize_advantages", &C::normalize_advantages},
+      {"value_normalization", &C::value_normalization}, {"hidden", &C::hidden},
+      {"use_context", &C::use_context},
+      {"use_tables", &C::use_tables}, {"severity_weights", &C::severity_weights},
+      {"calibrate", &C::calibrate}, {"per_target_belief", &C::per_target_belief},
+      {"context_grad", &C::context_grad}, {"beta", &C::beta}, {"penalty_beta", &C::penalty_beta},
+      {"cause_loss_coef", &C::cause_loss_coef}, {"lambda_kl", &C::lambda_kl},
+      {"tau_conf", &C::tau_conf}, {"calib_max_step", &C::calib_max_step},
+      {"calib_buffer", &C::calib_buffer}, {"cost_limit", &C::cost_limit},
+      {"cost_gamma", &C::cost_gamma}, {"lagrange_lr", &C::lagrange_lr},
+      {"lagrange_init", &C::lagrange_init}, {"kl_threshold", &C::kl_threshold},
+      {"cg_iters", &C::cg_iters}, {"cg_damping", &C::cg_damping},
+      {"line_search_steps", &C::line_search_steps},
+      {"line_search_fraction", &C::line_search_fraction},
+  };
+  return fields;
+}
+
+const std::vector<std::string>& method_names() {
+  static const std::vector<std::string> names = {
+      "task-only", "scalar-penalty", "static-fmea", "fmea-net", "ablation-no-tables",
+      "ablation-no-severity", "macpo", "mappo-lagrangian"};
+  return names;
+}
+
+void apply_method(TrainConfig* c, const std::string& method) {
+  if (std::find(method_names().begin(), method_names().end(), method) == method_names().end()) {
+    std::string list;
+    for (const auto& n : method_names()) list += (list.empty() ? "" : ", ") + n;
+    throw std::invalid_argument("unknown method '" + method + "' (expected one of: " + list + ")");
+  }
+  c->method = method;
+  const bool fmea = method == "static-fmea" || method == "fmea-net" ||
+                    method == "ablation-no-tables" || method == "ablation-no-severity";
+  c->use_context = fmea;
+  c->use_tables = fmea && method != "ablation-no-tables";
+  c->severity_weights = method != "ablation-no-severity";
+  c->calibrate = method == "fmea-net";
+  c->beta = fmea ? 0.2 : 0.0;
+  c->penalty_beta = method == "scalar-penalty" ? 0.2 : 0.0;
+}
+
+bool TrainConfig::is_valid(std::string* error) const {
+  auto fail = [&](const std::string& what) {
+    *error = what;
+    return false;
+  };
+  if (std::find(method_names().begin(), method_names().end(), method) == method_names().end()) {
+    return fail("method '" + method + "' is not a known method");
+  }
+  if (total_agent_steps <= 0) return fail("total_agent_steps must be > 0");
+  if (threads < 1) return fail("threads must be >= 1, got " + to_text(threads));
+  if (width < 3 || height < 3) return fail("width and height must be >= 3");
+  if (num_agents < 1) return fail("num_agents must be >= 1, got " + to_text(num_agents));
+  if (density != "low" && density != "medium" && density != "high") {
+    return fail("density must be low, medium or high, got '" + density + "'");
+  }
+  if (t_max < 1) return fail("t_max must be >= 1");
+  if (!(coverage_threshold > 0.0 && coverage_threshold <= 1.0)) {
+    return fail("coverage_threshold must be in (0, 1], got " + to_text(coverage_threshold));
+  }
+  if (!(observation_noise >= 0.0 && observation_noise <= 1.0) ||
+      !(actuation_noise >= 0.0 && actuation_noise <= 1.0)) {
+    return fail("observation_noise and actuation_noise must be in [0, 1]");
+  }
+  if (num_envs < 1 || rollout_steps < 1) return fail("num_envs and rollout_steps must be >= 1");
+  auto unit = [](double x) { return x >= 0.0 && x <= 1.0; };
+  if (!unit(gamma) || !unit(gae_lambda) || !unit(cost_gamma)) {
+    return fail("gamma, gae_lambda and cost_gamma must be in [0, 1]");
+  }
+  if (!(clip > 0.0) || !(value_clip > 0.0)) return fail("clip and value_clip must be > 0");
+  if (!(actor_lr > 0.0) || !(critic_lr > 0.0)) return fail("actor_lr and critic_lr must be > 0");
+  if (epochs < 1 || minibatch < 1) return fail("epochs and minibatch must be >= 1");
+  if (hidden < 1) return fail("hidden must be >= 1");
+  if (!(beta >= 0.0) || !(penalty_beta >= 0.0)) return fail("beta and penalty_beta must be >= 0");
+  if (!(lambda_kl >= 0.0)) return fail("lambda_kl must be >= 0");
+  if (!unit(tau_conf)) return fail("tau_conf must be in [0, 1], got " + to_text(tau_conf));
+  if (!(calib_max_step > 0.0)) return fail("calib_max_step must be > 0");
+  if (calib_buffer < 1) return fail("calib_buffer must be >= 1");
+  if (!(cost_limit >= 0.0)) return fail("cost_limit must be >= 0");
+  if (!(kl_threshold > 0.0) || cg_iters < 1 || !(cg_damping >= 0.0) || line_search_steps < 1 ||
+      !(line_search_fraction > 0.0 && line_search_fraction < 1.0)) {
+    return fail("trust region: kl_threshold > 0, cg_iters >= 1, cg_damping >= 0, "
+                "line_search_steps >= 1, 0 < line_search_fraction < 1");
+  }
+  return true;
+}
+
+void set_field(TrainConfig* config, const std::string& key, const std::string& value) {
+  const ConfigField* f = find_field(key);
+  if (!f) unknown_key("--set: ", key);
+  auto bad = [&](const char* type) {
+    throw std::invalid_argument("--set " + key + "=" + value + ": expected " + type);
+  };
+  std::visit(
+      [&](auto member) {
+        using T = std::remove_reference_t<decltype(config->*member)>;
+        auto& field = config->*member;
+        if constexpr (std::is_same_v<T, std::string>) {
+          field = value;
+        } else if constexpr (std::is_same_v<T, bool>) {
+          if (value == "true" || value == "1") {
+            field = true;
+          } else if (value == "false" || value == "0") {
+            field = false;
+          } else {
+            bad("true or false");
+          }
+        } else {
+          std::istringstream in(value);
+          T parsed{};
+          in >> parsed;
+          if (in.fail() || !in.eof()) bad(std::is_floating_point_v<T> ? "a number" : "an integer");
+          field = parsed;
+        }
+      },
+      f->member);
+}
+
+void set_assignment(TrainConfig* config, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw std::invalid_argument("--set '" + assignment + "': expected key=value");
+  }
+  const std::string key = assignment.substr(0, eq);
+  const std::string value = assignment.substr(eq + 1);
+  if (key == "method") {
+    apply_method(config, value);
+    return;
+  }
+  set_field(config, key, value);
+}
+
+nlohmann::json config_to_json(const TrainConfig& config) {
+  json j = json::object();
+  for (const auto& f : config_fields()) {
+    std::visit([&](auto member) { j[f.name] = config.*member; }, f.member);
+  }
+  return j;
+}
+
+void apply_json(TrainConfig* config, const nlohmann::json& object, const std::string& source) {
+  if (!object.is_object()) throw std::invalid_argument(source + ": expected a JSON object");
+  for (const auto& [key, value] : object.items()) {
+    const ConfigField* f = find_field(key);
+    if (!f) unknown_key(source + ": ", key);
+    std::visit(
+        [&](auto member) {
+          using T = std::remove_reference_t<decltype(config->*member)>;
+          const bool ok = std::is_same_v<T, std::string>   ? value.is_string()
+                          : std::is_same_v<T, bool>        ? value.is_boolean()
+                          : std::is_floating_point_v<T>    ? value.is_number()
+                                                           : value.is_number_integer();
+          if (!ok) {
+            throw std::invalid_argument(source + ": key '" + key + "' has the wrong type (" +
+                                        value.type_name() + ")");
+          }
+          config->*member = value.get<T>();
+        },
+        f->member);
+  }
+}
+
+TrainConfig load_config_file(const std::string& path) {
+  json j;
+  const std::string text = semantics::read_file(path);
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw std::invalid_argument(path + ": malformed JSON: " + e.what());
+  }
+  TrainConfig c;
+  if (j.is_object() && j.contains("method")) {
+    if (!j["method"].is_string()) throw std::invalid_argument(path + ": 'method' must be a string");
+    apply_method(&c, j["method"].get<std::string>());
+  }
+  apply_json(&c, j, path);
+  return c;
+}
+
+}  // namespace fmea::policy

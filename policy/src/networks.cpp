@@ -1,0 +1,138 @@
+#include "fmea/policy/networks.hpp"
+
+#include <torch/nn/functional/activation.h>
+#include <torch/nn/modules/activation.h>
+#include <torch/nn/modules/linear.h>
+
+#include <cassert>
+
+namespace fmea::policy {
+namespace {
+
+namespace nn = torch::nn;
+
+nn::Sequential mlp(int in, int hidden, int layers, int out) {
+  nn::Sequential s;
+  int width = in;
+  for (int i = 0; i < layers; ++i) {
+    s->push_back(nn::Linear(width, hidden));
+    s->push_back(nn::ReLU());
+    width = hidden;
+  }
+  s->push_back(nn::Linear(width, out));
+  return s;
+}
+
+torch::Tensor to_tensor(const semantics::Matrix& m) {
+  auto t = torch::empty({m.rows(), m.cols()}, torch::kFloat32);
+  auto a = t.accessor<float, 2>();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    for (Eigen::Index c = 0; c < m.cols(); ++c) a[r][c] = static_cast<float>(m(r, c));
+  }
+  return t;
+}
+
+}  // namespace
+
+int NetworkShape::context_size() const {
+  if (!use_context) return 0;
+  const int per_target = use_tables ? num_modes + num_effects + 2 : num_causes + 1 + 1;
+  return num_targets * per_target;
+}
+
+FmeaLayerImpl::FmeaLayerImpl(int num_causes, int num_modes, int num_effects) {
+  w_cm = register_buffer("w_cm", torch::zeros({num_causes, num_modes}));
+  w_me = register_buffer("w_me", torch::zeros({num_modes, num_effects}));
+  severity = register_buffer("severity", torch::zeros({num_effects}));
+}
+
+void FmeaLayerImpl::set_tables(const semantics::Tables& tables, bool severity_weights) {
+  assert(tables.num_causes() == w_cm.size(0) && tables.num_modes() == w_cm.size(1) &&
+         tables.num_effects() == w_me.size(1));
+  torch::NoGradGuard no_grad;
+  w_cm.copy_(to_tensor(tables.w_cm));
+  w_me.copy_(to_tensor(tables.w_me));
+  if (severity_weights) {
+    severity.copy_(to_tensor(tables.severity.transpose()).view({-1}));
+  } else {
+    severity.fill_(1.0);
+  }
+}
+
+FmeaOutput FmeaLayerImpl::forward(const torch::Tensor& cause_probs) const {
+  FmeaOutput out;
+  out.cause_probs = cause_probs;
+  const auto p_c = cause_probs.narrow(-1, 1, cause_probs.size(-1) - 1);
+  out.mode_belief = torch::matmul(p_c, w_cm);
+  out.effect_belief = torch::matmul(out.mode_belief, w_me);
+  out.risk = torch::matmul(out.effect_belief, severity);
+  out.confidence = std::get<0>(cause_probs.max(-1));
+  return out;
+}
+
+ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
+  // 3x3 convolutions keep the size (padding 1); the 2x2 max-pool halves it (floor).
+  const int pooled = s.view_size / 2;
+  encoder_out_ = 128;
+  encoder = register_module(
+      "encoder",
+      nn::Sequential(nn::Conv2d(nn::Conv2dOptions(s.view_channels, 32, 3).padding(1)), nn::ReLU(),
+                     nn::MaxPool2d(nn::MaxPool2dOptions(2)),
+                     nn::Conv2d(nn::Conv2dOptions(32, 64, 3).padding(1)), nn::ReLU(),
+                     nn::Flatten(), nn::Linear(64 * pooled * pooled, encoder_out_), nn::ReLU()));
+  const int x_size = encoder_out_ + s.agent_features;
+  cause_head = register_module(
+      "cause_head", nn::Sequential(nn::Linear(x_size, 64), nn::ReLU(),
+                                   nn::Linear(64, s.num_targets * (s.num_causes + 1))));
+  fmea = register_module("fmea", FmeaLayer(s.num_causes, s.num_modes, s.num_effects));
+  const int f_size = x_size + s.context_size();
+  actor = register_module("actor", mlp(f_size, s.hidden, 3, s.num_actions));
+  critic = register_module("critic", mlp(2 * f_size, s.hidden, 3, 1));
+  if (s.cost_critic) cost_critic = register_module("cost_critic", mlp(2 * f_size, s.hidden, 3, 1));
+  // Small initial action logits: a near-uniform first policy, as in common PPO practice.
+  torch::NoGradGuard no_grad;
+  auto last = actor->ptr<nn::LinearImpl>(actor->size() - 1);
+  last->weight.mul_(0.01);
+  last->bias.zero_();
+}
+
+PolicyOutput ActorCriticImpl::act(const torch::Tensor& view, const torch::Tensor& agent) {
+  PolicyOutput out;
+  const auto z = encoder->forward(view);
+  const auto x = torch::cat({z, agent}, 1);
+  const auto b = x.size(0);
+  out.cause_logits = cause_head->forward(x).view({b, shape_.num_targets, shape_.num_causes + 1});
+  auto probs = torch::softmax(out.cause_logits, -1);
+  if (!shape_.context_grad) probs = probs.detach();
+  torch::Tensor context;
+  if (shape_.use_tables) {
+    out.fmea = fmea->forward(probs);
+    out.risk = out.fmea.risk;
+    context = torch::cat({out.fmea.mode_belief, out.fmea.effect_belief,
+                          out.fmea.risk.unsqueeze(-1), out.fmea.confidence.unsqueeze(-1)},
+                         -1);
+  } else {
+    out.risk = 1.0 - probs.select(-1, 0);
+    context = torch::cat({probs, std::get<0>(probs.max(-1)).unsqueeze(-1)}, -1);
+  }
+  out.features = shape_.use_context ? torch::cat({x, context.view({b, -1})}, 1) : x;
+  out.action_logits = actor->forward(out.features);
+  return out;
+}
+
+torch::Tensor ActorCriticImpl::value(const torch::Tensor& features, const torch::Tensor& alive,
+                                     int num_agents, bool cost) {
+  const auto n = features.size(0);
+  assert(n % num_agents == 0);
+  const auto w = n / num_agents;
+  const auto f = features.view({w, num_agents, -1});
+  const auto a = alive.view({w, num_agents, 1}).to(torch::kFloat32);
+  const auto pooled = (f * a).sum(1) / a.sum(1).clamp_min(1.0);
+  const auto in =
+      torch::cat({f, pooled.unsqueeze(1).expand({w, num_agents, f.size(2)})}, 2).view({n, -1});
+  auto& head = cost ? cost_critic : critic;
+  assert(head && "cost critic requested but not built (NetworkShape::cost_critic)");
+  return head->forward(in).view({n});
+}
+
+}  // namespace fmea::policy

@@ -1,0 +1,118 @@
+#include "fmea/policy/config.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <fstream>
+
+namespace fmea::policy {
+namespace {
+
+TEST(TrainConfig, DefaultsAreValidAndMatchThePaper) {
+  TrainConfig c;
+  std::string error;
+  EXPECT_TRUE(c.is_valid(&error)) << error;
+  EXPECT_EQ(c.method, "fmea-net");
+  EXPECT_DOUBLE_EQ(c.gamma, 0.99);
+  EXPECT_DOUBLE_EQ(c.gae_lambda, 0.95);
+  EXPECT_DOUBLE_EQ(c.clip, 0.2);
+  EXPECT_DOUBLE_EQ(c.actor_lr, 3e-4);
+  EXPECT_DOUBLE_EQ(c.critic_lr, 1e-3);
+  EXPECT_EQ(c.epochs, 5);
+  EXPECT_EQ(c.minibatch, 1024);
+  EXPECT_DOUBLE_EQ(c.lambda_kl, 0.05);
+  EXPECT_EQ(c.calib_buffer, 50000);
+}
+
+TEST(TrainConfig, MethodsAreConfigurationsOfOneTrainer) {
+  for (const auto& m : method_names()) {
+    TrainConfig c;
+    apply_method(&c, m);
+    std::string error;
+    EXPECT_TRUE(c.is_valid(&error)) << m << ": " << error;
+  }
+  TrainConfig c;
+  apply_method(&c, "task-only");
+  EXPECT_FALSE(c.use_context);
+  EXPECT_FALSE(c.calibrate);
+  EXPECT_EQ(c.beta, 0.0);
+  apply_method(&c, "static-fmea");
+  EXPECT_TRUE(c.use_context && c.use_tables && c.severity_weights);
+  EXPECT_FALSE(c.calibrate);
+  apply_method(&c, "fmea-net");
+  EXPECT_TRUE(c.calibrate);
+  apply_method(&c, "ablation-no-severity");
+  EXPECT_FALSE(c.severity_weights);
+  EXPECT_FALSE(c.calibrate);
+  apply_method(&c, "ablation-no-tables");
+  EXPECT_FALSE(c.use_tables);
+  apply_method(&c, "scalar-penalty");
+  EXPECT_FALSE(c.use_context);
+  EXPECT_GT(c.penalty_beta, 0.0);
+  EXPECT_THROW(apply_method(&c, "fmea-nett"), std::invalid_argument);
+}
+
+TEST(TrainConfig, SetAssignmentParsesTypesAndRejectsBadInput) {
+  TrainConfig c;
+  set_assignment(&c, "gamma=0.9");
+  set_assignment(&c, "epochs=3");
+  set_assignment(&c, "calibrate=false");
+  set_assignment(&c, "density=high");
+  EXPECT_DOUBLE_EQ(c.gamma, 0.9);
+  EXPECT_EQ(c.epochs, 3);
+  EXPECT_FALSE(c.calibrate);
+  EXPECT_EQ(c.density, "high");
+  EXPECT_THROW(set_assignment(&c, "epochs=3.5"), std::invalid_argument);
+  EXPECT_THROW(set_assignment(&c, "gamma=abc"), std::invalid_argument);
+  EXPECT_THROW(set_assignment(&c, "calibrate=maybe"), std::invalid_argument);
+  EXPECT_THROW(set_assignment(&c, "noequals"), std::invalid_argument);
+  try {
+    set_assignment(&c, "gamm=0.5");
+    FAIL() << "unknown key accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("did you mean 'gamma'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TrainConfig, InvalidValuesNameTheField) {
+  TrainConfig c;
+  c.density = "extreme";
+  std::string error;
+  EXPECT_FALSE(c.is_valid(&error));
+  EXPECT_NE(error.find("density"), std::string::npos);
+  c = TrainConfig();
+  c.tau_conf = 1.5;
+  EXPECT_FALSE(c.is_valid(&error));
+  EXPECT_NE(error.find("tau_conf"), std::string::npos);
+  c = TrainConfig();
+  c.num_agents = 0;
+  EXPECT_FALSE(c.is_valid(&error));
+  EXPECT_NE(error.find("num_agents"), std::string::npos);
+}
+
+TEST(TrainConfig, JsonRoundTripAndFileLoading) {
+  TrainConfig c;
+  apply_method(&c, "static-fmea");
+  c.seed = 42;
+  c.beta = 0.7;
+  const auto j = config_to_json(c);
+  TrainConfig d;
+  apply_json(&d, j, "<test>");
+  EXPECT_EQ(config_to_json(d), j);
+
+  const std::string path = ::testing::TempDir() + "/cfg.json";
+  std::ofstream(path) << R"({"method": "task-only", "epochs": 2})";
+  const TrainConfig f = load_config_file(path);
+  EXPECT_EQ(f.method, "task-only");
+  EXPECT_FALSE(f.use_context);
+  EXPECT_EQ(f.epochs, 2);
+  std::ofstream(path) << R"({"epochs": "two"})";
+  EXPECT_THROW(load_config_file(path), std::invalid_argument);
+  std::ofstream(path) << R"({"epoch": 2})";
+  EXPECT_THROW(load_config_file(path), std::invalid_argument);
+  std::remove(path.c_str());
+}
+
+}  // namespace
+}  // namespace fmea::policy

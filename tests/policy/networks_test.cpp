@@ -1,0 +1,124 @@
+#include "fmea/policy/networks.hpp"
+
+#include "fmea/semantics/inference.hpp"
+#include "fmea/semantics/presets.hpp"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+namespace fmea::policy {
+namespace {
+
+NetworkShape paper_shape(bool tables, int targets) {
+  NetworkShape s;
+  s.view_channels = 9;
+  s.view_size = 9;
+  s.agent_features = 12;
+  s.num_targets = targets;
+  s.use_tables = tables;
+  s.cost_critic = true;
+  return s;
+}
+
+TEST(FmeaLayer, PropagatesLikeTheSemanticsLibrary) {
+  const auto t = semantics::tables_from_graph(semantics::load_preset("paper-true"));
+  FmeaLayer layer(6, 5, 4);
+  layer->set_tables(t, true);
+  auto probs = torch::softmax(torch::randn({3, 2, 7}), -1);
+  const auto out = layer->forward(probs);
+  for (int b = 0; b < 3; ++b) {
+    for (int k = 0; k < 2; ++k) {
+      semantics::Matrix pc(1, 6);
+      for (int c = 0; c < 6; ++c) pc(0, c) = probs[b][k][c + 1].item<float>();
+      const auto ref = semantics::forward(t, pc);
+      for (int m = 0; m < 5; ++m) {
+        EXPECT_NEAR(out.mode_belief[b][k][m].item<float>(), ref.mode_belief(0, m), 1e-5);
+      }
+      for (int e = 0; e < 4; ++e) {
+        EXPECT_NEAR(out.effect_belief[b][k][e].item<float>(), ref.effect_belief(0, e), 1e-5);
+      }
+      EXPECT_NEAR(out.risk[b][k].item<float>(), ref.risk[0], 1e-5);
+      EXPECT_NEAR(out.confidence[b][k].item<float>(), probs[b][k].max().item<float>(), 1e-6);
+      // Mode belief sums to P(hazard) = 1 - P(no hazard).
+      EXPECT_NEAR(out.mode_belief[b][k].sum().item<float>(), 1 - probs[b][k][0].item<float>(),
+                  1e-5);
+    }
+  }
+  layer->set_tables(t, false);
+  EXPECT_TRUE(torch::allclose(layer->severity, torch::ones({4})));
+}
+
+TEST(ActorCritic, ShapesForEveryConfiguration) {
+  for (bool tables : {true, false}) {
+    for (int targets : {5, 1}) {
+      for (bool context : {true, false}) {
+        auto s = paper_shape(tables, targets);
+        s.use_context = context;
+        ActorCritic net(s);
+        const int w = 3, n = 4;
+        auto view = torch::rand({w * n, 9, 9, 9});
+        auto agent = torch::rand({w * n, 12});
+        auto out = net->act(view, agent);
+        EXPECT_EQ(out.action_logits.sizes(), (std::vector<int64_t>{w * n, 5}));
+        EXPECT_EQ(out.cause_logits.sizes(), (std::vector<int64_t>{w * n, targets, 7}));
+        EXPECT_EQ(out.risk.sizes(), (std::vector<int64_t>{w * n, targets}));
+        EXPECT_EQ(out.features.size(1), 128 + 12 + s.context_size());
+        auto alive = torch::ones({w * n});
+        EXPECT_EQ(net->value(out.features, alive, n).sizes(), (std::vector<int64_t>{w * n}));
+        EXPECT_EQ(net->value(out.features, alive, n, true).sizes(),
+                  (std::vector<int64_t>{w * n}));
+      }
+    }
+  }
+}
+
+TEST(ActorCritic, CriticPoolsOnlyLiveAgentsOfTheSameWorld) {
+  ActorCritic net(paper_shape(true, 5));
+  const int n = 3;
+  auto f = torch::rand({2 * n, net->act(torch::rand({1, 9, 9, 9}), torch::rand({1, 12}))
+                                   .features.size(1)});
+  auto alive = torch::tensor({1.0f, 1.0f, 0.0f, 1.0f, 1.0f, 1.0f});
+  const auto v1 = net->value(f, alive, n);
+  // Changing the dead agent's features, or the other world's, leaves world 0's live values alone.
+  auto g = f.clone();
+  g[2] = torch::rand({f.size(1)}) * 10;
+  const auto v2 = net->value(g, alive, n);
+  EXPECT_NEAR(v1[0].item<float>(), v2[0].item<float>(), 1e-6);
+  EXPECT_NEAR(v1[1].item<float>(), v2[1].item<float>(), 1e-6);
+  auto h = f.clone();
+  h[4] = torch::rand({f.size(1)}) * 10;
+  const auto v3 = net->value(h, alive, n);
+  EXPECT_NEAR(v1[0].item<float>(), v3[0].item<float>(), 1e-6);
+  EXPECT_GT((v1[3] - v3[3]).abs().item<float>(), 1e-6);  // world 1 does change
+}
+
+TEST(ActorCritic, ContextIsDetachedFromTheCauseHeadUnlessAsked) {
+  for (bool grad : {false, true}) {
+    auto s = paper_shape(true, 5);
+    s.context_grad = grad;
+    ActorCritic net(s);
+    auto out = net->act(torch::rand({4, 9, 9, 9}), torch::rand({4, 12}));
+    out.action_logits.sum().backward();
+    bool head_grad = false;
+    for (const auto& p : net->named_parameters()) {
+      if (p.key().rfind("cause_head", 0) == 0 && p.value().grad().defined() &&
+          p.value().grad().abs().sum().item<float>() > 0) {
+        head_grad = true;
+      }
+    }
+    EXPECT_EQ(head_grad, grad);
+  }
+}
+
+TEST(ActorCritic, TablesAreBuffersNotParameters) {
+  ActorCritic net(paper_shape(true, 5));
+  for (const auto& p : net->named_parameters()) {
+    EXPECT_EQ(p.key().find("fmea"), std::string::npos) << p.key();
+  }
+  bool found = false;
+  for (const auto& b : net->named_buffers()) found = found || b.key() == "fmea.w_cm";
+  EXPECT_TRUE(found);
+}
+
+}  // namespace
+}  // namespace fmea::policy
