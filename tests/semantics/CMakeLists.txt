@@ -1,5 +1,6 @@
 fmea_test(semantics_tests
   SOURCES
     graph_test.cpp
+    tables_test.cpp
     json_io_test.cpp
   LIBS fmea::semantics GTest::gmock)
