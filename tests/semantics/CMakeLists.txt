@@ -1,6 +1,7 @@
 fmea_test(semantics_tests
   SOURCES
     graph_test.cpp
+    inference_test.cpp
     tables_test.cpp
     json_io_test.cpp
   LIBS fmea::semantics GTest::gmock)
