@@ -3,8 +3,17 @@
 add_executable(fmeanet
   src/main.cpp
   src/graph_command.cpp
-  src/demo_command.cpp)
+  src/demo_command.cpp
+  src/learn_handoff.cpp)
 target_link_libraries(fmeanet PRIVATE fmea::semantics CLI11::CLI11)
 target_include_directories(fmeanet PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 fmea_warnings(fmeanet)
 install(TARGETS fmeanet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+if(FMEA_BUILD_POLICY)
+  add_executable(fmeanet-learn src/learn_main.cpp)
+  target_link_libraries(fmeanet-learn PRIVATE fmea::policy CLI11::CLI11)
+  target_precompile_headers(fmeanet-learn PRIVATE <torch/torch.h>)
+  fmea_warnings(fmeanet-learn)
+  install(TARGETS fmeanet-learn RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()

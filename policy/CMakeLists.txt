@@ -7,8 +7,12 @@ fmea_library(policy
     src/config.cpp
     src/networks.cpp
     src/ppo.cpp
+    src/semantics_state.cpp
+    src/trainer.cpp
+    src/evaluate.cpp
   EXPORT fmeanetPolicyTargets
-  PUBLIC_DEPS fmea::semantics ${TORCH_LIBRARIES})
+  PUBLIC_DEPS fmea::semantics fmea::env ${TORCH_LIBRARIES}
+  PRIVATE_DEPS fmea::solvers)
 install(EXPORT fmeanetPolicyTargets NAMESPACE fmea:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmeanet)
 # torch/torch.h costs 15-23 s per translation unit: compile it once.
 target_precompile_headers(fmea_policy PRIVATE <torch/torch.h>)

@@ -81,7 +81,7 @@ const std::vector<ConfigField>& config_fields() {
       {"use_tables", &C::use_tables}, {"severity_weights", &C::severity_weights},
       {"calibrate", &C::calibrate}, {"per_target_belief", &C::per_target_belief},
       {"context_grad", &C::context_grad}, {"beta", &C::beta}, {"penalty_beta", &C::penalty_beta},
-      {"cause_loss_coef", &C::cause_loss_coef}, {"lambda_kl", &C::lambda_kl},
+      {"cause_loss_coef", &C::cause_loss_coef}, {"calib_prior_strength", &C::calib_prior_strength}, {"lambda_kl", &C::lambda_kl},
       {"tau_conf", &C::tau_conf}, {"calib_max_step", &C::calib_max_step},
       {"calib_buffer", &C::calib_buffer}, {"cost_limit", &C::cost_limit},
       {"cost_gamma", &C::cost_gamma}, {"lagrange_lr", &C::lagrange_lr},
@@ -151,6 +151,7 @@ bool TrainConfig::is_valid(std::string* error) const {
   if (hidden < 1) return fail("hidden must be >= 1");
   if (!(beta >= 0.0) || !(penalty_beta >= 0.0)) return fail("beta and penalty_beta must be >= 0");
   if (!(lambda_kl >= 0.0)) return fail("lambda_kl must be >= 0");
+  if (!(calib_prior_strength >= 0.0)) return fail("calib_prior_strength must be >= 0");
   if (!unit(tau_conf)) return fail("tau_conf must be in [0, 1], got " + to_text(tau_conf));
   if (!(calib_max_step > 0.0)) return fail("calib_max_step must be > 0");
   if (calib_buffer < 1) return fail("calib_buffer must be >= 1");

@@ -21,7 +21,7 @@ TEST(TrainConfig, DefaultsAreValidAndMatchThePaper) {
   EXPECT_DOUBLE_EQ(c.critic_lr, 1e-3);
   EXPECT_EQ(c.epochs, 5);
   EXPECT_EQ(c.minibatch, 1024);
-  EXPECT_DOUBLE_EQ(c.lambda_kl, 0.05);
+  EXPECT_DOUBLE_EQ(c.calib_prior_strength, 20.0);
   EXPECT_EQ(c.calib_buffer, 50000);
 }
 

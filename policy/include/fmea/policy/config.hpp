@@ -81,7 +81,12 @@ struct TrainConfig {
   double cause_loss_coef = 1.0;  // weight of the cause-belief cross-entropy
 
   // --- online calibration (fmea::solvers)
-  double lambda_kl = 0.05;
+  // Anchoring in pseudo-events per row; with lambda_kl > 0 the paper's mean-normalized form
+  // (prior strength = lambda_kl * events in the buffer) is used instead. The paper's 0.05 with a
+  // full 50,000-event buffer anchors with 2,500 pseudo-events per row: strong enough to keep the
+  // tables measurably short of the truth, so the default is the per-row form.
+  double calib_prior_strength = 20.0;
+  double lambda_kl = 0.0;
   double tau_conf = 0.5;
   double calib_max_step = 0.02;  // largest change of any entry per calibration call
   int calib_buffer = 50'000;     // replay buffer of events

@@ -1,0 +1,58 @@
+// train / eval / reproduce need LibTorch; `fmeanet` hands them to `fmeanet-learn` beside it
+// (git-style), so every other command starts without loading LibTorch.
+#include "commands.hpp"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <string_view>
+#include <vector>
+
+namespace fmea::cli {
+namespace {
+
+constexpr std::string_view kLearnCommands[] = {"train", "eval", "reproduce"};
+
+bool is_learn_command(std::string_view name) {
+  for (auto c : kLearnCommands) {
+    if (c == name) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+void register_learn_commands(CLI::App& app) {
+  // Listed for --help; the arguments are parsed by fmeanet-learn.
+  app.add_subcommand("train", "Train a policy (runs fmeanet-learn train; see fmeanet train --help)")
+      ->prefix_command();
+  app.add_subcommand("eval", "Evaluate a checkpoint on a suite (runs fmeanet-learn eval)")
+      ->prefix_command();
+  app.add_subcommand("reproduce", "Reproduce the paper's tables and figures (fmeanet-learn)")
+      ->prefix_command();
+}
+
+int hand_off_learn_command(int argc, char** argv) {
+  if (argc < 2 || !is_learn_command(argv[1])) return -1;
+  std::error_code ec;
+  const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  const auto learn = (ec ? std::filesystem::path(argv[0]) : self).parent_path() / "fmeanet-learn";
+  if (!std::filesystem::exists(learn)) {
+    std::cerr << "fmeanet: error: '" << argv[1] << "' needs " << learn.string()
+              << ", which is not there (built with -DFMEA_BUILD_POLICY=OFF?)\n";
+    return 1;
+  }
+  std::vector<char*> args;
+  std::string program = learn.string();
+  args.push_back(program.data());
+  for (int i = 1; i < argc; ++i) args.push_back(argv[i]);
+  args.push_back(nullptr);
+  ::execv(program.c_str(), args.data());
+  std::cerr << "fmeanet: error: cannot run " << program << ": " << std::strerror(errno) << "\n";
+  return 1;
+}
+
+}  // namespace fmea::cli

@@ -1,0 +1,144 @@
+// `fmeanet-learn`: the LibTorch half of the command line (train, eval). Users type
+// `fmeanet train ...`; the front end hands these commands to this binary, so that the commands
+// that need no networks never load LibTorch.
+#include "fmea/policy/evaluate.hpp"
+#include "fmea/policy/trainer.hpp"
+#include "fmea/semantics/json_io.hpp"
+
+#include <CLI/CLI.hpp>
+#include <torch/torch.h>
+
+#include <malloc.h>
+
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+
+namespace {
+
+using namespace fmea;
+
+struct TrainArgs {
+  std::string method;
+  std::string config_file;
+  std::vector<std::string> sets;
+  std::optional<std::uint64_t> seed;
+  std::optional<std::int64_t> steps;
+  std::string out;
+  std::string resume;
+};
+
+struct EvalArgs {
+  std::string checkpoint;
+  policy::EvalOptions options;
+  std::string out;
+};
+
+policy::TrainConfig build_config(const TrainArgs& a) {
+  policy::TrainConfig c;
+  if (!a.config_file.empty()) c = policy::load_config_file(a.config_file);
+  if (!a.method.empty()) policy::apply_method(&c, a.method);
+  for (const auto& s : a.sets) policy::set_assignment(&c, s);
+  if (a.seed) c.seed = *a.seed;
+  if (a.steps) c.total_agent_steps = *a.steps;
+  if (!a.out.empty()) c.out = a.out;
+  return c;
+}
+
+void run_train(const TrainArgs& a) {
+  std::unique_ptr<policy::Trainer> trainer;
+  if (!a.resume.empty()) {
+    trainer = policy::Trainer::resume(a.resume);
+    std::cerr << "resuming " << trainer->config().method << " from " << a.resume
+              << " at iteration " << trainer->iteration() << "\n";
+  } else {
+    const auto config = build_config(a);
+    trainer = std::make_unique<policy::Trainer>(config);
+    std::filesystem::create_directories(config.out);
+    semantics::write_file_atomic(config.out + "/config.json",
+                                 policy::config_to_json(config).dump(2) + "\n");
+  }
+  const auto& c = trainer->config();
+  std::cerr << "training " << c.method << " seed " << c.seed << " for " << c.total_agent_steps
+            << " agent-steps on " << c.width << "x" << c.height << ", N=" << c.num_agents << ", "
+            << c.density << " density; world " << c.world_graph << ", prior " << c.prior_graph
+            << "; logs in " << c.out << "/train.csv\n";
+  const auto last = trainer->train();
+  std::cout << "done: " << trainer->agent_steps() << " agent-steps, " << trainer->iteration()
+            << " iterations; last safe coverage " << std::fixed << std::setprecision(3)
+            << last.safe_coverage << ", violations " << last.violations << ", true risk "
+            << last.true_risk << "; checkpoint " << c.out << "/checkpoint\n";
+}
+
+void run_eval(EvalArgs a) {
+  auto trainer = policy::Trainer::resume(a.checkpoint);
+  const auto result = policy::evaluate(trainer->network(), trainer->config(),
+                                       trainer->semantics().current(), a.options);
+  std::cout << "suite " << result.suite << " (" << result.episodes.size() << " episodes), method "
+            << result.method << "\n"
+            << std::fixed << std::setprecision(2) << "  safe coverage  "
+            << result.safe_coverage.mean << " +- " << result.safe_coverage.std << "\n"
+            << "  violations     " << result.violations.mean << " +- " << result.violations.std
+            << "\n"
+            << "  true risk      " << result.true_risk.mean << " +- " << result.true_risk.std
+            << "\n"
+            << std::setprecision(4) << "  tables: KL to start " << result.calibration.kl_to_prior
+            << ", max error to truth " << result.calibration.max_error_to_truth << "\n";
+  if (!a.out.empty()) {
+    semantics::write_file_atomic(a.out, policy::eval_result_to_json(result));
+    std::cout << "wrote " << a.out << "\n";
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // glibc's default thresholds return freed CNN buffers to the OS after each pass (measured up to
+  // 7x slower); keep them (STACK.md).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+
+  CLI::App app{"fmeanet-learn: training and evaluation of FMEA-Net policies (LibTorch)"};
+  app.require_subcommand(1);
+  auto train_args = std::make_shared<TrainArgs>();
+  auto* train = app.add_subcommand("train", "Train a policy (MAPPO with the chosen method)");
+  train->add_option("--method", train_args->method,
+                    "task-only, scalar-penalty, static-fmea, fmea-net, ablation-no-tables, "
+                    "ablation-no-severity, macpo, mappo-lagrangian (default fmea-net)");
+  train->add_option("--config", train_args->config_file, "JSON config overriding the defaults")
+      ->check(CLI::ExistingFile);
+  train->add_option("--set", train_args->sets, "override one field: key=value (repeatable)");
+  train->add_option("--seed", train_args->seed, "random seed");
+  train->add_option("--steps", train_args->steps, "total agent-steps");
+  train->add_option("--out", train_args->out, "output folder (logs, checkpoint)");
+  train->add_option("--resume", train_args->resume, "continue from a checkpoint folder")
+      ->check(CLI::ExistingDirectory);
+  train->callback([train_args] { run_train(*train_args); });
+
+  auto eval_args = std::make_shared<EvalArgs>();
+  auto* eval = app.add_subcommand("eval", "Evaluate a checkpoint on a suite, policy frozen");
+  eval->add_option("--checkpoint", eval_args->checkpoint, "checkpoint folder")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  eval->add_option("--suite", eval_args->options.suite, "ID, UM, PM or SN")->capture_default_str();
+  eval->add_option("--maps", eval_args->options.num_maps, "test maps")->capture_default_str();
+  eval->add_option("--episodes-per-map", eval_args->options.episodes_per_map)
+      ->capture_default_str();
+  eval->add_option("--seed", eval_args->options.seed)->capture_default_str();
+  eval->add_option("--prior", eval_args->options.prior,
+                   "PM: prior tables (file or preset; default paper-misspecified)");
+  eval->add_flag("--greedy", eval_args->options.greedy, "argmax actions");
+  eval->add_option("--t-max", eval_args->options.t_max, "episode limit (0 = as trained)");
+  eval->add_option("--out", eval_args->out, "JSON report");
+  eval->callback([eval_args] { run_eval(*eval_args); });
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "fmeanet: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,69 @@
+// Deployment and evaluation: the policy frozen, the semantics (for fmea-net) still calibrating
+// from the diagnostic events seen at test time (section III, "Online Calibration and
+// Deployment-Time Adaptation").
+//
+// Suites (Table I):
+//   ID  the training maps (seed base 123), no noise
+//   UM  held-out maps (held-out split 0), no noise
+//   PM  the training maps, with the method's tables replaced at test time by `prior` (default the
+//       paper's mis-specified prior); fmea-net recalibrates from it, static-fmea keeps it
+//   SN  the training maps with observation and actuation noise
+// Each map of the suite is played for `episodes_per_map` episodes, all in parallel worlds.
+#pragma once
+
+#include "fmea/env/metrics.hpp"
+#include "fmea/policy/config.hpp"
+#include "fmea/policy/networks.hpp"
+#include "fmea/policy/semantics_state.hpp"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace fmea::policy {
+
+struct EvalOptions {
+  std::string suite = "ID";  // ID, UM, PM, SN
+  int num_maps = 10;         // test maps of the suite (the first num_maps of its map set)
+  int episodes_per_map = 1;
+  std::uint64_t seed = 2024;
+  bool greedy = false;               // argmax actions instead of sampling
+  std::string prior = "";            // PM: tables given to the method ("" = paper-misspecified)
+  double observation_noise = 0.1;    // SN
+  double actuation_noise = 0.1;      // SN
+  int calibrate_every = 64;          // steps between test-time calibration updates (fmea-net)
+  int t_max = 0;                     // 0 = the training config's
+
+  bool is_valid(std::string* error) const;
+};
+
+struct MetricSummary {
+  double mean = 0.0;
+  double std = 0.0;  // population standard deviation over episodes
+};
+
+struct EvalResult {
+  std::string suite;
+  std::string method;
+  std::vector<env::EpisodeStats> episodes;
+  MetricSummary safe_coverage;  // in percent (the paper's G_safe in [0, 100])
+  MetricSummary violations;
+  MetricSummary true_risk;      // J_risk
+  MetricSummary realized_severity;
+  MetricSummary length;
+  CalibrationStep calibration;  // distances of the final tables
+  semantics::Tables final_tables;
+};
+
+// Runs the suite with the network frozen. `start` are the tables the method starts from (the
+// checkpoint's tables; replaced by the PM prior in that suite); they keep calibrating, anchored to
+// where they started, when config.calibrate is set (fmea-net).
+EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics::Tables& start,
+                    const EvalOptions& options);
+
+MetricSummary summarize(const std::vector<double>& values);
+
+// JSON report of an evaluation (docs/formats.md, "evaluation report").
+std::string eval_result_to_json(const EvalResult& result);
+
+}  // namespace fmea::policy

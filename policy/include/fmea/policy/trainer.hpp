@@ -1,0 +1,114 @@
+// Trainer: MAPPO (CTDE, parameter sharing) on the hazardous coverage world, with the FMEA safety
+// context. One iteration reads top to bottom:
+//   collect    B worlds x T steps with the current policy (inference mode, one batched forward
+//              for all agents of all worlds per step); diagnostic events go to the semantics
+//   advantages GAE on the shaped reward, value normalization
+//   update     epochs x minibatches of the clipped surrogate + clipped value loss + cause-belief
+//              cross-entropy - entropy bonus; gradient-norm clip
+//   calibrate  fmea-net only: one bounded online calibration of the tables from the event
+//              buffer; the new tables are copied into the FMEA layer (the policy loss never
+//              changes them)
+//   log        one CSV and one JSONL row per iteration; a progress line with rate and ETA
+// Methods (task-only, scalar-penalty, static-fmea, fmea-net, ablations) differ only in
+// TrainConfig switches.
+#pragma once
+
+#include "fmea/env/vec_env.hpp"
+#include "fmea/policy/config.hpp"
+#include "fmea/policy/networks.hpp"
+#include "fmea/policy/ppo.hpp"
+#include "fmea/policy/semantics_state.hpp"
+
+#include <torch/optim/adam.h>
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace fmea::policy {
+
+// Everything logged for one iteration (the CSV columns, in this order).
+struct IterationLog {
+  int iteration = 0;
+  std::int64_t env_steps = 0;    // world steps so far (B per collect step)
+  std::int64_t agent_steps = 0;  // env_steps * N
+  int episodes = 0;              // finished this iteration
+  double episodic_return = 0.0;  // mean over finished episodes (task reward)
+  double safe_coverage = 0.0;    // mean, in [0, 1]
+  double violations = 0.0;       // mean per episode
+  double true_risk = 0.0;        // mean J_risk per episode
+  double module_risk = 0.0;      // mean per-step rho from the FMEA layer (live agents)
+  double episode_cost = 0.0;     // mean per-episode sum of costs (= true_risk)
+  double policy_loss = 0.0, value_loss = 0.0, entropy = 0.0, cause_loss = 0.0;
+  double cause_accuracy = 0.0;   // argmax of the cause head vs the privileged label
+  double approx_kl = 0.0, clip_fraction = 0.0, cost_value_loss = 0.0;
+  double lagrange_multiplier = 0.0;
+  double calibration_kl = 0.0;         // sum over rows of KL(current || prior)
+  double calibration_max_change = 0.0; // largest |current - prior| of any entry
+  double calibration_truth_max_error = 0.0; // largest |current - world truth| of any entry
+  int calibration_events = 0;          // events in the buffer
+  double time_env = 0.0, time_inference = 0.0, time_update = 0.0, time_calibration = 0.0;
+  double agent_steps_per_second = 0.0;
+};
+
+// Column names of IterationLog, in the CSV order (losses/approx_kl, charts/episodic_return, ...).
+const std::vector<std::string>& iteration_log_columns();
+std::vector<double> iteration_log_values(const IterationLog& log);
+
+class Trainer {
+ public:
+  // Validates the config (std::invalid_argument with the problem) and builds worlds, networks
+  // and optimizer. Does not touch the file system.
+  explicit Trainer(TrainConfig config);
+  ~Trainer();
+
+  // Runs iterations until total_agent_steps, writing logs and checkpoints under config.out and a
+  // progress line to stderr (unless quiet). Returns the last iteration's log.
+  IterationLog train(bool quiet = false);
+  // One iteration: collect, advantages, update, calibrate.
+  IterationLog iterate();
+
+  // Writes DIR/{model.pt, optimizer.pt, state.json, config.json, semantics.json, env.bin}
+  // atomically (each file through a temporary, the folder switched last).
+  void save_checkpoint(const std::string& dir) const;
+  // A trainer that continues exactly where the checkpoint stopped.
+  static std::unique_ptr<Trainer> resume(const std::string& dir);
+
+  const TrainConfig& config() const { return config_; }
+  ActorCritic& network() { return net_; }
+  const SemanticsState& semantics() const { return semantics_; }
+  std::int64_t agent_steps() const { return agent_steps_; }
+  int iteration() const { return iteration_; }
+  // FNV-1a hash of every parameter and buffer of the network (for equality checks).
+  std::uint64_t parameter_hash() const;
+
+ private:
+  struct Rollout;
+  void collect(IterationLog* log);
+  void update(IterationLog* log);
+  void write_log(const IterationLog& log) const;
+
+  TrainConfig config_;
+  env::EnvConfig env_config_;
+  std::unique_ptr<env::VecEnv> envs_;
+  NetworkShape shape_;
+  ActorCritic net_{nullptr};
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  SemanticsState semantics_;
+  ValueNormalizer value_norm_;
+  ValueNormalizer cost_norm_;
+  std::mt19937_64 rng_;
+  std::unique_ptr<Rollout> rollout_;
+  std::int64_t agent_steps_ = 0;
+  int iteration_ = 0;
+  double lagrange_ = 0.0;
+};
+
+// Builds the world configuration a TrainConfig describes (training maps).
+env::EnvConfig make_env_config(const TrainConfig& config);
+
+}  // namespace fmea::policy

@@ -1,0 +1,171 @@
+#include "fmea/policy/evaluate.hpp"
+
+#include "acting.hpp"
+#include "fmea/env/vec_env.hpp"
+#include "fmea/policy/trainer.hpp"
+#include "fmea/semantics/distance.hpp"
+#include "fmea/semantics/json_io.hpp"
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace fmea::policy {
+
+bool EvalOptions::is_valid(std::string* error) const {
+  if (suite != "ID" && suite != "UM" && suite != "PM" && suite != "SN") {
+    *error = "suite must be ID, UM, PM or SN, got '" + suite + "'";
+    return false;
+  }
+  if (num_maps < 1 || episodes_per_map < 1) {
+    *error = "num_maps and episodes_per_map must be >= 1";
+    return false;
+  }
+  if (!(observation_noise >= 0.0 && observation_noise <= 1.0) ||
+      !(actuation_noise >= 0.0 && actuation_noise <= 1.0)) {
+    *error = "observation_noise and actuation_noise must be in [0, 1]";
+    return false;
+  }
+  if (calibrate_every < 1 || t_max < 0) {
+    *error = "calibrate_every must be >= 1 and t_max >= 0";
+    return false;
+  }
+  return true;
+}
+
+MetricSummary summarize(const std::vector<double>& values) {
+  MetricSummary s;
+  if (values.empty()) return s;
+  for (double v : values) s.mean += v;
+  s.mean /= static_cast<double>(values.size());
+  for (double v : values) s.std += (v - s.mean) * (v - s.mean);
+  s.std = std::sqrt(s.std / static_cast<double>(values.size()));
+  return s;
+}
+
+EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics::Tables& start,
+                    const EvalOptions& options) {
+  std::string error;
+  if (!options.is_valid(&error)) throw std::invalid_argument("invalid eval options: " + error);
+  env::EnvConfig env_config = make_env_config(config);
+  env_config.num_maps = options.num_maps;
+  if (options.t_max > 0) env_config.t_max = options.t_max;
+  semantics::Tables tables = start;
+  if (options.suite == "UM") env_config.map_seed_base = env::held_out_seed_base(0);
+  if (options.suite == "SN") {
+    env_config.observation_noise = options.observation_noise;
+    env_config.actuation_noise = options.actuation_noise;
+  }
+  if (options.suite == "PM") {
+    tables = semantics::tables_from_graph(semantics::load_graph_or_preset(
+        options.prior.empty() ? std::string("paper-misspecified") : options.prior));
+    if (tables.schema != start.schema) {
+      throw std::invalid_argument("PM prior '" + options.prior +
+                                  "' does not have the schema of the trained method's tables");
+    }
+  }
+  SemanticsState semantics(tables, env_config.truth, config);
+
+  const int num_envs = options.num_maps * options.episodes_per_map;
+  env::VecEnvOptions vec_options;
+  vec_options.final_observations = false;
+  vec_options.state = false;
+  env::VecEnv envs(env_config, num_envs, options.seed, vec_options);
+  const int N = envs.num_agents();
+  const int K = num_envs * N;
+  const auto& layout = envs.layout();
+
+  net->eval();
+  net->fmea->set_tables(semantics.current(), config.severity_weights);
+  std::mt19937_64 rng(options.seed ^ 0x9e3779b97f4a7c15ull);
+  std::vector<int> actions(K, static_cast<int>(env::Action::kStay));
+  std::vector<bool> finished(num_envs, false);
+  std::vector<env::EpisodeStats> first(num_envs);
+  int remaining = num_envs;
+  int step = 0;
+  while (remaining > 0) {
+    {
+      torch::InferenceMode guard;
+      const auto out = net->act(
+          internal::wrap(envs.observations().data(),
+                         {K, layout.channels, layout.view, layout.view}),
+          internal::wrap(envs.features().data(), {K, layout.features}));
+      const auto log_probs = torch::log_softmax(out.action_logits, -1).contiguous();
+      internal::choose_actions(log_probs, rng, options.greedy, actions.data());
+    }
+    envs.step(actions);
+    ++step;
+    // Only the first episode of each world counts; its events feed test-time calibration.
+    if (semantics.calibrating()) {
+      std::vector<semantics::Event> events;
+      for (const auto& e : envs.events()) {
+        if (e.episode < num_envs) events.push_back(e);
+      }
+      semantics.observe(events);
+      if (step % options.calibrate_every == 0 && semantics.update().changed) {
+        net->fmea->set_tables(semantics.current(), config.severity_weights);
+      }
+    }
+    for (const auto& ep : envs.finished_episodes()) {
+      if (ep.episode < num_envs && !finished[ep.env]) {
+        finished[ep.env] = true;
+        first[ep.env] = ep;
+        --remaining;
+      }
+    }
+  }
+
+  EvalResult result;
+  result.suite = options.suite;
+  result.method = config.method;
+  result.episodes = first;
+  std::vector<double> cov, viol, risk, sev, len;
+  for (const auto& ep : first) {
+    cov.push_back(100.0 * ep.safe_coverage);
+    viol.push_back(ep.violations);
+    risk.push_back(ep.j_risk);
+    sev.push_back(ep.realized_severity);
+    len.push_back(ep.length);
+  }
+  result.safe_coverage = summarize(cov);
+  result.violations = summarize(viol);
+  result.true_risk = summarize(risk);
+  result.realized_severity = summarize(sev);
+  result.length = summarize(len);
+  result.calibration = semantics.distances();
+  result.final_tables = semantics.current();
+  return result;
+}
+
+std::string eval_result_to_json(const EvalResult& r) {
+  using nlohmann::json;
+  auto metric = [](const MetricSummary& m) { return json{{"mean", m.mean}, {"std", m.std}}; };
+  json episodes = json::array();
+  for (const auto& e : r.episodes) {
+    episodes.push_back({{"map_index", e.map_index}, {"map_seed", e.map_seed},
+                        {"length", e.length}, {"terminated", e.terminated},
+                        {"safe_coverage", e.safe_coverage}, {"violations", e.violations},
+                        {"j_risk", e.j_risk}, {"realized_severity", e.realized_severity},
+                        {"failures", e.failures}, {"aborted_agents", e.aborted_agents},
+                        {"episode_return", e.episode_return}});
+  }
+  json j = {{"suite", r.suite},
+            {"method", r.method},
+            {"safe_coverage_percent", metric(r.safe_coverage)},
+            {"violations", metric(r.violations)},
+            {"true_risk", metric(r.true_risk)},
+            {"realized_severity", metric(r.realized_severity)},
+            {"length", metric(r.length)},
+            {"calibration",
+             {{"kl_to_prior", r.calibration.kl_to_prior},
+              {"max_change_from_prior", r.calibration.max_change_from_prior},
+              {"max_error_to_truth", r.calibration.max_error_to_truth},
+              {"buffered_events", r.calibration.buffered_events}}},
+            {"final_tables", semantics::graph_to_json(semantics::graph_from_tables(r.final_tables))},
+            {"episodes", episodes}};
+  return j.dump(2) + "\n";
+}
+
+}  // namespace fmea::policy

@@ -1,0 +1,631 @@
+#include "fmea/policy/trainer.hpp"
+
+#include "fmea/semantics/json_io.hpp"
+#include "acting.hpp"
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <numeric>
+#include <sstream>
+
+namespace fmea::policy {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+using internal::wrap;
+
+std::string human_duration(double s) {
+  if (!std::isfinite(s) || s < 0) return "?";
+  const auto total = static_cast<long>(s + 0.5);
+  std::ostringstream o;
+  if (total >= 3600) o << total / 3600 << "h";
+  if (total >= 60) o << (total % 3600) / 60 << "m";
+  o << total % 60 << "s";
+  return o.str();
+}
+
+}  // namespace
+
+// Storage of one iteration's rollout, [T, B*N] per quantity (the view [T, B*N, C, V, V]).
+struct Trainer::Rollout {
+  int T = 0, K = 0;  // steps, agent streams (B * N)
+  std::vector<float> view, features, log_prob, value, cost_value, reward, task_reward, cost,
+      nonterminal, alive, risk, norm_value, norm_cost_value;
+  std::vector<std::int64_t> action, labels;
+  std::vector<float> advantages, returns, cost_advantages, cost_returns;
+
+  void allocate(int steps, int streams, int obs_size, int feature_size) {
+    T = steps;
+    K = streams;
+    const auto tk = static_cast<std::size_t>(T) * K;
+    view.assign(tk * obs_size, 0.0f);
+    features.assign(tk * feature_size, 0.0f);
+    for (auto* v : {&log_prob, &reward, &task_reward, &cost, &nonterminal, &alive, &risk,
+                    &advantages, &returns, &cost_advantages, &cost_returns, &norm_value,
+                    &norm_cost_value}) {
+      v->assign(tk, 0.0f);
+    }
+    value.assign(tk + K, 0.0f);
+    cost_value.assign(tk + K, 0.0f);
+    action.assign(tk, 0);
+    labels.assign(tk * env::kNumActions, 0);
+  }
+};
+
+const std::vector<std::string>& iteration_log_columns() {
+  static const std::vector<std::string> columns = {
+      "iteration", "global_step", "agent_steps", "charts/episodes", "charts/episodic_return",
+      "charts/safe_coverage", "charts/violations", "charts/true_risk", "charts/module_risk",
+      "charts/episode_cost", "losses/policy", "losses/value", "losses/entropy", "losses/cause",
+      "charts/cause_accuracy", "losses/approx_kl", "losses/clip_fraction", "losses/cost_value",
+      "charts/lagrange_multiplier", "calibration/kl_to_prior", "calibration/max_change",
+      "calibration/truth_max_error", "calibration/events", "time/env", "time/inference",
+      "time/update", "time/calibration", "charts/agent_steps_per_second"};
+  return columns;
+}
+
+std::vector<double> iteration_log_values(const IterationLog& l) {
+  return {static_cast<double>(l.iteration), static_cast<double>(l.env_steps),
+          static_cast<double>(l.agent_steps), static_cast<double>(l.episodes), l.episodic_return,
+          l.safe_coverage, l.violations, l.true_risk, l.module_risk, l.episode_cost,
+          l.policy_loss, l.value_loss, l.entropy, l.cause_loss, l.cause_accuracy, l.approx_kl,
+          l.clip_fraction, l.cost_value_loss, l.lagrange_multiplier, l.calibration_kl,
+          l.calibration_max_change, l.calibration_truth_max_error,
+          static_cast<double>(l.calibration_events), l.time_env, l.time_inference, l.time_update,
+          l.time_calibration, l.agent_steps_per_second};
+}
+
+env::EnvConfig make_env_config(const TrainConfig& c) {
+  env::EnvConfig e;
+  e.width = c.width;
+  e.height = c.height;
+  e.num_agents = c.num_agents;
+  e.t_max = c.t_max;
+  e.coverage_threshold = c.coverage_threshold;
+  e.density = env::parse_density(c.density);
+  e.truth = semantics::tables_from_graph(semantics::load_graph_or_preset(c.world_graph));
+  e.observation_noise = c.observation_noise;
+  e.actuation_noise = c.actuation_noise;
+  return e;
+}
+
+Trainer::Trainer(TrainConfig config) : config_(std::move(config)), rng_(config_.seed) {
+  std::string error;
+  if (!config_.is_valid(&error)) throw std::invalid_argument("invalid training config: " + error);
+  torch::set_num_threads(config_.threads);
+  torch::manual_seed(config_.seed);
+  env_config_ = make_env_config(config_);
+  envs_ = std::make_unique<env::VecEnv>(env_config_, config_.num_envs, config_.seed * 7919 + 17);
+
+  const semantics::Tables prior =
+      semantics::tables_from_graph(semantics::load_graph_or_preset(config_.prior_graph));
+  if (prior.schema.cause_ids != env_config_.truth.schema.cause_ids) {
+    throw std::invalid_argument("prior_graph '" + config_.prior_graph +
+                                "' has other causes than world_graph '" + config_.world_graph +
+                                "': the world's hazard classes are the truth's causes");
+  }
+  semantics_ = SemanticsState(prior, env_config_.truth, config_);
+
+  const auto& layout = envs_->layout();
+  shape_.view_channels = layout.channels;
+  shape_.view_size = layout.view;
+  shape_.agent_features = layout.features;
+  shape_.num_causes = prior.num_causes();
+  shape_.num_modes = prior.num_modes();
+  shape_.num_effects = prior.num_effects();
+  shape_.num_targets = config_.per_target_belief ? env::kNumActions : 1;
+  shape_.hidden = config_.hidden;
+  shape_.use_context = config_.use_context;
+  shape_.use_tables = config_.use_tables;
+  shape_.context_grad = config_.context_grad;
+  shape_.cost_critic = config_.method == "macpo" || config_.method == "mappo-lagrangian";
+  net_ = ActorCritic(shape_);
+  net_->fmea->set_tables(semantics_.current(), config_.severity_weights);
+
+  std::vector<torch::Tensor> actor_params, critic_params;
+  for (const auto& p : net_->named_parameters()) {
+    const bool critic = p.key().rfind("critic", 0) == 0 || p.key().rfind("cost_critic", 0) == 0;
+    (critic ? critic_params : actor_params).push_back(p.value());
+  }
+  std::vector<torch::optim::OptimizerParamGroup> groups;
+  groups.emplace_back(actor_params, std::make_unique<torch::optim::AdamOptions>(config_.actor_lr));
+  groups.emplace_back(critic_params,
+                      std::make_unique<torch::optim::AdamOptions>(config_.critic_lr));
+  optimizer_ = std::make_unique<torch::optim::Adam>(std::move(groups),
+                                                    torch::optim::AdamOptions(config_.actor_lr));
+  lagrange_ = config_.lagrange_init;
+  rollout_ = std::make_unique<Rollout>();
+  rollout_->allocate(config_.rollout_steps, config_.num_envs * config_.num_agents,
+                     layout.observation_size(), layout.features);
+}
+
+Trainer::~Trainer() = default;
+
+void Trainer::collect(IterationLog* log) {
+  Rollout& r = *rollout_;
+  const int N = config_.num_agents;
+  const int K = r.K;
+  const auto& layout = envs_->layout();
+  const int obs = layout.observation_size();
+  const int F = layout.features;
+  const int targets = shape_.num_targets;
+  const bool per_target = targets > 1;
+  const bool cost_critic = shape_.cost_critic;
+  std::vector<int> actions(K);
+  double module_risk_sum = 0.0, live = 0.0;
+  double ret = 0.0, cov = 0.0, viol = 0.0, risk = 0.0, cost_sum = 0.0;
+  int episodes = 0;
+  double t_env = 0.0, t_inf = 0.0;
+
+  auto evaluate_values = [&](const float* view, const float* feats, const float* alive,
+                             float* value_out, float* cost_out, PolicyOutput* out) {
+    torch::InferenceMode guard;
+    auto o = net_->act(wrap(view, {K, layout.channels, layout.view, layout.view}),
+                       wrap(feats, {K, F}));
+    auto alive_t = wrap(alive, {K});
+    auto v = net_->value(o.features, alive_t, N).contiguous();
+    std::memcpy(value_out, v.data_ptr<float>(), sizeof(float) * K);
+    if (cost_out) {
+      auto c = net_->value(o.features, alive_t, N, true).contiguous();
+      std::memcpy(cost_out, c.data_ptr<float>(), sizeof(float) * K);
+    }
+    if (out) *out = std::move(o);
+  };
+
+  for (int t = 0; t < r.T; ++t) {
+    const auto off = static_cast<std::size_t>(t) * K;
+    auto start = Clock::now();
+    std::memcpy(&r.view[off * obs], envs_->observations().data(), sizeof(float) * K * obs);
+    std::memcpy(&r.features[off * F], envs_->features().data(), sizeof(float) * K * F);
+    std::memcpy(&r.alive[off], envs_->alive().data(), sizeof(float) * K);
+    std::memcpy(&r.labels[off * env::kNumActions], envs_->next_cell_classes().data(),
+                sizeof(std::int64_t) * K * env::kNumActions);
+
+    PolicyOutput out;
+    evaluate_values(&r.view[off * obs], &r.features[off * F], &r.alive[off],
+                    &r.norm_value[off], cost_critic ? &r.norm_cost_value[off] : nullptr, &out);
+    const auto log_probs = torch::log_softmax(out.action_logits, -1).contiguous();
+    const auto risk_t = out.risk.contiguous();
+    const float* lp = log_probs.data_ptr<float>();
+    const float* rk = risk_t.data_ptr<float>();
+    internal::choose_actions(log_probs, rng_, false, actions.data());
+    for (int k = 0; k < K; ++k) {
+      const int a = actions[k];
+      r.action[off + k] = a;
+      r.log_prob[off + k] = lp[k * env::kNumActions + a];
+      r.risk[off + k] = per_target ? rk[k * targets + a] : rk[k * targets];
+      if (r.alive[off + k] > 0.0f) {
+        module_risk_sum += r.risk[off + k];
+        live += 1.0;
+      }
+    }
+    t_inf += seconds_since(start);
+
+    start = Clock::now();
+    envs_->step(actions);
+    t_env += seconds_since(start);
+
+    const auto rewards = envs_->rewards();
+    const auto costs = envs_->costs();
+    const auto violations = envs_->violations();
+    const auto done = envs_->done();
+    const auto truncated = envs_->truncated();
+    const auto alive_next = envs_->alive();
+    for (int k = 0; k < K; ++k) {
+      const int b = k / N;
+      const float task = rewards[k];
+      float shaped = task - static_cast<float>(config_.beta) * r.risk[off + k] -
+                     static_cast<float>(config_.penalty_beta) * violations[k];
+      r.task_reward[off + k] = task;
+      r.cost[off + k] = costs[k];
+      const bool ended = done[b] > 0.0f || (r.alive[off + k] > 0.0f && alive_next[k] == 0.0f);
+      r.nonterminal[off + k] = ended ? 0.0f : 1.0f;
+      r.reward[off + k] = shaped;
+      cost_sum += costs[k];
+    }
+    // Truncated episodes: bootstrap from the value of their last observation.
+    bool any_truncated = false;
+    for (int b = 0; b < config_.num_envs; ++b) any_truncated = any_truncated || truncated[b] > 0;
+    if (any_truncated) {
+      start = Clock::now();
+      std::vector<float> v(K), c(K);
+      evaluate_values(envs_->final_observations().data(), envs_->final_features().data(),
+                      alive_next.data(), v.data(), cost_critic ? c.data() : nullptr, nullptr);
+      for (int k = 0; k < K; ++k) {
+        const int b = k / N;
+        if (truncated[b] > 0.0f && alive_next[k] > 0.0f) {
+          const float gamma = static_cast<float>(config_.gamma);
+          r.reward[off + k] += gamma * (config_.value_normalization
+                                            ? value_norm_.denormalize(v[k])
+                                            : v[k]);
+          if (cost_critic) {
+            r.cost[off + k] += static_cast<float>(config_.cost_gamma) *
+                               (config_.value_normalization ? cost_norm_.denormalize(c[k]) : c[k]);
+          }
+        }
+      }
+      t_inf += seconds_since(start);
+    }
+
+    start = Clock::now();
+    semantics_.observe(envs_->events());
+    log->time_calibration += seconds_since(start);
+    for (const auto& ep : envs_->finished_episodes()) {
+      ++episodes;
+      ret += ep.episode_return;
+      cov += ep.safe_coverage;
+      viol += ep.violations;
+      risk += ep.j_risk;
+    }
+  }
+  // Bootstrap values after the last step.
+  {
+    auto start = Clock::now();
+    const auto off = static_cast<std::size_t>(r.T) * K;
+    std::vector<float> v(K), c(K);
+    evaluate_values(envs_->observations().data(), envs_->features().data(),
+                    envs_->alive().data(), v.data(), cost_critic ? c.data() : nullptr, nullptr);
+    for (int k = 0; k < K; ++k) {
+      r.value[off + k] = config_.value_normalization ? value_norm_.denormalize(v[k]) : v[k];
+      r.cost_value[off + k] = config_.value_normalization ? cost_norm_.denormalize(c[k]) : c[k];
+    }
+    t_inf += seconds_since(start);
+  }
+  const auto tk = static_cast<std::size_t>(r.T) * K;
+  for (std::size_t i = 0; i < tk; ++i) {
+    r.value[i] = config_.value_normalization ? value_norm_.denormalize(r.norm_value[i])
+                                             : r.norm_value[i];
+    r.cost_value[i] = config_.value_normalization
+                          ? cost_norm_.denormalize(r.norm_cost_value[i])
+                          : r.norm_cost_value[i];
+  }
+  log->episodes = episodes;
+  if (episodes > 0) {
+    log->episodic_return = ret / episodes;
+    log->safe_coverage = cov / episodes;
+    log->violations = viol / episodes;
+    log->true_risk = risk / episodes;
+    log->episode_cost = risk / episodes;
+  }
+  log->module_risk = live > 0 ? module_risk_sum / live : 0.0;
+  log->time_env = t_env;
+  log->time_inference = t_inf;
+  agent_steps_ += static_cast<std::int64_t>(r.T) * K;
+}
+
+void Trainer::update(IterationLog* log) {
+  Rollout& r = *rollout_;
+  const int N = config_.num_agents;
+  const int K = r.K;
+  const int T = r.T;
+  const int B = config_.num_envs;
+  const auto& layout = envs_->layout();
+  const int obs = layout.observation_size();
+  const int F = layout.features;
+  const bool cost_critic = shape_.cost_critic;
+
+  compute_gae(r.reward.data(), r.value.data(), r.nonterminal.data(), T, K,
+              static_cast<float>(config_.gamma), static_cast<float>(config_.gae_lambda),
+              r.advantages.data(), r.returns.data());
+  if (cost_critic) {
+    compute_gae(r.cost.data(), r.cost_value.data(), r.nonterminal.data(), T, K,
+                static_cast<float>(config_.cost_gamma), static_cast<float>(config_.gae_lambda),
+                r.cost_advantages.data(), r.cost_returns.data());
+  }
+  const auto tk = static_cast<std::int64_t>(T) * K;
+  if (config_.value_normalization) {
+    value_norm_.update(r.returns.data(), r.alive.data(), tk);
+    if (cost_critic) cost_norm_.update(r.cost_returns.data(), r.alive.data(), tk);
+  }
+  std::vector<float> target(tk), cost_target(tk);
+  for (std::int64_t i = 0; i < tk; ++i) {
+    target[i] = config_.value_normalization ? value_norm_.normalize(r.returns[i]) : r.returns[i];
+    cost_target[i] = config_.value_normalization ? cost_norm_.normalize(r.cost_returns[i])
+                                                 : r.cost_returns[i];
+  }
+
+  // Rows grouped by world step: (t * B + b) holds the N agents of world b at step t.
+  const int S = T * B;
+  const auto view_all = wrap(r.view.data(), {S, N * obs});
+  const auto feat_all = wrap(r.features.data(), {S, N * F});
+  const auto act_all = wrap(r.action.data(), {S, N});
+  const auto lp_all = wrap(r.log_prob.data(), {S, N});
+  auto adv_all = wrap(r.advantages.data(), {S, N});
+  const auto cadv_all = wrap(r.cost_advantages.data(), {S, N});
+  const auto ret_all = wrap(target.data(), {S, N});
+  const auto cret_all = wrap(cost_target.data(), {S, N});
+  const auto val_all = wrap(r.norm_value.data(), {S, N});
+  const auto cval_all = wrap(r.norm_cost_value.data(), {S, N});
+  const auto alive_all = wrap(r.alive.data(), {S, N});
+  const auto label_all = wrap(r.labels.data(), {S, N * env::kNumActions});
+
+  // Advantage: reward advantage, minus lambda * cost advantage for MAPPO-Lagrangian.
+  auto advantage = adv_all.clone();
+  if (config_.method == "mappo-lagrangian") advantage = advantage - lagrange_ * cadv_all;
+  if (config_.normalize_advantages) {
+    advantage = normalize_masked(advantage.view({-1}), alive_all.reshape({-1})).view({S, N});
+  }
+
+  const int steps_per_batch = std::max(1, config_.minibatch / N);
+  double pl = 0, vl = 0, ent = 0, cl = 0, acc = 0, kl = 0, cf = 0, cvl = 0;
+  int batches = 0;
+  const int targets = shape_.num_targets;
+  const int classes = shape_.num_causes + 1;
+  torch::Tensor idx_perm;
+  for (int epoch = 0; epoch < config_.epochs; ++epoch) {
+    std::vector<std::int64_t> order(S);
+    std::iota(order.begin(), order.end(), 0);
+    std::shuffle(order.begin(), order.end(), rng_);
+    for (int start = 0; start < S; start += steps_per_batch) {
+      const int m = std::min(steps_per_batch, S - start);
+      auto idx = torch::from_blob(order.data() + start, {m}, torch::kInt64);
+      const auto view = view_all.index_select(0, idx).view(
+          {m * N, layout.channels, layout.view, layout.view});
+      const auto feats = feat_all.index_select(0, idx).view({m * N, F});
+      const auto act = act_all.index_select(0, idx).view({m * N});
+      const auto old_lp = lp_all.index_select(0, idx).view({m * N});
+      const auto adv = advantage.index_select(0, idx).view({m * N});
+      const auto ret = ret_all.index_select(0, idx).view({m * N});
+      const auto old_v = val_all.index_select(0, idx).view({m * N});
+      const auto mask = alive_all.index_select(0, idx).view({m * N});
+      auto labels = label_all.index_select(0, idx).view({m * N, env::kNumActions});
+      if (targets == 1) labels = labels.narrow(1, static_cast<int>(env::Action::kStay), 1);
+
+      auto out = net_->act(view, feats);
+      const auto logp_all = torch::log_softmax(out.action_logits, -1);
+      const auto new_lp = logp_all.gather(1, act.unsqueeze(1)).squeeze(1);
+      const auto entropy = -(logp_all.exp() * logp_all).sum(1);
+      const auto terms = clipped_policy_loss(new_lp, old_lp, adv, mask, config_.clip);
+      const auto value = net_->value(out.features, mask, N);
+      const auto v_loss = clipped_value_loss(value, old_v, ret, mask, config_.value_clip);
+      const auto ce = torch::nn::functional::cross_entropy(
+                          out.cause_logits.reshape({-1, classes}), labels.reshape({-1}),
+                          torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone))
+                          .view({m * N, targets})
+                          .mean(1);
+      const auto cause_loss = masked_mean(ce, mask);
+      const auto ent_mean = masked_mean(entropy, mask);
+      auto loss = terms.loss + config_.value_coef * v_loss + config_.cause_loss_coef * cause_loss -
+                  config_.entropy_coef * ent_mean;
+      torch::Tensor cv_loss;
+      if (cost_critic) {
+        const auto cret = cret_all.index_select(0, idx).view({m * N});
+        const auto old_cv = cval_all.index_select(0, idx).view({m * N});
+        const auto cvalue = net_->value(out.features, mask, N, true);
+        cv_loss = clipped_value_loss(cvalue, old_cv, cret, mask, config_.value_clip);
+        loss = loss + config_.value_coef * cv_loss;
+      }
+      optimizer_->zero_grad();
+      loss.backward();
+      torch::nn::utils::clip_grad_norm_(net_->parameters(), config_.max_grad_norm);
+      optimizer_->step();
+
+      torch::NoGradGuard no_grad;
+      pl += terms.loss.item<double>();
+      vl += v_loss.item<double>();
+      ent += ent_mean.item<double>();
+      cl += cause_loss.item<double>();
+      kl += terms.approx_kl.item<double>();
+      cf += terms.clip_fraction.item<double>();
+      if (cost_critic) cvl += cv_loss.item<double>();
+      const auto pred = out.cause_logits.argmax(-1);
+      acc += masked_mean((pred == labels).to(torch::kFloat32).mean(1), mask).item<double>();
+      ++batches;
+    }
+  }
+  if (batches > 0) {
+    log->policy_loss = pl / batches;
+    log->value_loss = vl / batches;
+    log->entropy = ent / batches;
+    log->cause_loss = cl / batches;
+    log->cause_accuracy = acc / batches;
+    log->approx_kl = kl / batches;
+    log->clip_fraction = cf / batches;
+    log->cost_value_loss = cvl / batches;
+  }
+  log->lagrange_multiplier = lagrange_;
+}
+
+IterationLog Trainer::iterate() {
+  const auto start = Clock::now();
+  IterationLog log;
+  net_->train();
+  collect(&log);
+  if (config_.method == "mappo-lagrangian" && log.episodes > 0) {
+    // Projected gradient ascent on the multiplier: lambda <- max(0, lambda + lr (J_c - delta)),
+    // J_c the mean cost of the episodes that finished in this iteration.
+    lagrange_ = std::max(0.0, lagrange_ + config_.lagrange_lr * (log.episode_cost -
+                                                                 config_.cost_limit));
+  }
+  auto t = Clock::now();
+  update(&log);
+  log.time_update = seconds_since(t);
+  t = Clock::now();
+  const CalibrationStep calib = semantics_.update();
+  if (calib.changed) net_->fmea->set_tables(semantics_.current(), config_.severity_weights);
+  log.time_calibration += seconds_since(t);
+  log.calibration_kl = calib.kl_to_prior;
+  log.calibration_max_change = calib.max_change_from_prior;
+  log.calibration_truth_max_error = calib.max_error_to_truth;
+  log.calibration_events = calib.buffered_events;
+  ++iteration_;
+  log.iteration = iteration_;
+  log.agent_steps = agent_steps_;
+  log.env_steps = agent_steps_ / config_.num_agents;
+  const double elapsed = seconds_since(start);
+  log.agent_steps_per_second =
+      elapsed > 0 ? static_cast<double>(rollout_->T) * rollout_->K / elapsed : 0.0;
+  return log;
+}
+
+void Trainer::write_log(const IterationLog& log) const {
+  namespace fs = std::filesystem;
+  fs::create_directories(config_.out);
+  const std::string csv = config_.out + "/train.csv";
+  const bool fresh = !fs::exists(csv) || fs::file_size(csv) == 0;
+  std::ofstream out(csv, std::ios::app);
+  const auto& cols = iteration_log_columns();
+  const auto vals = iteration_log_values(log);
+  if (fresh) {
+    for (std::size_t i = 0; i < cols.size(); ++i) out << (i ? "," : "") << cols[i];
+    out << "\n";
+  }
+  out << std::setprecision(8);
+  for (std::size_t i = 0; i < vals.size(); ++i) out << (i ? "," : "") << vals[i];
+  out << "\n";
+  nlohmann::json j = nlohmann::json::object();
+  for (std::size_t i = 0; i < cols.size(); ++i) j[cols[i]] = vals[i];
+  j["method"] = config_.method;
+  std::ofstream(config_.out + "/train.jsonl", std::ios::app) << j.dump() << "\n";
+}
+
+IterationLog Trainer::train(bool quiet) {
+  const auto start = Clock::now();
+  const std::int64_t start_steps = agent_steps_;
+  IterationLog last;
+  while (agent_steps_ < config_.total_agent_steps) {
+    last = iterate();
+    write_log(last);
+    if (!std::isfinite(last.policy_loss) || !std::isfinite(last.value_loss) ||
+        !std::isfinite(last.cause_loss)) {
+      throw std::runtime_error("non-finite loss at iteration " + std::to_string(iteration_) +
+                               " (agent step " + std::to_string(agent_steps_) + "): policy " +
+                               std::to_string(last.policy_loss) + ", value " +
+                               std::to_string(last.value_loss) + ", cause " +
+                               std::to_string(last.cause_loss) +
+                               "; the last good checkpoint is in " + config_.out + "/checkpoint");
+    }
+    for (const auto& p : net_->parameters()) {
+      if (!torch::isfinite(p).all().item<bool>()) {
+        throw std::runtime_error("non-finite network parameter at iteration " +
+                                 std::to_string(iteration_) + "; the last good checkpoint is in " +
+                                 config_.out + "/checkpoint");
+      }
+    }
+    if (config_.checkpoint_every > 0 && iteration_ % config_.checkpoint_every == 0) {
+      save_checkpoint(config_.out + "/checkpoint");
+    }
+    if (!quiet && (iteration_ % config_.log_every == 0)) {
+      const double elapsed = seconds_since(start);
+      const double rate = elapsed > 0 ? (agent_steps_ - start_steps) / elapsed : 0.0;
+      const double eta = rate > 0 ? (config_.total_agent_steps - agent_steps_) / rate : -1;
+      std::cerr << "[" << config_.method << "] iter " << iteration_ << " | " << agent_steps_
+                << "/" << config_.total_agent_steps << " agent-steps ("
+                << std::fixed << std::setprecision(1)
+                << 100.0 * agent_steps_ / config_.total_agent_steps << "%) | "
+                << std::setprecision(0) << rate << " steps/s | ETA " << human_duration(eta)
+                << " | cov " << std::setprecision(3) << last.safe_coverage << " viol "
+                << std::setprecision(2) << last.violations << " risk " << last.true_risk
+                << " | calib KL " << std::setprecision(3) << last.calibration_kl << "\n";
+    }
+  }
+  save_checkpoint(config_.out + "/checkpoint");
+  return last;
+}
+
+std::uint64_t Trainer::parameter_hash() const {
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&](const torch::Tensor& t) {
+    const auto c = t.detach().contiguous().to(torch::kFloat32);
+    const auto* bytes = static_cast<const unsigned char*>(c.data_ptr());
+    for (std::int64_t i = 0; i < c.numel() * 4; ++i) {
+      h ^= bytes[i];
+      h *= 1099511628211ull;
+    }
+  };
+  for (const auto& p : net_->parameters()) mix(p);
+  for (const auto& b : net_->buffers()) mix(b);
+  return h;
+}
+
+}  // namespace fmea::policy
+
+namespace fmea::policy {
+namespace {
+
+void write_json_atomic(const std::string& path, const nlohmann::json& j) {
+  semantics::write_file_atomic(path, j.dump(2) + "\n");
+}
+
+std::string rng_state(const std::mt19937_64& rng) {
+  std::ostringstream o;
+  o << rng;
+  return o.str();
+}
+
+}  // namespace
+
+void Trainer::save_checkpoint(const std::string& dir) const {
+  namespace fs = std::filesystem;
+  const fs::path target(dir);
+  const fs::path tmp = target.string() + ".tmp";
+  const fs::path old = target.string() + ".old";
+  std::error_code ec;
+  fs::remove_all(tmp, ec);
+  fs::create_directories(tmp);
+  torch::save(net_, (tmp / "model.pt").string());
+  torch::save(*optimizer_, (tmp / "optimizer.pt").string());
+  write_json_atomic((tmp / "config.json").string(), config_to_json(config_));
+  semantics::save_graph(semantics::graph_from_tables(semantics_.current()),
+                        (tmp / "semantics.json").string());
+  semantics_.save_buffer((tmp / "calibration_buffer.jsonl").string());
+  semantics::write_file_atomic((tmp / "env.bin").string(), envs_->save_state());
+  nlohmann::json state = {
+      {"iteration", iteration_},
+      {"agent_steps", agent_steps_},
+      {"rng", rng_state(rng_)},
+      {"value_norm", {value_norm_.count(), value_norm_.mean(), value_norm_.m2()}},
+      {"cost_norm", {cost_norm_.count(), cost_norm_.mean(), cost_norm_.m2()}},
+      {"lagrange", lagrange_},
+  };
+  write_json_atomic((tmp / "state.json").string(), state);
+  // Switch folders last, so a crash leaves either the old or the new checkpoint whole.
+  fs::remove_all(old, ec);
+  if (fs::exists(target)) fs::rename(target, old);
+  fs::rename(tmp, target);
+  fs::remove_all(old, ec);
+}
+
+std::unique_ptr<Trainer> Trainer::resume(const std::string& dir) {
+  namespace fs = std::filesystem;
+  for (const char* f : {"model.pt", "optimizer.pt", "config.json", "state.json", "semantics.json",
+                        "env.bin", "calibration_buffer.jsonl"}) {
+    if (!fs::exists(fs::path(dir) / f)) {
+      throw std::runtime_error(dir + ": not a checkpoint (missing " + f + ")");
+    }
+  }
+  TrainConfig config = load_config_file(dir + "/config.json");
+  auto trainer = std::make_unique<Trainer>(config);
+  torch::load(trainer->net_, dir + "/model.pt");
+  torch::load(*trainer->optimizer_, dir + "/optimizer.pt");
+  trainer->semantics_.set_current(
+      semantics::tables_from_graph(semantics::load_graph(dir + "/semantics.json")));
+  trainer->semantics_.load_buffer(dir + "/calibration_buffer.jsonl");
+  trainer->envs_->load_state(semantics::read_file(dir + "/env.bin"));
+  const auto state = nlohmann::json::parse(semantics::read_file(dir + "/state.json"));
+  trainer->iteration_ = state.at("iteration").get<int>();
+  trainer->agent_steps_ = state.at("agent_steps").get<std::int64_t>();
+  std::istringstream(state.at("rng").get<std::string>()) >> trainer->rng_;
+  const auto vn = state.at("value_norm");
+  trainer->value_norm_.set_state(vn[0].get<double>(), vn[1].get<double>(), vn[2].get<double>());
+  const auto cn = state.at("cost_norm");
+  trainer->cost_norm_.set_state(cn[0].get<double>(), cn[1].get<double>(), cn[2].get<double>());
+  trainer->lagrange_ = state.at("lagrange").get<double>();
+  trainer->net_->fmea->set_tables(trainer->semantics_.current(), config.severity_weights);
+  return trainer;
+}
+
+}  // namespace fmea::policy
