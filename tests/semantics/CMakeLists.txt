@@ -1,5 +1,6 @@
 fmea_test(semantics_tests
   SOURCES
+    corruption_test.cpp
     graph_test.cpp
     inference_test.cpp
     tables_test.cpp
