@@ -10,6 +10,7 @@ fmea_library(policy
     src/semantics_state.cpp
     src/trainer.cpp
     src/evaluate.cpp
+    src/trust_region.cpp
   EXPORT fmeanetPolicyTargets
   PUBLIC_DEPS fmea::semantics fmea::env ${TORCH_LIBRARIES}
   PRIVATE_DEPS fmea::solvers)

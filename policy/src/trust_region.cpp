@@ -1,0 +1,147 @@
+#include "fmea/policy/trust_region.hpp"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace fmea::policy {
+namespace {
+
+constexpr double kEps = 1e-8;
+
+}  // namespace
+
+torch::Tensor conjugate_gradient(const std::function<torch::Tensor(const torch::Tensor&)>& avp,
+                                 const torch::Tensor& b, int iterations, double tol) {
+  auto x = torch::zeros_like(b);
+  auto r = b.clone();
+  auto p = b.clone();
+  double rr = r.dot(r).item<double>();
+  for (int i = 0; i < iterations && rr >= tol; ++i) {
+    const auto ap = avp(p);
+    const double pap = p.dot(ap).item<double>();
+    if (!(pap > 0.0)) break;  // not positive definite along p (or exhausted): keep x
+    const double alpha = rr / pap;
+    x = x + alpha * p;
+    r = r - alpha * ap;
+    const double rr_new = r.dot(r).item<double>();
+    p = r + (rr_new / rr) * p;
+    rr = rr_new;
+  }
+  return x;
+}
+
+torch::Tensor categorical_kl(const torch::Tensor& old_logits, const torch::Tensor& new_logits,
+                             const torch::Tensor& mask) {
+  const auto old_lp = torch::log_softmax(old_logits.detach(), -1);
+  const auto new_lp = torch::log_softmax(new_logits, -1);
+  const auto kl = (old_lp.exp() * (old_lp - new_lp)).sum(-1);
+  return (kl * mask).sum() / mask.sum().clamp_min(1.0);
+}
+
+torch::Tensor flatten_parameters(const std::vector<torch::Tensor>& params) {
+  std::vector<torch::Tensor> flat;
+  for (const auto& p : params) flat.push_back(p.detach().reshape({-1}));
+  return torch::cat(flat);
+}
+
+void assign_flat_parameters(const std::vector<torch::Tensor>& params, const torch::Tensor& flat) {
+  torch::NoGradGuard no_grad;
+  int64_t offset = 0;
+  for (const auto& p : params) {
+    const auto n = p.numel();
+    p.copy_(flat.narrow(0, offset, n).view_as(p));
+    offset += n;
+  }
+}
+
+torch::Tensor flat_gradient(const torch::Tensor& scalar, const std::vector<torch::Tensor>& params,
+                            bool create_graph) {
+  const auto grads = torch::autograd::grad({scalar}, params, {}, /*retain_graph=*/true,
+                                           create_graph, /*allow_unused=*/true);
+  std::vector<torch::Tensor> flat;
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    flat.push_back(grads[i].defined() ? grads[i].reshape({-1})
+                                      : torch::zeros({params[i].numel()}, params[i].options()));
+  }
+  return torch::cat(flat);
+}
+
+torch::Tensor fisher_vector_product(const torch::Tensor& kl_gradient_flat,
+                                    const std::vector<torch::Tensor>& params,
+                                    const torch::Tensor& v, double damping) {
+  const auto gv = (kl_gradient_flat * v.detach()).sum();
+  return flat_gradient(gv, params, false).detach() + damping * v;
+}
+
+std::string_view to_string(CpoCase c) {
+  switch (c) {
+    case CpoCase::kInfeasible:
+      return "infeasible";
+    case CpoCase::kRecoverable:
+      return "recoverable";
+    case CpoCase::kMostlyFeasible:
+      return "mostly-feasible";
+    case CpoCase::kWholeRegionFeasible:
+      return "whole-region-feasible";
+    case CpoCase::kUnconstrained:
+      return "unconstrained";
+  }
+  return "?";
+}
+
+CpoDual solve_cpo_dual(double q, double r, double s, double c, double delta,
+                       bool cost_gradient_zero) {
+  CpoDual d;
+  if (cost_gradient_zero || !(s > kEps)) {
+    // No usable cost direction: a TRPO step if feasible, nothing to recover with otherwise.
+    d.which = c < 0 ? CpoCase::kUnconstrained : CpoCase::kInfeasible;
+    d.lambda = std::sqrt(q / (2.0 * delta));
+    return d;
+  }
+  const double a = q - r * r / s;          // >= 0 by Cauchy-Schwarz
+  const double b = 2.0 * delta - c * c / s;  // > 0: the constraint plane cuts the trust region
+  if (c < 0 && b < 0) {
+    d.which = CpoCase::kWholeRegionFeasible;
+    d.lambda = std::sqrt(q / (2.0 * delta));
+    return d;
+  }
+  if (b < 0) {  // c >= 0: no feasible point in the region
+    d.which = CpoCase::kInfeasible;
+    d.nu = std::sqrt(2.0 * delta / s);
+    return d;
+  }
+  d.which = c < 0 ? CpoCase::kMostlyFeasible : CpoCase::kRecoverable;
+  // Dual over lambda: nu = max(0, lambda c - r) / s splits the half-line at r / c. Where nu > 0
+  // the dual is f_a = -(a / lambda + b lambda) / 2 - r c / s, elsewhere f_b = -(q / lambda +
+  // 2 delta lambda) / 2; maximize each on its interval and keep the better.
+  const double inf = std::numeric_limits<double>::infinity();
+  const double split = std::abs(c) > kEps ? r / c : (r > 0 ? inf : 0.0);
+  double a_lo, a_hi, b_lo, b_hi;
+  if (c < 0) {
+    a_lo = 0.0, a_hi = std::max(0.0, split), b_lo = std::max(0.0, split), b_hi = inf;
+  } else {
+    a_lo = std::max(0.0, split), a_hi = inf, b_lo = 0.0, b_hi = std::max(0.0, split);
+  }
+  auto clamp = [](double x, double lo, double hi) { return std::max(lo, std::min(hi, x)); };
+  const double lam_a = clamp(std::sqrt(std::max(a, 0.0) / std::max(b, kEps)), a_lo, a_hi);
+  const double lam_b = clamp(std::sqrt(q / (2.0 * delta)), b_lo, b_hi);
+  auto f_a = [&](double l) { return -0.5 * (a / (l + kEps) + b * l) - r * c / s; };
+  auto f_b = [&](double l) { return -0.5 * (q / (l + kEps) + 2.0 * delta * l); };
+  d.lambda = f_a(lam_a) >= f_b(lam_b) ? lam_a : lam_b;
+  d.nu = std::max(0.0, d.lambda * c - r) / s;
+  return d;
+}
+
+torch::Tensor cpo_step(const CpoDual& dual, const torch::Tensor& v, const torch::Tensor& w,
+                       double s, double delta) {
+  if (dual.which == CpoCase::kInfeasible) {
+    if (!(s > kEps)) return torch::zeros_like(v);
+    return -std::sqrt(2.0 * delta / s) * w;
+  }
+  return -(v + dual.nu * w) / (dual.lambda + kEps);
+}
+
+}  // namespace fmea::policy
