@@ -4,7 +4,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <climits>
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 #include <stdexcept>
 
@@ -24,6 +26,14 @@ int optional_int(const json& obj, const char* key) {
   if (it == obj.end() || it->is_null()) return -1;
   if (!it->is_number_integer()) throw BadLine{"bad field", std::string("\"") + key +
                                                                "\" must be an integer"};
+  const bool in_range =
+      it->is_number_unsigned()
+          ? it->get<std::uint64_t>() <= static_cast<std::uint64_t>(INT_MAX)
+          : it->get<std::int64_t>() >= INT_MIN && it->get<std::int64_t>() <= INT_MAX;
+  if (!in_range) {
+    throw BadLine{"bad field",
+                  std::string("\"") + key + "\" = " + it->dump() + " is out of range"};
+  }
   return it->get<int>();
 }
 
@@ -48,6 +58,11 @@ Event parse_event(const std::string& line, const Schema& schema, double tol) {
   } catch (const json::parse_error& e) {
     std::string msg = e.what();
     if (auto pos = msg.find(": "); pos != std::string::npos) msg = msg.substr(pos + 2);
+    throw BadLine{"malformed JSON", "malformed JSON: " + msg};
+  } catch (const json::exception& e) {
+    // A number too large for a double ("1e400") is an out_of_range error, not a parse_error.
+    std::string msg = e.what();
+    if (auto pos = msg.find("] "); pos != std::string::npos) msg = msg.substr(pos + 2);
     throw BadLine{"malformed JSON", "malformed JSON: " + msg};
   }
   if (!j.is_object()) throw BadLine{"malformed JSON", "expected a JSON object"};
