@@ -1,8 +1,10 @@
 fmea_test(semantics_tests
   SOURCES
     corruption_test.cpp
+    distance_test.cpp
+    events_test.cpp
     graph_test.cpp
     inference_test.cpp
-    tables_test.cpp
     json_io_test.cpp
+    tables_test.cpp
   LIBS fmea::semantics GTest::gmock)

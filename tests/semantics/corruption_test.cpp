@@ -35,7 +35,8 @@ std::vector<Entry> differences(const Tables& a, const Tables& b) {
   matrix(a.w_cm, b.w_cm, "w_cm");
   matrix(a.w_me, b.w_me, "w_me");
   for (int e = 0; e < a.severity.size(); ++e) {
-    if (a.severity[e] != b.severity[e]) out.emplace_back("severity", e, 0, a.severity[e], b.severity[e]);
+    if (a.severity[e] != b.severity[e])
+      out.emplace_back("severity", e, 0, a.severity[e], b.severity[e]);
   }
   std::sort(out.begin(), out.end());
   return out;
@@ -97,8 +98,9 @@ TEST_P(CorruptionOverShapes, DifferentSeedsDiffer) {
     outcomes.insert(reported(corrupt(tables_, GetParam().kind, options(seed))));
   }
   // Two rows (columns) admit a single derangement, the swap, whatever the seed.
-  const bool single = (GetParam().shape.causes == 2 && GetParam().kind == CorruptionKind::kRowPerm) ||
-                      (GetParam().shape.effects == 2 && GetParam().kind == CorruptionKind::kColumnPerm);
+  const bool single =
+      (GetParam().shape.causes == 2 && GetParam().kind == CorruptionKind::kRowPerm) ||
+      (GetParam().shape.effects == 2 && GetParam().kind == CorruptionKind::kColumnPerm);
   if (single) {
     EXPECT_EQ(outcomes.size(), 1u);
     return;
@@ -115,9 +117,10 @@ TEST_P(CorruptionOverShapes, RowsStayStochasticAndChangedListsExactlyTheDifferen
     EXPECT_EQ(r.tables.schema, tables_.schema);
     EXPECT_EQ(reported(r), differences(tables_, r.tables)) << r.description;
     EXPECT_EQ(r.changed.size(), reported(r).size());
-    EXPECT_THAT(r.description, HasSubstr(std::string(to_string(GetParam().kind == CorruptionKind::kJoint
-                                                                   ? CorruptionKind::kLinkFlip
-                                                                   : GetParam().kind))));
+    EXPECT_THAT(r.description,
+                HasSubstr(std::string(to_string(GetParam().kind == CorruptionKind::kJoint
+                                                    ? CorruptionKind::kLinkFlip
+                                                    : GetParam().kind))));
     for (const auto& c : r.changed) {
       if (c.table == "severity") {
         EXPECT_EQ(c.col, 0);
@@ -183,7 +186,8 @@ std::vector<int> sources(const Matrix& before, const Matrix& after, bool columns
 void expect_derangement_of(const std::vector<int>& from, int moved) {
   std::vector<int> sorted = from;
   std::sort(sorted.begin(), sorted.end());
-  for (int i = 0; i < static_cast<int>(sorted.size()); ++i) ASSERT_EQ(sorted[i], i) << "not a permutation";
+  for (int i = 0; i < static_cast<int>(sorted.size()); ++i)
+    ASSERT_EQ(sorted[i], i) << "not a permutation";
   int moved_count = 0;
   for (int i = 0; i < static_cast<int>(from.size()); ++i) moved_count += from[i] != i;
   EXPECT_EQ(moved_count, moved);

@@ -34,7 +34,8 @@ std::string graph_error(const std::function<void()>& f) {
 bool names_cycle(const std::string& msg, const std::vector<std::string>& cycle) {
   for (std::size_t start = 0; start < cycle.size(); ++start) {
     std::string text = "cycle: ";
-    for (std::size_t i = 0; i < cycle.size(); ++i) text += cycle[(start + i) % cycle.size()] + " -> ";
+    for (std::size_t i = 0; i < cycle.size(); ++i)
+      text += cycle[(start + i) % cycle.size()] + " -> ";
     text += cycle[start] + " (";
     if (msg.find(text) != std::string::npos) return true;
   }
@@ -167,8 +168,7 @@ TEST(Graph, LinkByIdRejectsUnknownIdsAndDuplicates) {
   g.mode("m");
   const std::string msg = graph_error([&] { g.link("a", "ghost", 0.5); });
   EXPECT_THAT(msg, HasSubstr("unknown id 'ghost'"));
-  EXPECT_THAT(graph_error([&] { g.link("phantom", "m", 0.5); }),
-              HasSubstr("unknown id 'phantom'"));
+  EXPECT_THAT(graph_error([&] { g.link("phantom", "m", 0.5); }), HasSubstr("unknown id 'phantom'"));
   EXPECT_EQ(g.num_links(), 0u);
   g.link("a", "m", 1.0);
   EXPECT_EQ(g.num_links(), 1u);

@@ -5,11 +5,11 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <malloc.h>
 #include <atomic>
 #include <cerrno>
 #include <cstddef>
 #include <cstdlib>
-#include <malloc.h>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -380,7 +380,8 @@ TEST_P(InferenceOverShapes, RiskGradientMatchesFiniteDifferences) {
 
 TEST_P(InferenceOverShapes, FmeaRankingIsSortedSeverityTimesOccurrence) {
   const Tables& t = tables_;
-  for (const Vector* prior : {static_cast<const Vector*>(nullptr), static_cast<const Vector*>(&prior_)}) {
+  for (const Vector* prior :
+       {static_cast<const Vector*>(nullptr), static_cast<const Vector*>(&prior_)}) {
     const auto rows = fmea_ranking(t, prior);
     int expected_rows = 0;
     for (int c = 0; c < t.num_causes(); ++c) {

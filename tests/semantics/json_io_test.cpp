@@ -51,13 +51,12 @@ struct Doc {
   std::vector<std::string> modes = {R"({"id": "slip"})", R"({"id": "stall", "label": "Stall"})"};
   std::vector<std::string> effects = {R"({"id": "delay", "severity": 0.2})",
                                       R"({"id": "damage", "severity": 1.0, "label": "Damage"})"};
-  std::vector<std::string> links = {
-      R"({"from": "wet", "to": "slip", "p": 0.7})",
-      R"({"from": "wet", "to": "stall", "p": 0.3})",
-      R"({"from": "battery", "to": "stall", "p": 1.0})",
-      R"({"from": "slip", "to": "delay", "p": 0.4})",
-      R"({"from": "slip", "to": "damage", "p": 0.6})",
-      R"({"from": "stall", "to": "delay", "p": 1.0})"};
+  std::vector<std::string> links = {R"({"from": "wet", "to": "slip", "p": 0.7})",
+                                    R"({"from": "wet", "to": "stall", "p": 0.3})",
+                                    R"({"from": "battery", "to": "stall", "p": 1.0})",
+                                    R"({"from": "slip", "to": "delay", "p": 0.4})",
+                                    R"({"from": "slip", "to": "damage", "p": 0.6})",
+                                    R"({"from": "stall", "to": "delay", "p": 1.0})"};
   std::string normalize = "false";
 
   std::string text() const {
@@ -231,8 +230,10 @@ TEST(JsonIo, RejectsProbabilitiesOutsideZeroOne) {
   const auto problems = graph_problems([&] { parse_graph(d.text(), "bad.json"); });
   std::string all;
   for (const auto& p : problems) all += p + "\n";
-  EXPECT_THAT(all, HasSubstr("bad.json: link wet -> slip: p = -0.2 is not a probability in [0, 1]"));
-  EXPECT_THAT(all, HasSubstr("bad.json: link wet -> stall: p = 1.2 is not a probability in [0, 1]"));
+  EXPECT_THAT(all,
+              HasSubstr("bad.json: link wet -> slip: p = -0.2 is not a probability in [0, 1]"));
+  EXPECT_THAT(all,
+              HasSubstr("bad.json: link wet -> stall: p = 1.2 is not a probability in [0, 1]"));
 
   Doc s;
   s.links[2] = R"({"from": "battery", "to": "stall", "p": "1.0"})";
@@ -361,8 +362,7 @@ TEST(JsonIo, LoadGraphNamesTheFile) {
   }
   const auto problems = graph_problems([&] { load_graph(path); });
   ASSERT_EQ(problems.size(), 1u);
-  EXPECT_EQ(problems[0].rfind(path + ": cause 'wet': outgoing p sum to 0.9", 0), 0u)
-      << problems[0];
+  EXPECT_EQ(problems[0].rfind(path + ": cause 'wet': outgoing p sum to 0.9", 0), 0u) << problems[0];
 
   const std::string missing = (dir / "nope.json").string();
   const auto p2 = graph_problems([&] { load_graph(missing); });
@@ -415,7 +415,8 @@ void expect_round_trip(const FmeaGraph& g) {
   // Exact: every p and severity comes back bit for bit.
   for (std::size_t c = 0; c < g.causes().size(); ++c) {
     for (std::size_t m = 0; m < g.modes().size(); ++m) {
-      EXPECT_EQ(g.link_p(g.causes()[c], g.modes()[m]), back.link_p(back.causes()[c], back.modes()[m]));
+      EXPECT_EQ(g.link_p(g.causes()[c], g.modes()[m]),
+                back.link_p(back.causes()[c], back.modes()[m]));
     }
   }
   for (std::size_t e = 0; e < g.effects().size(); ++e) {
@@ -434,7 +435,8 @@ TEST(JsonIo, RoundTripIsExactForRandomGraphs) {
   for (const auto& shape : testing::test_shapes()) {
     for (std::uint64_t seed : {1u, 2u, 3u}) {
       SCOPED_TRACE(shape.name + " seed " + std::to_string(seed));
-      expect_round_trip(testing::random_graph(shape.causes, shape.modes, shape.effects, seed, 0.35));
+      expect_round_trip(
+          testing::random_graph(shape.causes, shape.modes, shape.effects, seed, 0.35));
     }
   }
 }

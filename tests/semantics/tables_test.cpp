@@ -81,15 +81,16 @@ TEST_P(TablesOverShapes, CauseSeverityIsTheExpectedSeverity) {
   for (int c = 0; c < t.num_causes(); ++c) {
     double expected = 0.0;
     for (int m = 0; m < t.num_modes(); ++m) {
-      for (int e = 0; e < t.num_effects(); ++e) expected += t.w_cm(c, m) * t.w_me(m, e) * t.severity[e];
+      for (int e = 0; e < t.num_effects(); ++e)
+        expected += t.w_cm(c, m) * t.w_me(m, e) * t.severity[e];
     }
     EXPECT_NEAR(cs[c], expected, 1e-12);
   }
 }
 
 TEST_P(TablesOverShapes, UniformTablesAreUniformOverTheSupport) {
-  const Tables t = testing::random_tables(GetParam().causes, GetParam().modes,
-                                          GetParam().effects, 3, 0.4);
+  const Tables t =
+      testing::random_tables(GetParam().causes, GetParam().modes, GetParam().effects, 3, 0.4);
   const Tables u = uniform_tables(t);
   EXPECT_EQ(u.check(), "");
   EXPECT_EQ(u.cm_support, t.cm_support);
