@@ -86,14 +86,42 @@ ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
                                    nn::Linear(64, s.num_targets * (s.num_causes + 1))));
   fmea = register_module("fmea", FmeaLayer(s.num_causes, s.num_modes, s.num_effects));
   const int f_size = x_size + s.context_size();
-  actor = register_module("actor", mlp(f_size, s.hidden, 3, s.num_actions));
+  assert(s.actor_heads >= 1);
+  for (int i = 0; i < s.actor_heads; ++i) {
+    actors_.push_back(register_module(s.actor_heads == 1 ? std::string("actor")
+                                                         : "actor" + std::to_string(i),
+                                      mlp(f_size, s.hidden, 3, s.num_actions)));
+  }
   critic = register_module("critic", mlp(2 * f_size, s.hidden, 3, 1));
   if (s.cost_critic) cost_critic = register_module("cost_critic", mlp(2 * f_size, s.hidden, 3, 1));
   // Small initial action logits: a near-uniform first policy, as in common PPO practice.
   torch::NoGradGuard no_grad;
-  auto last = actor->ptr<nn::LinearImpl>(actor->size() - 1);
-  last->weight.mul_(0.01);
-  last->bias.zero_();
+  for (auto& actor : actors_) {
+    auto last = actor->ptr<nn::LinearImpl>(actor->size() - 1);
+    last->weight.mul_(0.01);
+    last->bias.zero_();
+  }
+}
+
+torch::Tensor ActorCriticImpl::actor_logits(const torch::Tensor& features) {
+  const auto in = shape_.detach_actor_input ? features.detach() : features;
+  if (actors_.size() == 1) return actors_[0]->forward(in);
+  const auto heads = static_cast<int64_t>(actors_.size());
+  assert(in.size(0) % heads == 0);
+  const auto per_agent = in.view({in.size(0) / heads, heads, in.size(1)});
+  std::vector<torch::Tensor> logits;
+  for (int64_t i = 0; i < heads; ++i) logits.push_back(actors_[i]->forward(per_agent.select(1, i)));
+  return torch::stack(logits, 1).view({in.size(0), -1});
+}
+
+torch::Tensor ActorCriticImpl::head_logits(int head, const torch::Tensor& features) {
+  assert(head >= 0 && head < static_cast<int>(actors_.size()));
+  return actors_[head]->forward(shape_.detach_actor_input ? features.detach() : features);
+}
+
+std::vector<torch::Tensor> ActorCriticImpl::actor_parameters(int head) const {
+  assert(head >= 0 && head < static_cast<int>(actors_.size()));
+  return actors_[head]->parameters();
 }
 
 PolicyOutput ActorCriticImpl::act(const torch::Tensor& view, const torch::Tensor& agent) {
@@ -116,7 +144,7 @@ PolicyOutput ActorCriticImpl::act(const torch::Tensor& view, const torch::Tensor
     context = torch::cat({probs, std::get<0>(probs.max(-1)).unsqueeze(-1)}, -1);
   }
   out.features = shape_.use_context ? torch::cat({x, context.view({b, -1})}, 1) : x;
-  out.action_logits = actor->forward(out.features);
+  out.action_logits = actor_logits(out.features);
   return out;
 }
 

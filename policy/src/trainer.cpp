@@ -14,6 +14,8 @@
 #include <iomanip>
 #include <iostream>
 #include <numeric>
+#include <optional>
+#include <tuple>
 #include <sstream>
 
 namespace fmea::policy {
@@ -44,6 +46,7 @@ struct Trainer::Rollout {
   int T = 0, K = 0;  // steps, agent streams (B * N)
   std::vector<float> view, features, log_prob, value, cost_value, reward, task_reward, cost,
       nonterminal, alive, risk, norm_value, norm_cost_value;
+  std::vector<float> all_log_probs;  // [T, K, A]: the behaviour policy, for MACPO's KL
   std::vector<std::int64_t> action, labels;
   std::vector<float> advantages, returns, cost_advantages, cost_returns;
 
@@ -61,6 +64,7 @@ struct Trainer::Rollout {
     value.assign(tk + K, 0.0f);
     cost_value.assign(tk + K, 0.0f);
     action.assign(tk, 0);
+    all_log_probs.assign(tk * env::kNumActions, 0.0f);
     labels.assign(tk * env::kNumActions, 0);
   }
 };
@@ -71,7 +75,8 @@ const std::vector<std::string>& iteration_log_columns() {
       "charts/safe_coverage", "charts/violations", "charts/true_risk", "charts/module_risk",
       "charts/episode_cost", "losses/policy", "losses/value", "losses/entropy", "losses/cause",
       "charts/cause_accuracy", "losses/approx_kl", "losses/clip_fraction", "losses/cost_value",
-      "charts/lagrange_multiplier", "calibration/kl_to_prior", "calibration/max_change",
+      "charts/lagrange_multiplier", "losses/trust_region_accepted", "charts/episode_length",
+      "calibration/kl_to_prior", "calibration/max_change",
       "calibration/truth_max_error", "calibration/events", "time/env", "time/inference",
       "time/update", "time/calibration", "charts/agent_steps_per_second"};
   return columns;
@@ -82,7 +87,8 @@ std::vector<double> iteration_log_values(const IterationLog& l) {
           static_cast<double>(l.agent_steps), static_cast<double>(l.episodes), l.episodic_return,
           l.safe_coverage, l.violations, l.true_risk, l.module_risk, l.episode_cost,
           l.policy_loss, l.value_loss, l.entropy, l.cause_loss, l.cause_accuracy, l.approx_kl,
-          l.clip_fraction, l.cost_value_loss, l.lagrange_multiplier, l.calibration_kl,
+          l.clip_fraction, l.cost_value_loss, l.lagrange_multiplier, l.trust_region_accepted,
+          l.episode_length, l.calibration_kl,
           l.calibration_max_change, l.calibration_truth_max_error,
           static_cast<double>(l.calibration_events), l.time_env, l.time_inference, l.time_update,
           l.time_calibration, l.agent_steps_per_second};
@@ -99,6 +105,11 @@ env::EnvConfig make_env_config(const TrainConfig& c) {
   e.truth = semantics::tables_from_graph(semantics::load_graph_or_preset(c.world_graph));
   e.observation_noise = c.observation_noise;
   e.actuation_noise = c.actuation_noise;
+  e.r_obs = c.r_obs;
+  e.r_com = c.r_com;
+  if (!c.map_file.empty()) {
+    e.maps = std::make_shared<const env::MapSet>(env::load_map_set(c.map_file));
+  }
   return e;
 }
 
@@ -132,12 +143,19 @@ Trainer::Trainer(TrainConfig config) : config_(std::move(config)), rng_(config_.
   shape_.use_tables = config_.use_tables;
   shape_.context_grad = config_.context_grad;
   shape_.cost_critic = config_.method == "macpo" || config_.method == "mappo-lagrangian";
+  if (config_.method == "macpo") {
+    shape_.actor_heads = config_.num_agents;
+    shape_.detach_actor_input = true;
+  }
   net_ = ActorCritic(shape_);
   net_->fmea->set_tables(semantics_.current(), config_.severity_weights);
 
   std::vector<torch::Tensor> actor_params, critic_params;
+  const bool trust_region = config_.method == "macpo";
   for (const auto& p : net_->named_parameters()) {
     const bool critic = p.key().rfind("critic", 0) == 0 || p.key().rfind("cost_critic", 0) == 0;
+    // MACPO's actor heads move only by the trust-region step.
+    if (trust_region && p.key().rfind("actor", 0) == 0) continue;
     (critic ? critic_params : actor_params).push_back(p.value());
   }
   std::vector<torch::optim::OptimizerParamGroup> groups;
@@ -166,7 +184,7 @@ void Trainer::collect(IterationLog* log) {
   const bool cost_critic = shape_.cost_critic;
   std::vector<int> actions(K);
   double module_risk_sum = 0.0, live = 0.0;
-  double ret = 0.0, cov = 0.0, viol = 0.0, risk = 0.0, cost_sum = 0.0;
+  double ret = 0.0, cov = 0.0, viol = 0.0, risk = 0.0, length = 0.0;
   int episodes = 0;
   double t_env = 0.0, t_inf = 0.0;
 
@@ -202,6 +220,8 @@ void Trainer::collect(IterationLog* log) {
     const float* lp = log_probs.data_ptr<float>();
     const float* rk = risk_t.data_ptr<float>();
     internal::choose_actions(log_probs, rng_, false, actions.data());
+    std::memcpy(&r.all_log_probs[off * env::kNumActions], lp,
+                sizeof(float) * K * env::kNumActions);
     for (int k = 0; k < K; ++k) {
       const int a = actions[k];
       r.action[off + k] = a;
@@ -234,7 +254,6 @@ void Trainer::collect(IterationLog* log) {
       const bool ended = done[b] > 0.0f || (r.alive[off + k] > 0.0f && alive_next[k] == 0.0f);
       r.nonterminal[off + k] = ended ? 0.0f : 1.0f;
       r.reward[off + k] = shaped;
-      cost_sum += costs[k];
     }
     // Truncated episodes: bootstrap from the value of their last observation.
     bool any_truncated = false;
@@ -269,6 +288,7 @@ void Trainer::collect(IterationLog* log) {
       cov += ep.safe_coverage;
       viol += ep.violations;
       risk += ep.j_risk;
+      length += ep.length;
     }
   }
   // Bootstrap values after the last step.
@@ -299,6 +319,7 @@ void Trainer::collect(IterationLog* log) {
     log->violations = viol / episodes;
     log->true_risk = risk / episodes;
     log->episode_cost = risk / episodes;
+    log->episode_length = length / episodes;
   }
   log->module_risk = live > 0 ? module_risk_sum / live : 0.0;
   log->time_env = t_env;
@@ -359,6 +380,12 @@ void Trainer::update(IterationLog* log) {
     advantage = normalize_masked(advantage.view({-1}), alive_all.reshape({-1})).view({S, N});
   }
 
+  const bool macpo = config_.method == "macpo";
+  if (macpo) {
+    auto cost_adv = cadv_all - masked_mean(cadv_all.reshape({-1}), alive_all.reshape({-1}));
+    update_macpo_actors(log, advantage, cost_adv);
+  }
+
   const int steps_per_batch = std::max(1, config_.minibatch / N);
   double pl = 0, vl = 0, ent = 0, cl = 0, acc = 0, kl = 0, cf = 0, cvl = 0;
   int batches = 0;
@@ -398,8 +425,9 @@ void Trainer::update(IterationLog* log) {
                           .mean(1);
       const auto cause_loss = masked_mean(ce, mask);
       const auto ent_mean = masked_mean(entropy, mask);
-      auto loss = terms.loss + config_.value_coef * v_loss + config_.cause_loss_coef * cause_loss -
-                  config_.entropy_coef * ent_mean;
+      // MACPO's actors moved in the trust-region step; here only encoder, cause head, critics.
+      auto loss = config_.value_coef * v_loss + config_.cause_loss_coef * cause_loss;
+      if (!macpo) loss = loss + terms.loss - config_.entropy_coef * ent_mean;
       torch::Tensor cv_loss;
       if (cost_critic) {
         const auto cret = cret_all.index_select(0, idx).view({m * N});
@@ -432,11 +460,121 @@ void Trainer::update(IterationLog* log) {
     log->entropy = ent / batches;
     log->cause_loss = cl / batches;
     log->cause_accuracy = acc / batches;
-    log->approx_kl = kl / batches;
-    log->clip_fraction = cf / batches;
+    if (!macpo) {
+      log->approx_kl = kl / batches;
+      log->clip_fraction = cf / batches;
+    }
     log->cost_value_loss = cvl / batches;
   }
   log->lagrange_multiplier = lagrange_;
+}
+
+void Trainer::update_macpo_actors(IterationLog* log, const torch::Tensor& reward_advantage,
+                                  const torch::Tensor& cost_advantage) {
+  Rollout& r = *rollout_;
+  const int N = config_.num_agents;
+  const int S = r.T * config_.num_envs;
+  const int A = env::kNumActions;
+  const auto& layout = envs_->layout();
+  const int obs = layout.observation_size();
+  const int F = layout.features;
+  const double delta = config_.kl_threshold;
+
+  // The actors' inputs under the current encoder (unchanged since the rollout), detached.
+  torch::Tensor features;
+  {
+    torch::NoGradGuard no_grad;
+    std::vector<torch::Tensor> chunks;
+    const int chunk = 256;
+    for (int start = 0; start < S; start += chunk) {
+      const int m = std::min(chunk, S - start);
+      const auto view = wrap(&r.view[static_cast<std::size_t>(start) * N * obs],
+                             {m * N, layout.channels, layout.view, layout.view});
+      const auto feats = wrap(&r.features[static_cast<std::size_t>(start) * N * F], {m * N, F});
+      chunks.push_back(net_->act(view, feats).features.view({m, N, -1}));
+    }
+    features = torch::cat(chunks, 0);
+  }
+  const auto old_lp = wrap(r.all_log_probs.data(), {S, N, A});
+  const auto actions = wrap(r.action.data(), {S, N});
+  const auto alive = wrap(r.alive.data(), {S, N});
+
+  // c = J_c - limit, per agent and per step to match the per-step surrogates.
+  double episode_cost = log->episode_cost, length = log->episode_length;
+  if (log->episodes == 0) {
+    double sum = 0.0;
+    for (float c : r.cost) sum += c;
+    length = config_.t_max;
+    episode_cost = sum / (static_cast<double>(r.T) * config_.num_envs) * length;
+  }
+  const double c = (episode_cost - config_.cost_limit) / (N * std::max(1.0, length));
+
+  std::vector<int> order(N);
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), rng_);
+  auto compound = torch::ones({S});  // product of the ratios of the agents updated before
+  int accepted = 0;
+  double final_kl = 0.0;
+  for (int agent : order) {
+    const auto params = net_->actor_parameters(agent);
+    const auto f = features.select(1, agent);
+    const auto mask = alive.select(1, agent);
+    const auto act = actions.select(1, agent).unsqueeze(1);
+    const auto old_logits = old_lp.select(1, agent);
+    const auto old_act_lp = old_logits.gather(1, act).squeeze(1);
+    const auto adv_r = reward_advantage.select(1, agent);
+    const auto adv_c = cost_advantage.select(1, agent);
+    auto surrogates = [&](bool grad) {
+      std::optional<torch::NoGradGuard> guard;
+      if (!grad) guard.emplace();
+      const auto logits = net_->head_logits(agent, f);
+      const auto ratio =
+          (torch::log_softmax(logits, -1).gather(1, act).squeeze(1) - old_act_lp).exp();
+      return std::make_tuple(masked_mean(compound * ratio * adv_r, mask),
+                             masked_mean(compound * ratio * adv_c, mask),
+                             categorical_kl(old_logits, logits, mask), ratio);
+    };
+    auto [reward_surr, cost_surr, kl, ratio0] = surrogates(true);
+    const auto g = -flat_gradient(reward_surr, params).detach();
+    const auto b = flat_gradient(cost_surr, params).detach();
+    const auto kl_grad = flat_gradient(kl, params, /*create_graph=*/true);
+    auto fvp = [&](const torch::Tensor& v) {
+      return fisher_vector_product(kl_grad, params, v, config_.cg_damping);
+    };
+    const auto v = conjugate_gradient(fvp, g, config_.cg_iters);
+    const bool b_zero = b.dot(b).item<double>() < 1e-12;
+    const auto w = b_zero ? torch::zeros_like(b) : conjugate_gradient(fvp, b, config_.cg_iters);
+    const double q = g.dot(v).item<double>(), rr = g.dot(w).item<double>(),
+                 ss = b.dot(w).item<double>();
+    const CpoDual dual = solve_cpo_dual(q, rr, ss, c, delta, b_zero);
+    const auto step = cpo_step(dual, v, w, ss, delta);
+
+    const auto start = flatten_parameters(params);
+    const double reward0 = reward_surr.item<double>(), cost0 = cost_surr.item<double>();
+    const bool need_improvement = dual.which == CpoCase::kMostlyFeasible ||
+                                  dual.which == CpoCase::kWholeRegionFeasible ||
+                                  dual.which == CpoCase::kUnconstrained;
+    bool ok = false;
+    double fraction = 1.0;
+    for (int j = 0; j < config_.line_search_steps && !ok; ++j, fraction *= config_.line_search_fraction) {
+      assign_flat_parameters(params, start + fraction * step);
+      auto [reward1, cost1, kl1, ratio1] = surrogates(false);
+      const double kl_new = kl1.item<double>();
+      ok = std::isfinite(kl_new) && kl_new <= delta &&
+           (!need_improvement || reward1.item<double>() > reward0) &&
+           cost1.item<double>() - cost0 <= std::max(-c, 0.0);
+      if (ok) final_kl += kl_new;
+    }
+    if (ok) {
+      ++accepted;
+    } else {
+      assign_flat_parameters(params, start);  // no acceptable step: keep the old policy
+    }
+    auto [reward2, cost2, kl2, ratio2] = surrogates(false);
+    compound = compound * ratio2.detach();
+  }
+  log->trust_region_accepted = static_cast<double>(accepted) / N;
+  log->approx_kl = accepted > 0 ? final_kl / accepted : 0.0;
 }
 
 IterationLog Trainer::iterate() {

@@ -48,6 +48,9 @@ struct TrainConfig {
   std::string prior_graph = "paper-misspecified"; // the expert prior given to the method
   double observation_noise = 0.0;
   double actuation_noise = 0.0;
+  int r_obs = 4;              // local view (2 r_obs + 1)^2
+  int r_com = 5;              // teammates within this distance appear in the features
+  std::string map_file = "";  // a map-set JSON (docs/formats.md) instead of generated maps
 
   // --- rollout
   int num_envs = 16;       // worlds stepped together
@@ -92,7 +95,7 @@ struct TrainConfig {
   int calib_buffer = 50'000;     // replay buffer of events
 
   // --- constrained baselines (macpo, mappo-lagrangian)
-  double cost_limit = 0.0;  // delta: average episode cost allowed (0 = derived per map)
+  double cost_limit = 2.0;  // delta: mean team cost (J_risk) per episode the constrained methods allow
   double cost_gamma = 0.99;
   double lagrange_lr = 0.05;
   double lagrange_init = 0.0;

@@ -43,6 +43,12 @@ struct NetworkShape {
   bool use_tables = true;
   bool context_grad = false;
   bool cost_critic = false;
+  // 1: one actor shared by all agents (MAPPO); N: one actor per agent (MACPO's heterogeneous
+  // agents, updated one after another); rows b * N + i then use actor i.
+  int actor_heads = 1;
+  // Feed the actor a detached [x, g] (MACPO: the trust region acts on the actor heads alone; the
+  // encoder learns from the critics and the cause head).
+  bool detach_actor_input = false;
 
   int context_size() const;
 };
@@ -73,7 +79,7 @@ struct PolicyOutput {
   torch::Tensor cause_logits;   // [B, T, |C| + 1]
   FmeaOutput fmea;              // empty tensors when use_tables is false
   torch::Tensor risk;           // [B, T]: rho (tables) or P(hazard) (no tables)
-  torch::Tensor features;       // [B, F]: [x, g] as the actor saw it
+  torch::Tensor features;       // [B, F]: [x, g] as the critics see it
 };
 
 class ActorCriticImpl : public torch::nn::Module {
@@ -86,6 +92,13 @@ class ActorCriticImpl : public torch::nn::Module {
   torch::Tensor value(const torch::Tensor& features, const torch::Tensor& alive, int num_agents,
                       bool cost = false);
 
+  // Action logits of the actor(s) on features [W * N, F] (the rows of W worlds).
+  torch::Tensor actor_logits(const torch::Tensor& features);
+  // Logits of actor head `head` alone on features [B, F] (rows of that agent).
+  torch::Tensor head_logits(int head, const torch::Tensor& features);
+  // Parameters of actor head `head` (all actor parameters when there is one head).
+  std::vector<torch::Tensor> actor_parameters(int head) const;
+
   FmeaLayer fmea{nullptr};
   const NetworkShape& shape() const { return shape_; }
 
@@ -93,7 +106,7 @@ class ActorCriticImpl : public torch::nn::Module {
   NetworkShape shape_;
   torch::nn::Sequential encoder{nullptr};
   torch::nn::Sequential cause_head{nullptr};
-  torch::nn::Sequential actor{nullptr};
+  std::vector<torch::nn::Sequential> actors_;
   torch::nn::Sequential critic{nullptr};
   torch::nn::Sequential cost_critic{nullptr};
   int encoder_out_ = 0;

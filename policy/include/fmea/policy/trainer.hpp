@@ -18,6 +18,7 @@
 #include "fmea/policy/networks.hpp"
 #include "fmea/policy/ppo.hpp"
 #include "fmea/policy/semantics_state.hpp"
+#include "fmea/policy/trust_region.hpp"
 
 #include <torch/optim/adam.h>
 
@@ -47,6 +48,8 @@ struct IterationLog {
   double cause_accuracy = 0.0;   // argmax of the cause head vs the privileged label
   double approx_kl = 0.0, clip_fraction = 0.0, cost_value_loss = 0.0;
   double lagrange_multiplier = 0.0;
+  double trust_region_accepted = 0.0;  // MACPO: fraction of agent steps the line search kept
+  double episode_length = 0.0;         // mean over finished episodes
   double calibration_kl = 0.0;         // sum over rows of KL(current || prior)
   double calibration_max_change = 0.0; // largest |current - prior| of any entry
   double calibration_truth_max_error = 0.0; // largest |current - world truth| of any entry
@@ -90,6 +93,9 @@ class Trainer {
   struct Rollout;
   void collect(IterationLog* log);
   void update(IterationLog* log);
+  // MACPO: the per-agent sequential trust-region step on the actor heads.
+  void update_macpo_actors(IterationLog* log, const torch::Tensor& reward_advantage,
+                           const torch::Tensor& cost_advantage);
   void write_log(const IterationLog& log) const;
 
   TrainConfig config_;
