@@ -6,5 +6,6 @@ fmea_test(semantics_tests
     graph_test.cpp
     inference_test.cpp
     json_io_test.cpp
+    presets_test.cpp
     tables_test.cpp
   LIBS fmea::semantics GTest::gmock)
