@@ -159,10 +159,13 @@ TEST(Presets, CausesDifferAboutTwofoldAndRankDifferently) {
 
 // The compiled-in text is the file shipped in semantics/presets/.
 TEST(Presets, CompiledTextIsTheShippedFile) {
-  const char* env = std::getenv("FMEA_SOURCE_DIR");
-  const std::filesystem::path root =
-      env ? std::filesystem::path(env)
-          : std::filesystem::path(__FILE__).parent_path().parent_path().parent_path();
+  // The source tree: $FMEA_SOURCE_DIR (set by ctest) or the one this file was compiled from.
+  std::filesystem::path root =
+      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path();
+  if (const char* env = std::getenv("FMEA_SOURCE_DIR");
+      env && std::filesystem::exists(std::filesystem::path(env) / "semantics" / "presets")) {
+    root = env;
+  }
   for (const auto& name : preset_names()) {
     const auto path = root / "semantics" / "presets" / (name + ".json");
     ASSERT_TRUE(std::filesystem::exists(path)) << path;
