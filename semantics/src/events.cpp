@@ -4,11 +4,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <charconv>
 #include <climits>
 #include <cmath>
 #include <cstdint>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 
 namespace fmea::semantics {
 namespace {
@@ -107,6 +110,279 @@ Event parse_event(const std::string& line, const Schema& schema, double tol) {
   return ev;
 }
 
+// ---------------------------------------------------------------------------------------------
+// Fast path. Logs are long and their lines flat, so most lines are read by a scanner made for this
+// schema. It accepts a line only when it can prove the line valid and every construct in it is one
+// it handles exactly as the JSON parser does: no escapes or non-ASCII bytes in strings, no nested
+// values under unknown keys, no repeated keys, integers within int. Anything else, and every bad
+// line, returns false and goes through parse_event() above, so results and error messages are
+// those of the full parser.
+
+class IdIndex {
+ public:
+  explicit IdIndex(const std::vector<std::string>& ids) {
+    for (std::size_t i = 0; i < ids.size(); ++i) ids_.emplace_back(ids[i]);
+  }
+  int find(std::string_view s) const {
+    for (std::size_t i = 0; i < ids_.size(); ++i) {
+      if (ids_[i].size() == s.size() && ids_[i] == s) return static_cast<int>(i);
+    }
+    return -1;
+  }
+
+ private:
+  std::vector<std::string_view> ids_;
+};
+
+struct SchemaIndex {
+  explicit SchemaIndex(const Schema& schema)
+      : causes(schema.cause_ids), modes(schema.mode_ids), effects(schema.effect_ids),
+        num_causes(schema.num_causes()) {}
+  IdIndex causes, modes, effects;
+  int num_causes;
+};
+
+class Scanner {
+ public:
+  explicit Scanner(std::string_view text) : p_(text.data()), end_(text.data() + text.size()) {}
+
+  void skip_ws() {
+    while (p_ < end_ && (*p_ == ' ' || *p_ == '\t' || *p_ == '\r' || *p_ == '\n')) ++p_;
+  }
+  bool at_end() const { return p_ == end_; }
+  bool consume(char c) {
+    if (p_ < end_ && *p_ == c) {
+      ++p_;
+      return true;
+    }
+    return false;
+  }
+  bool peek(char c) const { return p_ < end_ && *p_ == c; }
+
+  // A string without escapes, control or non-ASCII bytes; the opening quote is next.
+  bool plain_string(std::string_view* out) {
+    if (!consume('"')) return false;
+    const char* start = p_;
+    while (p_ < end_) {
+      const auto c = static_cast<unsigned char>(*p_);
+      if (c == '"') {
+        *out = std::string_view(start, static_cast<std::size_t>(p_ - start));
+        ++p_;
+        return true;
+      }
+      if (c == '\\' || c < 0x20 || c >= 0x80) return false;
+      ++p_;
+    }
+    return false;
+  }
+
+  bool literal(std::string_view word) {
+    if (static_cast<std::size_t>(end_ - p_) < word.size() ||
+        std::string_view(p_, word.size()) != word) {
+      return false;
+    }
+    p_ += word.size();
+    return true;
+  }
+
+  // A number token in strict JSON grammar. `is_integer`: no fraction and no exponent, which is how
+  // the JSON parser decides between integer and floating-point numbers.
+  bool number(std::string_view* token, bool* is_integer) {
+    const char* start = p_;
+    consume('-');
+    if (consume('0')) {
+    } else if (p_ < end_ && *p_ >= '1' && *p_ <= '9') {
+      while (p_ < end_ && *p_ >= '0' && *p_ <= '9') ++p_;
+    } else {
+      return false;
+    }
+    *is_integer = true;
+    if (consume('.')) {
+      *is_integer = false;
+      if (!digits()) return false;
+    }
+    if (p_ < end_ && (*p_ == 'e' || *p_ == 'E')) {
+      ++p_;
+      *is_integer = false;
+      if (!consume('+')) consume('-');
+      if (!digits()) return false;
+    }
+    *token = std::string_view(start, static_cast<std::size_t>(p_ - start));
+    return true;
+  }
+
+ private:
+  bool digits() {
+    const char* start = p_;
+    while (p_ < end_ && *p_ >= '0' && *p_ <= '9') ++p_;
+    return p_ > start;
+  }
+
+  const char* p_;
+  const char* end_;
+};
+
+bool to_double(std::string_view token, bool is_integer, double* out) {
+  if (is_integer) {
+    // The JSON parser stores integer tokens as 64-bit integers and converts them on request.
+    std::int64_t v = 0;
+    auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), v);
+    if (ec != std::errc() || ptr != token.data() + token.size()) return false;
+    *out = static_cast<double>(v);
+    return true;
+  }
+  auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), *out);
+  return ec == std::errc() && ptr == token.data() + token.size() && std::isfinite(*out);
+}
+
+// An integer field ("episode", "t", "agent"): an integer token within int, or null.
+bool scan_int_field(Scanner& s, int* out) {
+  if (s.literal("null")) {
+    *out = -1;
+    return true;
+  }
+  std::string_view token;
+  bool is_integer = false;
+  if (!s.number(&token, &is_integer) || !is_integer) return false;
+  long long v = 0;
+  auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), v);
+  if (ec != std::errc() || ptr != token.data() + token.size() || v < INT_MIN || v > INT_MAX) {
+    return false;
+  }
+  *out = static_cast<int>(v);
+  return true;
+}
+
+// An id field: a known id or null.
+bool scan_id_field(Scanner& s, const IdIndex& ids, int* out) {
+  if (s.literal("null")) {
+    *out = -1;
+    return true;
+  }
+  std::string_view id;
+  if (!s.plain_string(&id)) return false;
+  *out = ids.find(id);
+  return *out >= 0;
+}
+
+bool scan_number_field(Scanner& s, double* out, bool* is_null) {
+  *is_null = s.literal("null");
+  if (*is_null) return true;
+  std::string_view token;
+  bool is_integer = false;
+  return s.number(&token, &is_integer) && to_double(token, is_integer, out);
+}
+
+// {"id": p, ...} with known ids, each once, p >= 0.
+bool scan_belief(Scanner& s, const SchemaIndex& index, Vector* belief) {
+  if (!s.consume('{')) return false;
+  *belief = Vector::Zero(index.num_causes);
+  std::uint64_t seen = 0;
+  s.skip_ws();
+  if (s.consume('}')) return true;
+  for (;;) {
+    std::string_view id;
+    if (!s.plain_string(&id)) return false;
+    const int c = index.causes.find(id);
+    if (c < 0 || c >= 64 || (seen >> c & 1u)) return false;
+    seen |= std::uint64_t{1} << c;
+    s.skip_ws();
+    if (!s.consume(':')) return false;
+    s.skip_ws();
+    double p = 0.0;
+    bool is_null = false;
+    if (!scan_number_field(s, &p, &is_null) || is_null || !(p >= 0.0)) return false;
+    (*belief)[c] = p;
+    s.skip_ws();
+    if (s.consume('}')) return true;
+    if (!s.consume(',')) return false;
+    s.skip_ws();
+  }
+}
+
+// A scalar under a key the reader ignores.
+bool skip_scalar(Scanner& s) {
+  if (s.peek('"')) {
+    std::string_view ignored;
+    return s.plain_string(&ignored);
+  }
+  if (s.literal("null") || s.literal("true") || s.literal("false")) return true;
+  std::string_view token;
+  bool is_integer = false;
+  double value = 0.0;
+  // Out-of-range numbers are left to the full parser.
+  return s.number(&token, &is_integer) && to_double(token, false, &value);
+}
+
+bool parse_event_fast(std::string_view line, const SchemaIndex& index, double tol, Event* ev) {
+  enum Key : unsigned {
+    kEpisode = 1u << 0, kT = 1u << 1, kAgent = 1u << 2, kCause = 1u << 3, kBelief = 1u << 4,
+    kMode = 1u << 5, kEffect = 1u << 6, kConfidence = 1u << 7,
+  };
+  Scanner s(line);
+  s.skip_ws();
+  if (!s.consume('{')) return false;
+  s.skip_ws();
+  if (s.consume('}')) return false;  // no cause: an error, reported by the full parser
+  unsigned seen = 0;
+  bool belief_given = false;
+  for (;;) {
+    std::string_view key;
+    if (!s.plain_string(&key)) return false;
+    s.skip_ws();
+    if (!s.consume(':')) return false;
+    s.skip_ws();
+    unsigned bit = 0;
+    bool ok = false;
+    if (key == "cause") {
+      bit = kCause;
+      ok = scan_id_field(s, index.causes, &ev->cause);
+    } else if (key == "mode") {
+      bit = kMode;
+      ok = scan_id_field(s, index.modes, &ev->mode);
+    } else if (key == "effect") {
+      bit = kEffect;
+      ok = scan_id_field(s, index.effects, &ev->effect);
+    } else if (key == "confidence") {
+      bit = kConfidence;
+      bool is_null = false;
+      ok = scan_number_field(s, &ev->confidence, &is_null);
+      if (is_null) ev->confidence = 1.0;
+    } else if (key == "t") {
+      bit = kT;
+      ok = scan_int_field(s, &ev->t);
+    } else if (key == "episode") {
+      bit = kEpisode;
+      ok = scan_int_field(s, &ev->episode);
+    } else if (key == "agent") {
+      bit = kAgent;
+      ok = scan_int_field(s, &ev->agent);
+    } else if (key == "cause_belief") {
+      bit = kBelief;
+      belief_given = !s.literal("null");
+      ok = !belief_given || scan_belief(s, index, &ev->cause_belief);
+    } else {
+      ok = skip_scalar(s);
+    }
+    if (!ok || (seen & bit)) return false;
+    seen |= bit;
+    s.skip_ws();
+    if (s.consume('}')) break;
+    if (!s.consume(',')) return false;
+    s.skip_ws();
+  }
+  s.skip_ws();
+  if (!s.at_end()) return false;
+  if (belief_given) {
+    if (ev->cause >= 0) return false;
+    if (!(std::abs(ev->cause_belief.sum() - 1.0) <= tol)) return false;
+  } else {
+    ev->cause_belief = Vector();
+    if (ev->cause < 0) return false;
+  }
+  return ev->confidence >= 0.0 && ev->confidence <= 1.0;
+}
+
 }  // namespace
 
 bool Event::operator==(const Event& o) const {
@@ -139,19 +415,26 @@ std::string format_event(const Schema& schema, const Event& e) {
 EventLog parse_event_log(const std::string& text, const Schema& schema,
                          const EventLogOptions& options, const std::string& source) {
   EventLog log;
+  log.events.reserve(static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) + 1);
+  const SchemaIndex index(schema);
+  const std::string_view all(text);
   std::size_t line_no = 0;
   std::size_t pos = 0;
-  std::string line;
-  while (pos < text.size()) {
-    std::size_t end = text.find('\n', pos);
-    if (end == std::string::npos) end = text.size();
-    line.assign(text, pos, end - pos);
+  while (pos < all.size()) {
+    std::size_t end = all.find('\n', pos);
+    if (end == std::string_view::npos) end = all.size();
+    const std::string_view line = all.substr(pos, end - pos);
     pos = end + 1;
     ++line_no;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    if (line.find_first_not_of(" \t\r") == std::string_view::npos) continue;
     ++log.lines_read;
+    Event fast;
+    if (parse_event_fast(line, index, options.belief_tolerance, &fast)) {
+      log.events.push_back(std::move(fast));
+      continue;
+    }
     try {
-      log.events.push_back(parse_event(line, schema, options.belief_tolerance));
+      log.events.push_back(parse_event(std::string(line), schema, options.belief_tolerance));
     } catch (const BadLine& bad) {
       const std::string msg = source + ":" + std::to_string(line_no) + ": " + bad.message;
       if (!options.skip_bad) throw std::runtime_error(msg);
@@ -249,7 +532,15 @@ std::vector<Event> simulate_events(const Tables& truth, std::size_t n, std::uint
       throw std::invalid_argument("cause_weights has " + std::to_string(cause_weights.size()) +
                                   " entries, expected " + std::to_string(truth.num_causes()));
     }
-    for (int c = 0; c < truth.num_causes(); ++c) w[c] = cause_weights[c];
+    for (int c = 0; c < truth.num_causes(); ++c) {
+      w[c] = cause_weights[c];
+      if (!std::isfinite(w[c]) || w[c] < 0.0) {
+        std::ostringstream o;
+        o << "cause_weights[" << c << "] = " << w[c] << " must be finite and >= 0";
+        throw std::invalid_argument(o.str());
+      }
+    }
+    if (!(cause_weights.sum() > 0.0)) throw std::invalid_argument("cause_weights are all 0");
   }
   std::discrete_distribution<int> pick(w.begin(), w.end());
   std::vector<Event> events;
