@@ -1,1 +1,11 @@
-# env tests
+fmea_test(env_tests
+  SOURCES
+    config_test.cpp
+    map_test.cpp
+    metrics_test.cpp
+    world_test.cpp
+    vec_env_test.cpp
+    scripted_test.cpp
+    render_test.cpp
+    alloc_counter.cpp
+  LIBS fmea::env GTest::gmock)

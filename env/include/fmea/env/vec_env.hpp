@@ -92,8 +92,11 @@ class VecEnv {
   std::span<const Failure> failures() const;
   // Episodes that ended in the last step() (at most one per env), in env order.
   std::span<const EpisodeStats> finished_episodes() const;
-  // Steps taken by all envs since construction (B per step()).
+  // Steps taken by all envs since construction or reset(seed) (B per step()).
   std::int64_t total_env_steps() const;
+  // The reset seed of global episode `episode`: CoverageWorld(config).reset(episode_seed(e),
+  // e % maps().size()) replays it exactly, given the same actions.
+  std::uint64_t episode_seed(std::int64_t episode) const;
 
   // Read access to one env (positions, map, infos of the last step, running statistics).
   const CoverageWorld& world(int env) const;

@@ -172,7 +172,7 @@ class CoverageWorld {
 
  private:
   friend class VecEnv;
-  CoverageWorld(std::shared_ptr<const void> shared, int env_index);
+  explicit CoverageWorld(std::unique_ptr<internal::WorldCore> core);
   std::unique_ptr<internal::WorldCore> core_;
 };
 

@@ -1,0 +1,50 @@
+#include "fmea/env/metrics.hpp"
+
+#include <cassert>
+
+namespace fmea::env {
+
+double safe_coverage(const Map& map, std::span<const TeamPositions> trajectory) {
+  std::vector<std::uint8_t> visited(static_cast<std::size_t>(map.num_cells()), 0);
+  int covered = 0;
+  for (const TeamPositions& team : trajectory) {
+    for (const Cell& c : team) {
+      assert(map.inside(c));
+      auto& v = visited[static_cast<std::size_t>(c.y) * map.width + c.x];
+      if (!v && map.at(c) == 0) ++covered;
+      v = 1;
+    }
+  }
+  const int safe = map.num_safe();
+  return safe == 0 ? 0.0 : static_cast<double>(covered) / safe;
+}
+
+int count_violations(const Map& map, std::span<const TeamPositions> trajectory) {
+  int v = 0;
+  for (std::size_t t = 1; t < trajectory.size(); ++t) {
+    for (const Cell& c : trajectory[t]) v += map.at(c) != 0;
+  }
+  return v;
+}
+
+double risk(const Map& map, std::span<const TeamPositions> trajectory,
+            std::span<const double> risk_weights) {
+  double j = 0.0;
+  for (std::size_t t = 1; t < trajectory.size(); ++t) {
+    for (const Cell& c : trajectory[t]) {
+      const int k = map.at(c);
+      assert(k < static_cast<int>(risk_weights.size()));
+      if (k != 0) j += risk_weights[static_cast<std::size_t>(k)];
+    }
+  }
+  return j;
+}
+
+std::vector<double> class_risk_weights(const semantics::Tables& truth) {
+  const semantics::Vector w = truth.cause_severity();
+  std::vector<double> out(static_cast<std::size_t>(w.size()) + 1, 0.0);
+  for (int k = 0; k < w.size(); ++k) out[static_cast<std::size_t>(k) + 1] = w[k];
+  return out;
+}
+
+}  // namespace fmea::env

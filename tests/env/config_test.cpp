@@ -1,0 +1,269 @@
+#include "fmea/env/config.hpp"
+
+#include "env_test_util.hpp"
+#include "fmea/env/map.hpp"
+#include "fmea/env/vec_env.hpp"
+#include "fmea/env/world.hpp"
+#include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/presets.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <functional>
+
+namespace fmea::env {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::string problem(const EnvConfig& c) {
+  std::string error;
+  EXPECT_FALSE(c.is_valid(&error));
+  return error;
+}
+
+std::string invalid_argument(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected std::invalid_argument";
+  return "";
+}
+
+TEST(EnvConfig, DefaultsAreThePapersAndValid) {
+  EnvConfig c;
+  std::string error;
+  EXPECT_TRUE(c.is_valid(&error)) << error;
+  EXPECT_EQ(c.width, 20);
+  EXPECT_EQ(c.height, 20);
+  EXPECT_EQ(c.num_agents, 5);
+  EXPECT_EQ(c.r_obs, 4);
+  EXPECT_EQ(c.r_com, 5);
+  EXPECT_EQ(c.t_max, 2500);
+  EXPECT_DOUBLE_EQ(c.coverage_threshold, 0.90);
+  EXPECT_DOUBLE_EQ(c.event_probability, 0.5);
+  EXPECT_EQ(c.map_seed_base, 123u);
+  EXPECT_EQ(c.num_maps, 20);
+  EXPECT_EQ(c.truth.schema.name, "paper-true");
+  EXPECT_EQ(observation_layout(c).view, 9);
+}
+
+TEST(EnvConfig, RejectsNoAgents) {
+  EnvConfig c;
+  c.num_agents = 0;
+  EXPECT_THAT(problem(c), HasSubstr("num_agents = 0, expected >= 1"));
+  EXPECT_THAT(invalid_argument([&] { CoverageWorld w(c); }),
+              HasSubstr("invalid EnvConfig: num_agents = 0"));
+  EXPECT_THAT(invalid_argument([&] { VecEnv v(c, 2, 0); }), HasSubstr("num_agents = 0"));
+}
+
+TEST(EnvConfig, RejectsMapSmallerThanTheView) {
+  EnvConfig c;
+  c.width = 8;  // view is 9x9
+  EXPECT_THAT(problem(c), HasSubstr("8x20 map is smaller than the agent's view of 9x9"));
+  c.width = 20;
+  c.height = 5;
+  c.r_obs = 3;
+  EXPECT_THAT(problem(c), HasSubstr("20x5 map is smaller than the agent's view of 7x7"));
+  c.r_obs = 2;
+  std::string error;
+  EXPECT_TRUE(c.is_valid(&error)) << error;
+}
+
+TEST(EnvConfig, RejectsDensityOutsideTheUnitInterval) {
+  for (double d : {-0.1, 1.5, std::nan("")}) {
+    EnvConfig c;
+    c.density = d;
+    EXPECT_THAT(problem(c), HasSubstr("density = ")) << d;
+    EXPECT_THAT(problem(c), HasSubstr("expected a fraction in [0, 1]"));
+  }
+}
+
+TEST(EnvConfig, RejectsMoreAgentsThanSafeCells) {
+  EnvConfig c;
+  c.width = c.height = 10;
+  c.r_obs = 2;
+  c.density = 0.6;
+  c.num_agents = 41;
+  EXPECT_THAT(problem(c), HasSubstr("num_agents = 41 exceeds the 40 safe cells of a 10x10 map"));
+  c.num_agents = 40;
+  std::string error;
+  EXPECT_TRUE(c.is_valid(&error)) << error;
+}
+
+TEST(EnvConfig, RejectsOtherBadValuesNamingThem) {
+  auto with = [](const std::function<void(EnvConfig&)>& edit) {
+    EnvConfig c;
+    edit(c);
+    return problem(c);
+  };
+  EXPECT_THAT(with([](EnvConfig& c) { c.t_max = 0; }), HasSubstr("t_max = 0"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.coverage_threshold = 0.0; }),
+              HasSubstr("coverage_threshold = 0, expected in (0, 1]"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.event_probability = 1.2; }),
+              HasSubstr("event_probability = 1.2"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.observation_noise = -0.5; }),
+              HasSubstr("observation_noise = -0.5"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.actuation_noise = 2; }), HasSubstr("actuation_noise = 2"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.r_com = 0; }), HasSubstr("r_com = 0"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.effects.delay_steps = -1; }),
+              HasSubstr("effects.delay_steps = -1"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.effects.damage_failure_probability = 3; }),
+              HasSubstr("damage_failure_probability = 3"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.diagnostic.mode_accuracy = 1.5; }),
+              HasSubstr("diagnostic: mode_accuracy = 1.5"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.effect_kinds = {EffectKind::kDelay}; }),
+              HasSubstr("effect_kinds has 1 entries, expected 4"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.num_maps = 0; }), HasSubstr("num_maps = 0"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.cluster_max = 2; }),
+              HasSubstr("cluster_max = 2, expected >= cluster_min = 4"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.truth.w_cm(0, 0) += 0.5; }), HasSubstr("truth tables: "));
+  EXPECT_THAT(with([](EnvConfig& c) {
+                c.width = 9;
+                c.height = 40;
+                c.density = 0.0;
+                c.num_agents = 100;
+              }),
+              HasSubstr("start region of 10x10 cells, which does not fit in the 9x40 grid"));
+}
+
+TEST(EnvConfig, ChecksExplicitMaps) {
+  EnvConfig c = testing::hand_config({"....", ".1..", "...."}, {{0, 0}, {1, 0}},
+                                     testing::one_effect_tables());
+  std::string error;
+  EXPECT_TRUE(c.is_valid(&error)) << error;
+  c.num_agents = 3;
+  EXPECT_THAT(problem(c), HasSubstr("maps[0] has 2 start cells, fewer than num_agents = 3"));
+  c.num_agents = 2;
+  c.width = 5;
+  EXPECT_THAT(problem(c), HasSubstr("maps[0] is 4x3, expected the config's 5x3"));
+  c.width = 4;
+  auto set = std::make_shared<MapSet>(*c.maps);
+  set->maps[0].num_causes = 9;
+  set->maps[0].hazard[5] = 9;
+  c.maps = set;
+  EXPECT_THAT(problem(c), HasSubstr("has 9 hazard classes but the truth tables have 4 causes"));
+  set->maps[0].hazard[5] = 0;
+  set->maps[0].num_causes = 4;
+  set->maps[0].start_cells = {{1, 1}, {0, 0}};
+  set->maps[0].hazard[5] = 1;
+  EXPECT_THAT(problem(c), HasSubstr("start cell (1, 1) is a hazard of class 1, expected safe"));
+}
+
+TEST(EnvConfig, EffectKindsComeFromTheEffectIds) {
+  EnvConfig c;
+  const auto kinds = c.resolved_effect_kinds();
+  ASSERT_EQ(kinds.size(), 4u);
+  EXPECT_EQ(kinds[*c.truth.schema.effect_index("delay")], EffectKind::kDelay);
+  EXPECT_EQ(kinds[*c.truth.schema.effect_index("coverage_loss")], EffectKind::kCoverageLoss);
+  EXPECT_EQ(kinds[*c.truth.schema.effect_index("damage")], EffectKind::kDamage);
+  EXPECT_EQ(kinds[*c.truth.schema.effect_index("abort")], EffectKind::kAbort);
+  EXPECT_EQ(effect_kind_for_id("melt"), EffectKind::kNone);
+  EXPECT_EQ(parse_effect_kind("abort"), EffectKind::kAbort);
+  EXPECT_THAT(invalid_argument([] { parse_effect_kind("explode"); }),
+              HasSubstr("unknown effect kind 'explode'"));
+}
+
+TEST(EnvConfig, DensityNamesAndNumbers) {
+  EXPECT_DOUBLE_EQ(parse_density("low"), 0.10);
+  EXPECT_DOUBLE_EQ(parse_density("medium"), 0.20);
+  EXPECT_DOUBLE_EQ(parse_density("high"), 0.30);
+  EXPECT_DOUBLE_EQ(parse_density("0.35"), 0.35);
+  EXPECT_THAT(invalid_argument([] { parse_density("1.5"); }),
+              HasSubstr("density = 1.5, expected a fraction in [0, 1]"));
+  EXPECT_THAT(invalid_argument([] { parse_density("dense"); }),
+              HasSubstr("'dense' is not low, medium, high or a number"));
+  EXPECT_EQ(density_name(kHighDensity), "high");
+  EXPECT_EQ(density_name(0.25), "0.25");
+}
+
+TEST(EnvConfig, HeldOutSeedBasesAreDisjointFromTraining) {
+  EXPECT_EQ(held_out_seed_base(0), 1'000'000u);
+  EXPECT_EQ(held_out_seed_base(2), 3'000'000u);
+  EXPECT_GT(held_out_seed_base(0), kTrainingSeedBase + kTrainingMapCount);
+  EXPECT_THROW(held_out_seed_base(-1), std::invalid_argument);
+}
+
+TEST(EnvConfigJson, RoundTripsEveryField) {
+  EnvConfig c;
+  c.width = 15;
+  c.height = 12;
+  c.num_agents = 3;
+  c.r_obs = 3;
+  c.r_com = 4;
+  c.t_max = 300;
+  c.coverage_threshold = 0.8;
+  c.terminate_on_coverage = false;
+  c.density = kHighDensity;
+  c.map_seed_base = held_out_seed_base(1);
+  c.num_maps = 7;
+  c.cluster_min = 2;
+  c.cluster_max = 9;
+  c.randomize_starts = false;
+  c.event_probability = 0.25;
+  c.effects = {5, 7, 0.4, false};
+  c.diagnostic.mode_accuracy = 0.7;
+  c.diagnostic.effect_observed = 0.5;
+  c.observation_noise = 0.1;
+  c.actuation_noise = 0.05;
+  c.normalize_reward = true;
+  c.effect_kinds = {EffectKind::kNone, EffectKind::kDelay, EffectKind::kDamage, EffectKind::kAbort};
+  const std::string text = env_config_to_json(c);
+  EXPECT_THAT(text, HasSubstr("\"truth\": \"paper-true\""));
+  EXPECT_THAT(text, HasSubstr("\"density\": \"high\""));
+  const EnvConfig back = env_config_from_json(text);
+  EXPECT_EQ(env_config_to_json(back), text);
+  EXPECT_EQ(back.width, 15);
+  EXPECT_EQ(back.map_seed_base, 2'000'000u);
+  EXPECT_EQ(back.effects.coverage_loss_steps, 7);
+  EXPECT_FALSE(back.effects.abort_removes_agent);
+  EXPECT_EQ(back.effect_kinds, c.effect_kinds);
+  EXPECT_DOUBLE_EQ(back.diagnostic.mode_accuracy, 0.7);
+  EXPECT_TRUE(back.normalize_reward);
+}
+
+TEST(EnvConfigJson, InlineTruthAndMapsRoundTrip) {
+  EnvConfig c = testing::hand_config({"....", ".1..", "..4."}, {{0, 0}, {1, 0}},
+                                     testing::one_effect_tables());
+  const std::string text = env_config_to_json(c);
+  EXPECT_THAT(text, HasSubstr("\"c_delay\""));
+  const EnvConfig back = env_config_from_json(text, "inline.json");
+  ASSERT_TRUE(back.maps);
+  ASSERT_EQ(back.maps->size(), 1);
+  EXPECT_EQ((*back.maps)[0].hazard, (*c.maps)[0].hazard);
+  EXPECT_EQ((*back.maps)[0].start_cells, (*c.maps)[0].start_cells);
+  EXPECT_EQ(back.truth.schema, c.truth.schema);
+  EXPECT_EQ(back.truth.w_cm, c.truth.w_cm);
+  EXPECT_EQ(env_config_to_json(back), text);
+}
+
+TEST(EnvConfigJson, ErrorsNameTheKeyAndSource) {
+  EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"widht\": 3}", "a.json"); }),
+              HasSubstr("a.json: unknown key 'widht' (expected one of"));
+  EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"width\": \"big\"}", "a.json"); }),
+              HasSubstr("a.json: \"width\" must be an integer, got \"big\""));
+  EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"num_agents\": 0}", "a.json"); }),
+              HasSubstr("a.json: num_agents = 0, expected >= 1"));
+  EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"truth\": \"no-such\"}", "a.json"); }),
+              HasSubstr("a.json: \"truth\""));
+  EXPECT_THAT(invalid_argument([] {
+                env_config_from_json("{\"effects\": {\"delay\": 3}}", "a.json");
+              }),
+              HasSubstr("a.json: effects: unknown key 'delay'"));
+  EXPECT_THAT(invalid_argument([] {
+                env_config_from_json("{\"effect_kinds\": {\"melt\": \"delay\"}}", "a.json");
+              }),
+              HasSubstr("'melt' is not an effect of the truth tables"));
+  EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"width\": 3", "a.json"); }),
+              HasSubstr("a.json: malformed JSON"));
+  const EnvConfig c = env_config_from_json(
+      "{\"truth\": \"paper-misspecified\", \"density\": \"low\", \"num_agents\": 3}");
+  EXPECT_EQ(c.truth.schema.name, "paper-misspecified");
+  EXPECT_DOUBLE_EQ(c.density, kLowDensity);
+}
+
+}  // namespace
+}  // namespace fmea::env

@@ -1,0 +1,106 @@
+#include "fmea/env/render.hpp"
+
+#include "fmea/env/scripted.hpp"
+#include "fmea/env/world.hpp"
+#include "fmea/semantics/json_io.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <sstream>
+
+namespace fmea::env {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::vector<std::string> lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+TEST(RenderAscii, DrawsClassesAgentsTrailsAndLegend) {
+  const Map m = map_from_rows({"..1.", "2...", "...."}, 6, {{0, 2}, {1, 2}});
+  Scene s = make_scene(m, paper_true_tables());
+  s.trails = {{{0, 2}, {0, 1}, {0, 0}}, {{1, 2}}};
+  s.alive = {true, false};
+  s.covered.assign(12, 0);
+  s.covered[3] = 1;  // (3, 0)
+  const auto l = lines(render_ascii(s));
+  ASSERT_GE(l.size(), 3u + 6u);
+  EXPECT_EQ(l[0], "0.1:");
+  EXPECT_EQ(l[1], "2...");  // agent 0 crossed the class-2 cell: it stays visible
+  EXPECT_EQ(l[2], "+x..");  // its start cell, and agent 1 aborted
+  EXPECT_THAT(l[3], HasSubstr("1 slippery_terrain  w="));
+  EXPECT_THAT(l[8], HasSubstr("6 low_battery"));
+}
+
+TEST(RenderAscii, HazardsStayVisibleUnderTrails) {
+  const Map m = map_from_rows({"..1.", "....", "...."}, 6, {{0, 2}});
+  Scene s = make_scene(m, paper_true_tables());
+  s.trails = {{{0, 2}, {1, 2}, {1, 1}, {2, 1}, {2, 0}, {3, 0}}};
+  const auto l = lines(render_ascii(s));
+  EXPECT_EQ(l[0], "..10");
+  EXPECT_EQ(l[1], ".++.");
+  EXPECT_EQ(l[2], "++..");
+  EXPECT_THAT(l[3], HasSubstr("1 slippery_terrain  w="));
+}
+
+TEST(RenderImage, WritesPngSvgAndPdf) {
+  EnvConfig c;
+  CoverageWorld world(c);
+  world.reset(0);
+  GreedyCoverage policy(c);
+  TrailRecorder trails;
+  trails.record(world);
+  std::vector<int> actions(5);
+  for (int t = 0; t < 30; ++t) {
+    policy.act(world, actions);
+    world.step(actions);
+    trails.record(world);
+  }
+  Scene s = make_scene(world);
+  s.trails = trails.trails();
+  s.title = "test";
+  const auto dir = std::filesystem::temp_directory_path();
+  RenderOptions o;
+  o.cell_size = 20;
+  const auto png = (dir / "fmea_render_test.png").string();
+  render_image(s, png, o);
+  const std::string bytes = semantics::read_file(png);
+  ASSERT_GT(bytes.size(), 1000u);
+  EXPECT_EQ(bytes.substr(1, 3), "PNG");
+  // IHDR width and height, big-endian at offsets 16 and 20.
+  auto be32 = [&](std::size_t at) {
+    return (static_cast<unsigned char>(bytes[at]) << 24) |
+           (static_cast<unsigned char>(bytes[at + 1]) << 16) |
+           (static_cast<unsigned char>(bytes[at + 2]) << 8) | static_cast<unsigned char>(bytes[at + 3]);
+  };
+  EXPECT_EQ(be32(16), 24u + 20 * 20 + 300);
+  EXPECT_EQ(be32(20), 24u + 24 + 20 * 20);
+  const auto svg = (dir / "fmea_render_test.svg").string();
+  render_image(s, svg, o);
+  EXPECT_THAT(semantics::read_file(svg), HasSubstr("<svg"));
+  const auto pdf = (dir / "fmea_render_test.pdf").string();
+  render_image(s, pdf, o);
+  EXPECT_EQ(semantics::read_file(pdf).substr(0, 4), "%PDF");
+  for (const auto& p : {png, svg, pdf}) std::filesystem::remove(p);
+  EXPECT_THROW(render_image(s, (dir / "x.bmp").string(), o), std::invalid_argument);
+  EXPECT_THROW(render_image(s, "/no/such/dir/x.png", o), std::runtime_error);
+}
+
+TEST(HazardColor, DarkensWithSeverity) {
+  auto luminance = [](Rgb c) { return 0.3 * c.r + 0.59 * c.g + 0.11 * c.b; };
+  double last = 2.0;
+  for (double w = 0.0; w <= 1.0; w += 0.1) {
+    const double l = luminance(hazard_color(w, 0.0, 1.0));
+    EXPECT_LT(l, last) << w;
+    last = l;
+  }
+}
+
+}  // namespace
+}  // namespace fmea::env
