@@ -361,6 +361,24 @@ TEST(Events, SimulationRejectsBadModelsAndWeights) {
   EXPECT_TRUE(DiagnosticModel().is_valid(&error));
   EXPECT_THROW(simulate_events(t, 10, 1, DiagnosticModel(), Vector::Ones(5)),
                std::invalid_argument);
+  struct BadWeights {
+    Vector w;
+    std::string expected;
+  };
+  for (const BadWeights& b : {
+           BadWeights{Vector::Zero(6), "cause_weights are all 0"},
+           BadWeights{(Vector(6) << 1, -1, 1, 1, 1, 1).finished(), "cause_weights[1] = -1"},
+           BadWeights{(Vector(6) << 1, 1, std::nan(""), 1, 1, 1).finished(),
+                      "cause_weights[2] = nan"},
+           BadWeights{(Vector(6) << 1, 1, 1, 1, 1, INFINITY).finished(), "cause_weights[5] = inf"},
+       }) {
+    try {
+      simulate_events(t, 10, 1, DiagnosticModel(), b.w);
+      ADD_FAILURE() << "accepted cause weights " << b.w.transpose();
+    } catch (const std::invalid_argument& e) {
+      EXPECT_THAT(e.what(), HasSubstr(b.expected));
+    }
+  }
 }
 
 class EventStatistics : public ::testing::TestWithParam<testing::Shape> {

@@ -236,6 +236,12 @@ TEST(Graph, ValidateNamesTheCycle) {
   const std::string msg2 = graph_error([&] { h.validate(); });
   EXPECT_TRUE(names_cycle(msg2, {"m1", "m2"})) << msg2;
   EXPECT_FALSE(names_cycle(msg2, {"a", "m1"})) << msg2;
+
+  // A self-loop is the shortest cycle.
+  FmeaGraph loop = small_graph();
+  loop.link("m1", "m1", 0.0);
+  const std::string msg3 = graph_error([&] { loop.validate(); });
+  EXPECT_TRUE(names_cycle(msg3, {"m1"})) << msg3;
 }
 
 TEST(Graph, ValidateRejectsBadProbabilities) {
