@@ -1,0 +1,28 @@
+// A CalibrationReport for people (format_report) and for files (report_to_json, save_report).
+// The JSON layout is documented in docs/formats.md ("Calibration report").
+#pragma once
+
+#include "fmea/solvers/calibration_options.hpp"
+#include "fmea/solvers/calibrator.hpp"
+
+#include <nlohmann/json_fwd.hpp>
+
+#include <string>
+
+namespace fmea::solvers {
+
+// "P(slip | slippery_terrain)" for w_cm entries, "P(delay | slip)" for w_me entries.
+std::string entry_name(const semantics::Schema& schema, const EntryChange& entry);
+
+// A readable summary: solver and convergence, events used, objective, and which links were
+// corrected from what to what (with the reference value when there is one).
+std::string format_report(const CalibrationReport& report);
+
+// Everything in the report, with ids instead of indices. `options` are recorded as given.
+nlohmann::json report_to_json(const CalibrationReport& report, const CalibrationOptions& options);
+
+// report_to_json, pretty-printed, written atomically (std::runtime_error naming the file).
+void save_report(const std::string& path, const CalibrationReport& report,
+                 const CalibrationOptions& options);
+
+}  // namespace fmea::solvers
