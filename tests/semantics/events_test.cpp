@@ -7,12 +7,16 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <map>
 #include <random>
+#include <set>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -139,6 +143,139 @@ TEST(Events, FormatParseRoundTrip) {
       EXPECT_TRUE(log.events[i] == events[i])
           << "line " << i + 1 << ": " << format_event(t.schema, events[i]);
       EXPECT_EQ(format_event(t.schema, log.events[i]), format_event(t.schema, events[i]));
+    }
+  }
+}
+
+// A JSON string for `id`, sometimes with one character written as a \u escape.
+std::string quoted(const std::string& id, std::mt19937_64& rng) {
+  std::string out = "\"";
+  const std::size_t escaped =
+      std::uniform_int_distribution<int>(0, 3)(rng) == 0 ? rng() % id.size() : id.size();
+  for (std::size_t i = 0; i < id.size(); ++i) {
+    if (i == escaped) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(id[i]));
+      out += buf;
+    } else {
+      out += id[i];
+    }
+  }
+  return out + "\"";
+}
+
+// One of several JSON spellings of `v`, each denoting exactly v.
+std::string spelled(double v, std::mt19937_64& rng) {
+  char buf[64];
+  switch (std::uniform_int_distribution<int>(0, 3)(rng)) {
+    case 0:
+      return nlohmann::json(v).dump();
+    case 1:
+      std::snprintf(buf, sizeof buf, "%.17g", v);
+      break;
+    case 2:
+      std::snprintf(buf, sizeof buf, "%.17e", v);
+      break;
+    default:
+      std::snprintf(buf, sizeof buf, "%.17E", v);
+      break;
+  }
+  // %g prints 1.0 as "1", an integer token that JSON reads as the same number.
+  return buf;
+}
+
+// Lines in many spellings (key order, whitespace, number forms, escapes, nulls, extra keys)
+// parse to the event they spell.
+TEST(Events, EverySpellingOfALineParsesTheSame) {
+  for (const Tables& t : {paper_tables(), testing::random_tables(30, 20, 10, 4, 0.4)}) {
+    const Schema& schema = t.schema;
+    std::mt19937_64 rng(2024);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    auto coin = [&](double p) { return u(rng) < p; };
+    const char* spaces[] = {"", " ", "  ", "\t", " \t "};
+    auto ws = [&] { return std::string(spaces[rng() % 5]); };
+    std::vector<Event> expected;
+    std::string text;
+    for (int i = 0; i < 3000; ++i) {
+      Event e;
+      std::vector<std::string> fields;
+      auto field = [&](const std::string& key, const std::string& value) {
+        fields.push_back(ws() + "\"" + key + "\"" + ws() + ":" + ws() + value + ws());
+      };
+      if (coin(0.5)) field("episode", std::to_string(e.episode = static_cast<int>(rng() % 1000)));
+      if (coin(0.2)) field("episode", "null");
+      if (coin(0.5)) field("t", std::to_string(e.t = static_cast<int>(rng() % 100000)));
+      if (coin(0.5)) field("agent", std::to_string(e.agent = static_cast<int>(rng() % 8)));
+      if (coin(0.7)) {
+        e.cause = static_cast<int>(rng() % schema.num_causes());
+        field("cause", quoted(schema.cause_ids[e.cause], rng));
+        if (coin(0.2)) field("cause_belief", "null");
+      } else {
+        if (coin(0.3)) field("cause", "null");
+        e.cause_belief = Vector::Zero(schema.num_causes());
+        std::string belief = "{";
+        const int k = 1 + static_cast<int>(rng() % 3);
+        std::set<int> used;
+        while (static_cast<int>(used.size()) < k)
+          used.insert(static_cast<int>(rng() % schema.num_causes()));
+        // Dyadic weights sum to exactly 1.
+        int left = static_cast<int>(used.size());
+        double rest = 1.0;
+        for (int c : used) {
+          const double p = --left == 0 ? rest : rest / 2;
+          rest -= p;
+          e.cause_belief[c] = p;
+          if (belief.size() > 1) belief += ",";
+          belief += ws() + quoted(schema.cause_ids[c], rng) + ws() + ":" + ws() + spelled(p, rng);
+        }
+        field("cause_belief", belief + ws() + "}");
+      }
+      if (coin(0.8)) {
+        e.mode = static_cast<int>(rng() % schema.num_modes());
+        field("mode", quoted(schema.mode_ids[e.mode], rng));
+      } else if (coin(0.5)) {
+        field("mode", "null");
+      }
+      if (coin(0.8)) {
+        e.effect = static_cast<int>(rng() % schema.num_effects());
+        field("effect", quoted(schema.effect_ids[e.effect], rng));
+      } else if (coin(0.5)) {
+        field("effect", "null");
+      }
+      if (coin(0.8)) {
+        e.confidence = coin(0.1) ? static_cast<double>(rng() % 2) : u(rng);
+        field("confidence", spelled(e.confidence, rng));
+      } else if (coin(0.5)) {
+        field("confidence", "null");
+      }
+      if (coin(0.2)) field("note", quoted("seen_by_operator", rng));
+      if (coin(0.1)) field("flag", coin(0.5) ? "true" : "false");
+      if (coin(0.1)) field("score", spelled(u(rng) * 1e6, rng));
+      std::shuffle(fields.begin(), fields.end(), rng);
+      // A key given twice ("episode" and its null) has no defined meaning; drop such lines.
+      std::set<std::string> keys;
+      bool repeated = false;
+      for (const auto& f : fields) {
+        const auto q1 = f.find('"');
+        repeated |= !keys.insert(f.substr(q1, f.find('"', q1 + 1) - q1)).second;
+      }
+      if (repeated) continue;
+      std::string line = ws() + "{";
+      for (std::size_t k = 0; k < fields.size(); ++k) line += (k ? "," : "") + fields[k];
+      line += "}" + ws() + (coin(0.1) ? "\r" : "");
+      text += line + "\n";
+      expected.push_back(e);
+    }
+    const EventLog log = parse_event_log(text, schema);
+    ASSERT_EQ(log.events.size(), expected.size());
+    std::istringstream lines(text);
+    std::string line;
+    for (std::size_t i = 0; i < expected.size(); ++i) {
+      std::getline(lines, line);
+      EXPECT_TRUE(log.events[i] == expected[i])
+          << "line " << i + 1 << ": " << line
+          << "\nparsed:   " << format_event(schema, log.events[i])
+          << "\nexpected: " << format_event(schema, expected[i]);
     }
   }
 }
