@@ -62,6 +62,9 @@ struct KindAndShape {
   CorruptionKind kind;
   testing::Shape shape;
 };
+void PrintTo(const KindAndShape& p, std::ostream* os) {
+  *os << to_string(p.kind) << " on " << p.shape.name;
+}
 
 std::vector<KindAndShape> kinds_and_shapes() {
   std::vector<KindAndShape> out;

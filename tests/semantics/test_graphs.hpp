@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <ostream>
 #include <random>
 #include <string>
 #include <vector>
@@ -18,6 +19,8 @@ struct Shape {
   std::string name;
   int causes = 0, modes = 0, effects = 0;
 };
+// How GoogleTest prints a Shape parameter.
+inline void PrintTo(const Shape& shape, std::ostream* os) { *os << shape.name; }
 
 // prefix followed by i ("c3"). Appending avoids a GCC 12 -Wrestrict false positive on
 // "literal" + std::to_string(i).
