@@ -73,7 +73,7 @@ Problem::Problem(const Tables& prior, const EventStatistics& stats,
     for (int j = 0; j < row.size(); ++j) slots[row.cols[j]] = j;
   }
   u_.resize(num_modes_);
-  ku_.resize(num_modes_);
+  k_.resize(num_modes_);
   v_.resize(num_modes_);
 
   // With exact mode reports (or the factorized noise model) an event reporting mode and effect
@@ -251,21 +251,20 @@ ObjectiveValue Problem::evaluate_all(const Matrix& w_cm, const Matrix& w_me, Mat
 void Problem::e_step(const Matrix& w_cm, const Matrix& w_me) {
   for (Row& row : rows_) row.expected.setZero();
   for (const CoupledTerm& t : terms_) {
-    const double s = t.weight / term_probability(t, w_cm, w_me);
+    double va = 0.0;
+    const double s = t.weight / term_probability(t, w_cm, w_me, &va);
     for (int i = t.belief_begin; i < t.belief_end; ++i) {
       const auto [c, b] = beliefs_[i];
       Row& row = rows_[row_of_cause(c)];
       for (int j = 0; j < row.size(); ++j) {
         const int m = row.cols[j];
-        row.expected[j] += s * b * w_cm(c, m) * kernel(t, m) * v_[m];
+        row.expected[j] += s * b * w_cm(c, m) * k_[m] * v_[m];
       }
     }
     if (t.effect < 0) continue;
     for (int m = 0; m < num_modes_; ++m) {
       const int j = slot(row_of_mode(m), t.effect);
-      if (j >= 0) {
-        rows_[row_of_mode(m)].expected[j] += s * ku_[m] * effect_accuracy_ * w_me(m, t.effect);
-      }
+      if (j >= 0) rows_[row_of_mode(m)].expected[j] += s * u_[m] * k_[m] * va * w_me(m, t.effect);
     }
   }
 }
@@ -310,36 +309,53 @@ void Problem::evaluate_row(const Row& row, const Matrix& w_cm, const Matrix& w_m
   }
 }
 
-double Problem::term_probability(const CoupledTerm& t, const Matrix& w_cm,
-                                 const Matrix& w_me) const {
+double Problem::term_probability(const CoupledTerm& t, const Matrix& w_cm, const Matrix& w_me,
+                                 double* va) const {
   u_.setZero();
   for (int i = t.belief_begin; i < t.belief_end; ++i) {
     const auto [c, b] = beliefs_[i];
     for (int m : rows_[row_of_cause(c)].cols) u_[m] += b * w_cm(c, m);
   }
-  double p = 0.0;
+  double p0 = 0.0, vb = 1.0;
+  *va = 0.0;
+  if (t.effect < 0) {  // mode only
+    k_.setZero();
+    k_[t.mode] = mode_accuracy_;
+    p0 = mode_beta_;
+  } else if (t.mode < 0) {  // effect only
+    k_.setConstant(effect_accuracy_);
+    *va = 1.0;
+    vb = 0.0;
+    p0 = effect_beta_;
+  } else {  // both, true mode summed out
+    k_.setConstant(mode_beta_);
+    k_[t.mode] += mode_accuracy_;
+    *va = effect_accuracy_;
+    vb = effect_beta_;
+  }
+  double p = p0;
   for (int m = 0; m < num_modes_; ++m) {
-    ku_[m] = u_[m] * kernel(t, m);
-    v_[m] = t.effect < 0 ? 1.0 : effect_accuracy_ * w_me(m, t.effect) + effect_beta_;
-    p += ku_[m] * v_[m];
+    v_[m] = t.effect < 0 ? 1.0 : *va * w_me(m, t.effect) + vb;
+    p += u_[m] * k_[m] * v_[m];
   }
   return p;
 }
 
 void Problem::evaluate_term(const CoupledTerm& t, const Matrix& w_cm, const Matrix& w_me,
                             ObjectiveValue* value, Matrix* g_cm, Matrix* g_me) const {
-  const double p = term_probability(t, w_cm, w_me);
+  double va = 0.0;
+  const double p = term_probability(t, w_cm, w_me, &va);
   value->data -= t.weight * std::log(p);
   const double s = -t.weight / p;
   if (g_cm != nullptr) {
     for (int i = t.belief_begin; i < t.belief_end; ++i) {
       const auto [c, b] = beliefs_[i];
-      for (int m : rows_[row_of_cause(c)].cols) (*g_cm)(c, m) += s * b * kernel(t, m) * v_[m];
+      for (int m : rows_[row_of_cause(c)].cols) (*g_cm)(c, m) += s * b * k_[m] * v_[m];
     }
   }
   if (g_me != nullptr && t.effect >= 0) {
     for (int m = 0; m < num_modes_; ++m) {
-      if (me_support_(m, t.effect)) (*g_me)(m, t.effect) += s * ku_[m] * effect_accuracy_;
+      if (me_support_(m, t.effect)) (*g_me)(m, t.effect) += s * u_[m] * k_[m] * va;
     }
   }
 }

@@ -38,8 +38,12 @@ struct Row {
   bool is_free() const { return cols.size() >= 2; }
 };
 
-// -weight log P with P = sum_m u_m K_M(mode | m) v_m, u = b w_cm, v_m = a_e w_me[m, effect] +
-// beta_e (1 when no effect), K_M(mode | m) = a_m [m = mode] + beta_m (1 when no mode).
+// -weight log P for an event whose probability involves several rows. With u = b w_cm:
+//   mode only             P = a_m u[mode] + beta_m
+//   effect only           P = a_e (u w_me)[effect] + beta_e
+//   both (marginal noise) P = sum_m u_m (a_m [m = mode] + beta_m) (a_e w_me[m, effect] + beta_e)
+// all of the form P = sum_m u_m k_m v_m + p0, v_m = va w_me[m, effect] + vb (1 with no effect),
+// exactly the formulas of calibration_options.hpp also off the simplex.
 struct CoupledTerm {
   double weight = 0.0;
   int belief_begin = 0, belief_end = 0;  // range of Problem::beliefs
@@ -93,11 +97,9 @@ class Problem {
   void build_blocks();
   void evaluate_row(const Row& row, const Matrix& w_cm, const Matrix& w_me, bool surrogate,
                     ObjectiveValue* value, Matrix* g_cm, Matrix* g_me) const;
-  // Fills u_, ku_, v_ for the term and returns its probability P.
-  double term_probability(const CoupledTerm& term, const Matrix& w_cm, const Matrix& w_me) const;
-  double kernel(const CoupledTerm& term, int m) const {
-    return term.mode < 0 ? 1.0 : mode_beta_ + (m == term.mode ? mode_accuracy_ : 0.0);
-  }
+  // Fills u_, k_, v_ for the term and returns P; *va receives the slope of v_m in w_me.
+  double term_probability(const CoupledTerm& term, const Matrix& w_cm, const Matrix& w_me,
+                          double* va) const;
   void evaluate_term(const CoupledTerm& term, const Matrix& w_cm, const Matrix& w_me,
                      ObjectiveValue* value, Matrix* g_cm, Matrix* g_me) const;
   // Position of column `col` among the supported columns of row `row`, or -1.
@@ -113,7 +115,7 @@ class Problem {
   std::vector<Block> blocks_;
   double constant_data_ = 0.0;  // data terms that do not depend on the tables
   DataSummary summary_;
-  mutable Eigen::VectorXd u_, ku_, v_;
+  mutable Eigen::VectorXd u_, k_, v_;
 };
 
 }  // namespace fmea::solvers::internal

@@ -1,1 +1,6 @@
 # solvers tests
+fmea_test(solvers_tests
+  SOURCES
+    event_statistics_test.cpp
+    objective_test.cpp
+  LIBS fmea::solvers)
