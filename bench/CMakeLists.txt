@@ -1,3 +1,6 @@
 add_executable(semantics_bench semantics_bench.cpp)
 target_link_libraries(semantics_bench PRIVATE fmea::semantics benchmark::benchmark)
 fmea_warnings(semantics_bench)
+add_executable(env_bench env_bench.cpp)
+target_link_libraries(env_bench PRIVATE fmea::env benchmark::benchmark)
+fmea_warnings(env_bench)

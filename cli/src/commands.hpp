@@ -16,6 +16,7 @@ class CliError : public std::runtime_error {
 
 void register_graph_commands(CLI::App& app);
 void register_demo_command(CLI::App& app);
+void register_render_command(CLI::App& app);
 // train/eval/reproduce: listed in --help, run by fmeanet-learn.
 void register_learn_commands(CLI::App& app);
 // If argv names a learn command, replaces this process with fmeanet-learn (returns only on

@@ -3,7 +3,6 @@
 #pragma once
 
 #include <cstdint>
-#include <limits>
 #include <random>
 
 namespace fmea::env::internal {
@@ -20,14 +19,50 @@ inline double uniform01(std::mt19937_64& rng) {
   return static_cast<double>(rng() >> 11) * 0x1.0p-53;
 }
 
-// Uniform in [0, n), n >= 1, without modulo bias.
+// Uniform in [0, n), n >= 1, exactly: Lemire's multiply-shift with rejection, which divides only
+// in the rare case that the low half falls below n.
 inline int uniform_int(std::mt19937_64& rng, int n) {
+  __extension__ using u128 = unsigned __int128;
   const auto un = static_cast<std::uint64_t>(n);
-  const std::uint64_t limit = std::numeric_limits<std::uint64_t>::max() -
-                              std::numeric_limits<std::uint64_t>::max() % un;
-  std::uint64_t x = rng();
-  while (x >= limit) x = rng();
-  return static_cast<int>(x % un);
+  u128 m = static_cast<u128>(rng()) * un;
+  auto low = static_cast<std::uint64_t>(m);
+  if (low < un) {
+    const std::uint64_t threshold = (0 - un) % un;
+    while (low < threshold) {
+      m = static_cast<u128>(rng()) * un;
+      low = static_cast<std::uint64_t>(m);
+    }
+  }
+  return static_cast<int>(m >> 64);
 }
+
+// xoshiro256** (Blackman and Vigna): a small fast generator for the per-cell draws of the
+// observation noise, seeded from the world's generator at every reset.
+class FastRng {
+ public:
+  void seed(std::mt19937_64& from) {
+    for (auto& w : s_) w = splitmix64(from());
+  }
+  std::uint64_t operator()() {
+    const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
+    const std::uint64_t t = s_[1] << 17;
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = rotl(s_[3], 45);
+    return result;
+  }
+  // Uniform in [0, n) up to a bias below n / 2^64.
+  int below(int n) {
+    __extension__ using u128 = unsigned __int128;
+    return static_cast<int>((static_cast<u128>((*this)()) * static_cast<std::uint64_t>(n)) >> 64);
+  }
+
+ private:
+  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  std::uint64_t s_[4] = {1, 2, 3, 4};
+};
 
 }  // namespace fmea::env::internal

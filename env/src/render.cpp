@@ -148,6 +148,7 @@ void draw(cairo_t* cr, const Scene& s, const RenderOptions& o, double title_h) {
     if (s.trails[i].empty()) continue;
     auto [x, y] = centre(s.trails[i].back());
     const Rgb c = kAgentColors[i % kNumAgentColors];
+    cairo_new_path(cr);  // show_text leaves a current point; do not join it to the next disc
     if (alive(s, i)) {
       cairo_arc(cr, x, y, cs * 0.34, 0.0, 6.283185307179586);
       set(cr, c);
@@ -317,18 +318,21 @@ std::string render_ascii(const Scene& s, bool color) {
       }
     }
   }
+  // Trails show where an agent went without credit (coverage loss, or no coverage given).
   for (const auto& trail : s.trails) {
     for (std::size_t t = 0; t + 1 < trail.size(); ++t) {
       const Cell c = trail[t];
-      if (s.map.inside(c) && s.map.at(c) == 0) pic[static_cast<std::size_t>(c.y) * w + c.x] = '+';
+      if (s.map.inside(c) && s.map.at(c) == 0 && !is_covered(s, c.x, c.y)) {
+        pic[static_cast<std::size_t>(c.y) * w + c.x] = '+';
+      }
     }
   }
   for (std::size_t a = s.trails.size(); a-- > 0;) {
     if (s.trails[a].empty()) continue;
     const Cell c = s.trails[a].back();
     if (!s.map.inside(c)) continue;
-    const char id = a < 10 ? static_cast<char>('0' + a) : a < 36 ? static_cast<char>('a' + a - 10) : '*';
-    pic[static_cast<std::size_t>(c.y) * w + c.x] = alive(s, a) ? id : 'x';
+    const char id = a < 26 ? static_cast<char>('a' + a) : '*';
+    pic[static_cast<std::size_t>(c.y) * w + c.x] = alive(s, a) ? id : '#';
   }
   std::ostringstream out;
   if (!s.title.empty()) out << s.title << "\n";
@@ -353,7 +357,7 @@ std::string render_ascii(const Scene& s, bool color) {
     }
     out << "\n";
   }
-  out << "  . safe  : covered  + trail  0-9 agents  x aborted\n";
+  out << "  . safe  : covered  + visited, not credited  a-z agents  # aborted\n";
   return out.str();
 }
 

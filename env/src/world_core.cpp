@@ -38,14 +38,6 @@ Cell moved(Cell p, int action, int width, int height) {
   return {std::clamp(p.x + kDx[action], 0, width - 1), std::clamp(p.y + kDy[action], 0, height - 1)};
 }
 
-// In-grid cells to pass before the next misread: geometric with success probability p.
-int draw_gap(std::mt19937_64& rng, double p) {
-  if (p >= 1.0) return 0;
-  const double u = 1.0 - uniform01(rng);  // (0, 1]
-  const double g = std::floor(std::log(u) / std::log1p(-p));
-  return g > 1e9 ? 1000000000 : static_cast<int>(g);
-}
-
 }  // namespace
 
 Shared::Shared(EnvConfig c) : config(std::move(c)) {
@@ -67,6 +59,9 @@ Shared::Shared(EnvConfig c) : config(std::move(c)) {
   for (int e = 0; e < config.truth.num_effects(); ++e) severity.push_back(config.truth.severity[e]);
   padded_width = config.width + 2 * config.r_obs;
   padded_height = config.height + 2 * config.r_obs;
+  const double p = config.observation_noise;
+  misread_always = p >= 1.0;
+  misread_below = misread_always ? ~0ULL : static_cast<std::uint64_t>(std::ldexp(p, 64));
 }
 
 WorldCore::WorldCore(std::shared_ptr<const Shared> s, int env_index, const Outputs* outputs)
@@ -176,7 +171,7 @@ void WorldCore::reset(std::uint64_t episode_seed, int index, std::int64_t episod
   active_count = n;
   const int safe = sh->safe_cells[static_cast<std::size_t>(index)];
   needed_cells = std::max(1, static_cast<int>(std::ceil(cfg.coverage_threshold * safe - 1e-9)));
-  noise_skip = cfg.observation_noise > 0.0 ? draw_gap(rng, cfg.observation_noise) : 0;
+  noise_rng.seed(rng);
 
   stats.episode = episode_id;
   stats.env = env;
@@ -382,15 +377,13 @@ void WorldCore::write_observations() {
 
     for (int dy = 0; dy < v; ++dy) std::memcpy(vc + dy * v, &code[base + dy * pw], v);
     if (noise > 0.0) {
+      const std::uint64_t below = sh->misread_below;
+      const bool always = sh->misread_always;
       for (int c = 0; c < vv; ++c) {
-        if (vc[c] > k) continue;  // outside the grid
-        if (noise_skip > 0) {
-          --noise_skip;
-          continue;
-        }
-        const int other = uniform_int(rng, k);  // uniform over the K classes other than vc[c]
-        vc[c] = static_cast<std::uint8_t>(other < vc[c] ? other : other + 1);
-        noise_skip = draw_gap(rng, noise);
+        const int shown = vc[c];
+        if (shown > k || (!always && noise_rng() >= below)) continue;  // outside, or read right
+        const int other = noise_rng.below(k);  // uniform over the K classes other than `shown`
+        vc[c] = static_cast<std::uint8_t>(other < shown ? other : other + 1);
       }
     }
     for (int ch = 0; ch < k; ++ch) {

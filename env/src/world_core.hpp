@@ -4,6 +4,8 @@
 
 #include "fmea/env/world.hpp"
 
+#include "random.hpp"
+
 #include <cstdint>
 #include <memory>
 #include <random>
@@ -23,6 +25,9 @@ struct Shared {
   std::vector<double> severity;       // per effect
   int max_start_cells = 0;
   int padded_width = 0, padded_height = 0;  // W + 2 r_obs, H + 2 r_obs
+  // A cell is misread when a 64-bit draw is below this (observation_noise * 2^64).
+  std::uint64_t misread_below = 0;
+  bool misread_always = false;
 
   explicit Shared(EnvConfig config);
 };
@@ -65,7 +70,7 @@ struct WorldCore {
   int needed_cells = 0;  // safe cells that reach the coverage threshold
   int active_count = 0;
   std::mt19937_64 rng;
-  int noise_skip = 0;  // in-grid view cells to pass before the next misread
+  FastRng noise_rng;  // observation noise only
 
   // Agents.
   std::vector<Cell> pos;

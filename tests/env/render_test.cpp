@@ -31,9 +31,9 @@ TEST(RenderAscii, DrawsClassesAgentsTrailsAndLegend) {
   s.covered[3] = 1;  // (3, 0)
   const auto l = lines(render_ascii(s));
   ASSERT_GE(l.size(), 3u + 6u);
-  EXPECT_EQ(l[0], "0.1:");
+  EXPECT_EQ(l[0], "a.1:");
   EXPECT_EQ(l[1], "2...");  // agent 0 crossed the class-2 cell: it stays visible
-  EXPECT_EQ(l[2], "+x..");  // its start cell, and agent 1 aborted
+  EXPECT_EQ(l[2], "+#..");  // its start cell, not covered here, and agent 1 aborted
   EXPECT_THAT(l[3], HasSubstr("1 slippery_terrain  w="));
   EXPECT_THAT(l[8], HasSubstr("6 low_battery"));
 }
@@ -43,9 +43,11 @@ TEST(RenderAscii, HazardsStayVisibleUnderTrails) {
   Scene s = make_scene(m, paper_true_tables());
   s.trails = {{{0, 2}, {1, 2}, {1, 1}, {2, 1}, {2, 0}, {3, 0}}};
   const auto l = lines(render_ascii(s));
-  EXPECT_EQ(l[0], "..10");
+  EXPECT_EQ(l[0], "..1a");
   EXPECT_EQ(l[1], ".++.");
   EXPECT_EQ(l[2], "++..");
+  s.covered.assign(12, 1);
+  EXPECT_EQ(lines(render_ascii(s))[1], "::::");  // credited cells are not trail marks
   EXPECT_THAT(l[3], HasSubstr("1 slippery_terrain  w="));
 }
 

@@ -58,10 +58,10 @@ struct RenderOptions {
 // std::invalid_argument for another extension, std::runtime_error naming the file if Cairo fails.
 void render_image(const Scene& scene, const std::string& path, const RenderOptions& options = {});
 
-// Text picture, one line per row: '.' safe, ':' credited safe cell, hazard classes as in
-// map_from_rows ('1'..'9', 'A'..), agents '0'..'9' then 'a'..'z' (the lowest index wins a shared
-// cell), 'x' an aborted agent, '+' a trail cell. With `color`, ANSI colours by severity. A legend
-// line per class follows when cause ids are known.
+// Text picture, one line per row: '.' safe, ':' credited safe cell, '+' a safe cell on a trail
+// but not credited (coverage loss), hazard classes as in map_from_rows ('1'..'9', 'A'..), agents
+// 'a'..'z' (the lowest index wins a shared cell), '#' an aborted agent. With `color`, ANSI
+// background colours by severity. A legend line per class follows.
 std::string render_ascii(const Scene& scene, bool color = false);
 
 // Colour of a class in [0, 1]^3 (pink -> brown -> black by normalized weight).

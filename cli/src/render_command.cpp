@@ -1,0 +1,178 @@
+// `fmeanet render`: a map with hazards coloured by severity, the agents and their trails after a
+// scripted rollout, to PNG/SVG/PDF (Fig. 1 of the paper) and as ASCII on the terminal.
+#include "commands.hpp"
+
+#include "fmea/env/config.hpp"
+#include "fmea/env/map.hpp"
+#include "fmea/env/render.hpp"
+#include "fmea/env/scripted.hpp"
+#include "fmea/env/world.hpp"
+#include "fmea/semantics/json_io.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+namespace fmea::cli {
+namespace {
+
+using namespace fmea::env;
+
+struct RenderArgs {
+  std::string config;
+  std::uint64_t map_seed = kTrainingSeedBase;
+  std::string density = "medium";
+  int width = 0, height = 0, agents = 0;
+  std::string map_file;
+  int map_index = 0;
+  std::string truth;
+  std::string policy = "greedy";
+  int steps = 0;
+  std::uint64_t seed = 0;
+  std::string out;
+  std::string save_map;
+  std::string title;
+  int cell_size = 28;
+  bool no_legend = false;
+  bool color = false;
+  bool quiet = false;
+};
+
+void run_render(const RenderArgs& a, bool density_given) {
+  EnvConfig config = a.config.empty() ? EnvConfig{} : load_env_config(a.config);
+  if (a.width > 0) config.width = a.width;
+  if (a.height > 0) config.height = a.height;
+  if (a.agents > 0) config.num_agents = a.agents;
+  if (!a.truth.empty()) {
+    config.truth = semantics::tables_from_graph(semantics::load_graph_or_preset(a.truth));
+  }
+  if (density_given || a.config.empty()) {
+    try {
+      config.density = parse_density(a.density);
+    } catch (const std::invalid_argument& e) {
+      throw CliError(std::string("--density: ") + e.what());
+    }
+  }
+  if (a.steps < 0) throw CliError("--steps = " + std::to_string(a.steps) + ", expected >= 0");
+
+  Map map;
+  std::string origin;
+  if (!a.map_file.empty()) {
+    const MapSet set = load_map_set(a.map_file);
+    if (a.map_index < 0 || a.map_index >= set.size()) {
+      throw CliError("--map-index = " + std::to_string(a.map_index) + ", but " + a.map_file +
+                     " holds " + std::to_string(set.size()) + " map(s)");
+    }
+    map = set[a.map_index];
+    config.width = map.width;
+    config.height = map.height;
+    origin = a.map_file + "[" + std::to_string(a.map_index) + "]";
+  } else {
+    std::string error;
+    if (!config.is_valid(&error)) throw CliError("invalid settings: " + error);
+    map = generate_map(map_spec(config), a.map_seed);
+    std::ostringstream o;
+    o << "map seed " << a.map_seed << ", " << density_name(config.density) << " density";
+    origin = o.str();
+  }
+  auto set = std::make_shared<MapSet>();
+  set->name = origin;
+  set->maps.push_back(map);
+  config.maps = set;
+  std::string error;
+  if (!config.is_valid(&error)) throw CliError("invalid settings: " + error);
+  if (!a.save_map.empty()) {
+    save_map_set(*set, a.save_map, &config.truth.schema);
+    if (!a.quiet) std::cout << "wrote " << a.save_map << "\n";
+  }
+
+  CoverageWorld world(config);
+  world.reset(a.seed);
+  TrailRecorder trails;
+  trails.record(world);
+  std::vector<int> actions(static_cast<std::size_t>(config.num_agents));
+  if (a.policy != "none") {
+    GreedyCoverage greedy(config);
+    RandomPolicy random(a.seed + 1);
+    const bool use_greedy = a.policy == "greedy";
+    if (!use_greedy && a.policy != "random") {
+      throw CliError("--policy: '" + a.policy + "', expected greedy, random or none");
+    }
+    const int limit = a.steps > 0 ? a.steps : config.t_max;
+    while (!world.done() && world.t() < limit) {
+      if (use_greedy) {
+        greedy.act(world, actions);
+      } else {
+        random.act(actions);
+      }
+      world.step(actions);
+      trails.record(world);
+    }
+  }
+
+  Scene scene = make_scene(world);
+  scene.trails = trails.trails();
+  const EpisodeStats& s = world.stats();
+  std::ostringstream summary;
+  summary << std::fixed << std::setprecision(1) << config.width << "x" << config.height << ", "
+          << origin << ", N=" << config.num_agents << ", " << a.policy << " policy, t=" << s.length
+          << ": C_safe " << 100.0 * s.safe_coverage << "%, V " << s.violations
+          << std::setprecision(3) << ", J_risk " << s.j_risk;
+  scene.title = a.title.empty() ? summary.str() : a.title;
+
+  if (!a.out.empty()) {
+    RenderOptions options;
+    options.cell_size = a.cell_size;
+    options.legend = !a.no_legend;
+    render_image(scene, a.out, options);
+  }
+  if (!a.quiet) {
+    const bool color = a.color && isatty(fileno(stdout));
+    std::cout << render_ascii(scene, color);
+    if (!a.out.empty()) std::cout << "wrote " << a.out << "\n";
+  }
+}
+
+}  // namespace
+
+void register_render_command(CLI::App& app) {
+  auto args = std::make_shared<RenderArgs>();
+  auto* cmd = app.add_subcommand(
+      "render", "Draw a map, its hazards by severity and the agents' trails (PNG/SVG/PDF, ASCII)");
+  cmd->add_option("--config", args->config, "env config JSON (docs/formats.md); flags override it");
+  auto* seed = cmd->add_option("--map-seed", args->map_seed, "generator seed of the map")
+                   ->capture_default_str();
+  auto* density = cmd->add_option("--density", args->density,
+                                  "hazard density: low (0.10), medium (0.20), high (0.30) or a "
+                                  "fraction")
+                      ->capture_default_str();
+  cmd->add_option("--width", args->width, "grid width (default 20)");
+  cmd->add_option("--height", args->height, "grid height (default 20)");
+  cmd->add_option("--agents", args->agents, "number of agents (default 5)");
+  auto* map = cmd->add_option("--map", args->map_file, "read the map from a map or map-set JSON");
+  cmd->add_option("--map-index", args->map_index, "which map of --map")->capture_default_str();
+  map->excludes(seed);
+  cmd->add_option("--truth", args->truth,
+                  "true FMEA graph (preset or file) for severities and effects (default "
+                  "paper-true)");
+  cmd->add_option("--policy", args->policy, "who moves the agents: greedy, random or none")
+      ->capture_default_str();
+  cmd->add_option("--steps", args->steps, "stop after this many steps (0: until the episode ends)")
+      ->capture_default_str();
+  cmd->add_option("--seed", args->seed, "episode seed (start cells, failures, random policy)")
+      ->capture_default_str();
+  cmd->add_option("--out", args->out, "image file: .png, .svg or .pdf");
+  cmd->add_option("--save-map", args->save_map, "also write the map as JSON");
+  cmd->add_option("--title", args->title, "title of the image (default: a summary)");
+  cmd->add_option("--cell-size", args->cell_size, "pixels per cell")->capture_default_str();
+  cmd->add_flag("--no-legend", args->no_legend, "leave out the legend");
+  cmd->add_flag("--color", args->color, "ANSI colours in the terminal picture");
+  cmd->add_flag("--quiet", args->quiet, "no terminal output");
+  cmd->callback([args, density] { run_render(*args, density->count() > 0); });
+}
+
+}  // namespace fmea::cli
