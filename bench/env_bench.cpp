@@ -4,6 +4,7 @@
 //                           [B*N, 9, 9, 9], features, next-cell labels, centralized state
 //   VecEnvStep/noisy        the same with observation and actuation noise 0.1 (SN suite)
 //   VecEnvStep/dynamics     dynamics only (no observations, no state)
+//   .../*_no_abort          the same with abort_removes_agent = false: every agent stays active
 //   WorldStep               one CoverageWorld, N=5, through the PettingZoo-style step()
 //   GenerateMap             one 20x20 medium map
 //
@@ -33,10 +34,12 @@ struct FastActions {
   }
 };
 
-void vec_env_step(benchmark::State& state, VecEnvOptions options, double noise) {
+void vec_env_step(benchmark::State& state, VecEnvOptions options, double noise,
+                  bool aborts = true) {
   EnvConfig config;
   config.observation_noise = noise;
   config.actuation_noise = noise;
+  config.effects.abort_removes_agent = aborts;
   const int num_envs = 64;
   VecEnv env(config, num_envs, 1, options);
   std::vector<int> actions(static_cast<std::size_t>(num_envs) * config.num_agents);
@@ -59,6 +62,14 @@ void BM_VecEnvStep_Full(benchmark::State& state) { vec_env_step(state, VecEnvOpt
 void BM_VecEnvStep_Noisy(benchmark::State& state) { vec_env_step(state, VecEnvOptions{}, 0.1); }
 void BM_VecEnvStep_Dynamics(benchmark::State& state) {
   vec_env_step(state, VecEnvOptions{false, false, false}, 0.0);
+}
+// Random agents abort within a few hundred steps and aborted agents cost little; without aborts
+// every agent stays active, the conservative rate.
+void BM_VecEnvStep_FullNoAbort(benchmark::State& state) {
+  vec_env_step(state, VecEnvOptions{}, 0.0, false);
+}
+void BM_VecEnvStep_DynamicsNoAbort(benchmark::State& state) {
+  vec_env_step(state, VecEnvOptions{false, false, false}, 0.0, false);
 }
 
 void BM_WorldStep(benchmark::State& state) {
@@ -92,6 +103,8 @@ void BM_GenerateMap(benchmark::State& state) {
 BENCHMARK(BM_VecEnvStep_Full)->Name("VecEnvStep/full")->MinTime(1.0);
 BENCHMARK(BM_VecEnvStep_Noisy)->Name("VecEnvStep/noisy")->MinTime(1.0);
 BENCHMARK(BM_VecEnvStep_Dynamics)->Name("VecEnvStep/dynamics")->MinTime(1.0);
+BENCHMARK(BM_VecEnvStep_FullNoAbort)->Name("VecEnvStep/full_no_abort")->MinTime(1.0);
+BENCHMARK(BM_VecEnvStep_DynamicsNoAbort)->Name("VecEnvStep/dynamics_no_abort")->MinTime(1.0);
 BENCHMARK(BM_WorldStep)->Name("WorldStep")->MinTime(0.5);
 BENCHMARK(BM_GenerateMap)->Name("GenerateMap")->MinTime(0.5);
 
