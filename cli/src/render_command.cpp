@@ -7,6 +7,7 @@
 #include "fmea/env/render.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/env/world.hpp"
+#include "fmea/semantics/events.hpp"
 #include "fmea/semantics/json_io.hpp"
 
 #include <unistd.h>
@@ -14,6 +15,7 @@
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <sstream>
 
@@ -26,7 +28,9 @@ struct RenderArgs {
   std::string config;
   std::uint64_t map_seed = kTrainingSeedBase;
   std::string density = "medium";
-  int width = 0, height = 0, agents = 0;
+  // kUnset: keep the config's value.
+  static constexpr int kUnset = std::numeric_limits<int>::min();
+  int width = kUnset, height = kUnset, agents = kUnset;
   std::string map_file;
   int map_index = 0;
   std::string truth;
@@ -35,6 +39,7 @@ struct RenderArgs {
   std::uint64_t seed = 0;
   std::string out;
   std::string save_map;
+  std::string events;
   std::string title;
   int cell_size = 28;
   bool no_legend = false;
@@ -44,9 +49,9 @@ struct RenderArgs {
 
 void run_render(const RenderArgs& a, bool density_given) {
   EnvConfig config = a.config.empty() ? EnvConfig{} : load_env_config(a.config);
-  if (a.width > 0) config.width = a.width;
-  if (a.height > 0) config.height = a.height;
-  if (a.agents > 0) config.num_agents = a.agents;
+  if (a.width != RenderArgs::kUnset) config.width = a.width;
+  if (a.height != RenderArgs::kUnset) config.height = a.height;
+  if (a.agents != RenderArgs::kUnset) config.num_agents = a.agents;
   if (!a.truth.empty()) {
     config.truth = semantics::tables_from_graph(semantics::load_graph_or_preset(a.truth));
   }
@@ -94,6 +99,7 @@ void run_render(const RenderArgs& a, bool density_given) {
   world.reset(a.seed);
   TrailRecorder trails;
   trails.record(world);
+  std::vector<semantics::Event> events;
   std::vector<int> actions(static_cast<std::size_t>(config.num_agents));
   if (a.policy != "none") {
     GreedyCoverage greedy(config);
@@ -109,9 +115,14 @@ void run_render(const RenderArgs& a, bool density_given) {
       } else {
         random.act(actions);
       }
-      world.step(actions);
+      const WorldStep& step = world.step(actions);
+      events.insert(events.end(), step.events.begin(), step.events.end());
       trails.record(world);
     }
+  }
+  if (!a.events.empty()) {
+    semantics::save_event_log(a.events, config.truth.schema, events);
+    if (!a.quiet) std::cout << "wrote " << events.size() << " diagnostic events to " << a.events << "\n";
   }
 
   Scene scene = make_scene(world);
@@ -167,6 +178,7 @@ void register_render_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--out", args->out, "image file: .png, .svg or .pdf");
   cmd->add_option("--save-map", args->save_map, "also write the map as JSON");
+  cmd->add_option("--events", args->events, "write the rollout's diagnostic events (JSONL)");
   cmd->add_option("--title", args->title, "title of the image (default: a summary)");
   cmd->add_option("--cell-size", args->cell_size, "pixels per cell")->capture_default_str();
   cmd->add_flag("--no-legend", args->no_legend, "leave out the legend");

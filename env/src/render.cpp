@@ -260,7 +260,20 @@ void render_image(const Scene& scene, const std::string& path, const RenderOptio
   const double title_h = scene.title.empty() ? 0.0 : 24.0;
   const double legend_w = options.legend ? 300.0 : 0.0;
   const double legend_h = options.legend ? 22.0 + 20.0 * scene.map.num_causes + 52.0 : 0.0;
-  const int width = static_cast<int>(24.0 + scene.map.width * options.cell_size + legend_w);
+  double title_w = 0.0;
+  if (!scene.title.empty()) {  // measure the title so that it is never cut off
+    std::unique_ptr<cairo_surface_t, SurfaceDeleter> scratch(
+        cairo_image_surface_create(CAIRO_FORMAT_ARGB32, 1, 1));
+    std::unique_ptr<cairo_t, ContextDeleter> cr(cairo_create(scratch.get()));
+    cairo_select_font_face(cr.get(), "sans-serif", CAIRO_FONT_SLANT_NORMAL,
+                           CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_font_size(cr.get(), 15.0);
+    cairo_text_extents_t ext;
+    cairo_text_extents(cr.get(), scene.title.c_str(), &ext);
+    title_w = ext.x_advance + 24.0;
+  }
+  const int width = static_cast<int>(
+      std::max(24.0 + scene.map.width * options.cell_size + legend_w, title_w));
   const int height = static_cast<int>(
       24.0 + title_h + std::max<double>(scene.map.height * options.cell_size, legend_h));
 

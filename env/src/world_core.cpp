@@ -103,6 +103,8 @@ WorldCore::WorldCore(std::shared_ptr<const Shared> s, int env_index, const Outpu
   start_order.assign(static_cast<std::size_t>(sh->max_start_cells), 0);
 
   const std::size_t os = static_cast<std::size_t>(l.observation_size());
+  result.observation_size = l.observation_size();
+  result.feature_size = l.features;
   if (out.observations) {
     result.observations = {out.observations, n * os};
     result.features = {out.features, n * l.features};

@@ -382,7 +382,7 @@ TEST(CoverageWorld, ObservationNoiseMisreadsCellsAtItsRateUniformly) {
     policy.act(actions);
     const WorldStep& s = w.step(actions);
     for (int i = 0; i < c.num_agents; ++i) {
-      const auto o = s.observation(i, l.observation_size());
+      const auto o = s.observation(i);
       const Cell p = w.positions()[i];
       for (int dy = 0; dy < v; ++dy) {
         for (int dx = 0; dx < v; ++dx) {
@@ -454,7 +454,7 @@ TEST(CoverageWorld, ObservationFeaturesAndLabelsFollowTheLayout) {
   ASSERT_EQ(l.view, 3);
   ASSERT_EQ(l.features, 3 + 3 * 2);
   auto at = [&](int agent, int ch, int dy, int dx) {
-    return s.observation(agent, l.observation_size())[ch * 9 + dy * 3 + dx];
+    return s.observation(agent)[ch * 9 + dy * 3 + dx];
   };
   // Agent 0 at (0, 0): top row and left column are outside.
   for (int dx = 0; dx < 3; ++dx) EXPECT_EQ(at(0, l.edge_channel, 0, dx), 1.0f);
@@ -463,7 +463,7 @@ TEST(CoverageWorld, ObservationFeaturesAndLabelsFollowTheLayout) {
   EXPECT_EQ(at(0, 0, 1, 2), 1.0f);  // class 1 at (1, 0), right of the agent
   float hazard_sum = 0;
   for (int ch = 0; ch < 4; ++ch) {
-    for (int i = 0; i < 9; ++i) hazard_sum += s.observation(0, l.observation_size())[ch * 9 + i];
+    for (int i = 0; i < 9; ++i) hazard_sum += s.observation(0)[ch * 9 + i];
   }
   EXPECT_EQ(hazard_sum, 1.0f);
   EXPECT_EQ(at(0, l.coverage_channel, 1, 1), 1.0f);  // its own start cell
@@ -476,7 +476,7 @@ TEST(CoverageWorld, ObservationFeaturesAndLabelsFollowTheLayout) {
   EXPECT_EQ(at(1, 1, 2, 2), 1.0f);
   EXPECT_EQ(at(1, l.teammate_channel, 0, 0), 1.0f);
 
-  const auto f0 = s.features.subspan(0, l.features);
+  const auto f0 = s.agent_features(0);
   EXPECT_EQ(f0[0], 0.0f);
   EXPECT_EQ(f0[1], 0.0f);
   EXPECT_EQ(f0[2], 0.0f);
@@ -484,7 +484,7 @@ TEST(CoverageWorld, ObservationFeaturesAndLabelsFollowTheLayout) {
   EXPECT_FLOAT_EQ(f0[4], 0.5f);
   EXPECT_FLOAT_EQ(f0[5], 0.5f);
   EXPECT_EQ(f0[6], 0.0f);  // agent 2 at distance sqrt 18
-  const auto f2 = s.features.subspan(2 * l.features, l.features);
+  const auto f2 = s.agent_features(2);
   EXPECT_FLOAT_EQ(f2[0], 0.75f);
   EXPECT_FLOAT_EQ(f2[1], 0.75f);
 

@@ -120,8 +120,17 @@ struct WorldStep {
   bool terminated = false;
   bool truncated = false;
 
-  std::span<const float> observation(int agent, int size) const {
-    return observations.subspan(static_cast<std::size_t>(agent) * size, size);
+  int observation_size = 0;  // C * V * V
+  int feature_size = 0;      // F
+
+  // Agent i's view [C, V, V] and features [F].
+  std::span<const float> observation(int agent) const {
+    return observations.subspan(static_cast<std::size_t>(agent) * observation_size,
+                                static_cast<std::size_t>(observation_size));
+  }
+  std::span<const float> agent_features(int agent) const {
+    return features.subspan(static_cast<std::size_t>(agent) * feature_size,
+                            static_cast<std::size_t>(feature_size));
   }
 };
 
