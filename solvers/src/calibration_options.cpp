@@ -56,6 +56,9 @@ bool CalibrationOptions::is_valid(std::string* error) const {
   if (!(function_tolerance > 0.0 && std::isfinite(function_tolerance))) {
     return fail(error, "function_tolerance", function_tolerance, "a finite number > 0");
   }
+  if (!(stationarity_tolerance > 0.0 && std::isfinite(stationarity_tolerance))) {
+    return fail(error, "stationarity_tolerance", stationarity_tolerance, "a finite number > 0");
+  }
   if (!(moved_threshold >= 0.0)) {
     return fail(error, "moved_threshold", moved_threshold, "a number >= 0");
   }

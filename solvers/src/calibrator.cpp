@@ -17,10 +17,9 @@ using internal::Problem;
 using semantics::Matrix;
 using semantics::Tables;
 
-// A block counts as converged when its KKT residual (largest gradient component in logits of
-// the objective divided by the block's weight) is below this, whatever the backend says: entries
-// are then within about 1e-6 of the optimum.
-constexpr double kStationaryTolerance = 1e-7;
+// Restarts of a backend that stopped short of options.stationarity_tolerance (LBFGS memory and
+// SLSQP's quadratic model start afresh).
+constexpr int kMaxRestarts = 2;
 // Start entries are kept this far above 0 so that their logits exist.
 constexpr double kStartFloor = 1e-12;
 
@@ -168,13 +167,18 @@ CalibrationReport Calibrator::calibrate(const Tables& prior, const Tables& start
       return "no data: the anchor's optimum";
     }
     f.read(w.data());
-    const auto s0 = Clock::now();
-    const internal::MinimizeResult r = impl_->minimizer->minimize(f, w.data());
-    report.solve_seconds += seconds_since(s0);
+    std::string message;
+    for (int attempt = 0; attempt <= kMaxRestarts; ++attempt) {
+      const auto s0 = Clock::now();
+      const internal::MinimizeResult r = impl_->minimizer->minimize(f, w.data());
+      report.solve_seconds += seconds_since(s0);
+      report.iterations += r.iterations;
+      report.evaluations += r.evaluations;
+      message = r.message + (attempt > 0 ? " (restart " + std::to_string(attempt) + ")" : "");
+      if (internal::kkt_residual(f, w.data()) <= options_.stationarity_tolerance) break;
+    }
     f.write(w.data());
-    report.iterations += r.iterations;
-    report.evaluations += r.evaluations;
-    return r.message;
+    return message;
   };
   // Largest KKT residual of the true objective over the blocks with free rows.
   auto residual_of = [&](int b) {
@@ -205,7 +209,7 @@ CalibrationReport Calibrator::calibrate(const Tables& prior, const Tables& start
       for (int b = 0; b < num_blocks; ++b) {
         if (!problem.blocks()[b].terms.empty()) residual = std::max(residual, residual_of(b));
       }
-      if (residual <= kStationaryTolerance) break;
+      if (residual <= options_.stationarity_tolerance) break;
     }
     em_iterations = std::min(em_iterations, options_.max_em_iterations);
     for (int b = 0; b < num_blocks; ++b) {
@@ -222,7 +226,7 @@ CalibrationReport Calibrator::calibrate(const Tables& prior, const Tables& start
     if (problem.blocks()[b].num_free_rows == 0) continue;
     const double residual = residual_of(b);
     report.kkt_residual = std::max(report.kkt_residual, residual);
-    if (!(residual <= kStationaryTolerance) && converged) {
+    if (!(residual <= options_.stationarity_tolerance) && converged) {
       converged = false;
       std::ostringstream o;
       o << "block " << b << " (" << block_rows(problem, b, prior.schema)

@@ -114,20 +114,28 @@ inline semantics::DiagnosticModel exact_diagnostic() {
 
 // Events whose cause is drawn from a random belief b (sharpness: weight of a random favourite
 // cause, the rest spread at random), reported with that belief: the belief likelihood is then
-// the true one.
+// the true one. With palette > 0 the beliefs are drawn from that many fixed ones (so that equal
+// beliefs repeat), else every event has its own.
 inline std::vector<Event> belief_events(const Tables& truth, std::size_t n, std::uint64_t seed,
                                         double sharpness,
-                                        const semantics::DiagnosticModel& diagnostic) {
+                                        const semantics::DiagnosticModel& diagnostic,
+                                        int palette = 0) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const int nc = truth.num_causes();
-  std::vector<Event> events;
-  events.reserve(n);
-  for (std::size_t i = 0; i < n; ++i) {
+  auto draw_belief = [&] {
     Vector b(nc);
     for (int c = 0; c < nc; ++c) b[c] = u(rng);
     b *= (1.0 - sharpness) / b.sum();
     b[std::uniform_int_distribution<int>(0, nc - 1)(rng)] += sharpness;
+    return b;
+  };
+  std::vector<Vector> fixed;
+  for (int k = 0; k < palette; ++k) fixed.push_back(draw_belief());
+  std::vector<Event> events;
+  events.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vector b = palette > 0 ? fixed[rng() % static_cast<std::uint64_t>(palette)] : draw_belief();
     std::discrete_distribution<int> pick(b.data(), b.data() + nc);
     auto sample = semantics::sample_failure(truth, pick(rng), diagnostic, rng);
     sample.event.cause = -1;

@@ -128,10 +128,17 @@ struct CalibrationOptions {
   // LBFGS iterations; NLopt counts objective evaluations and gets 4x as many), >= 1.
   int max_iterations = 500;
   // Stop when the largest gradient component, in logits, of the block objective divided by the
-  // block's weight (its events plus prior_strength per row) is below this. > 0.
+  // block's weight is below this. > 0. A block's weight is the total weight of its data terms
+  // (an event reporting mode and effect has one on w_cm and one on w_me) plus prior_strength per
+  // free row, so these tolerances are per event.
   double gradient_tolerance = 1e-10;
   // Stop when an iteration decreases the objective by less than this relative amount. > 0.
   double function_tolerance = 1e-15;
+  // A block has converged (CalibrationReport::converged) when the largest gradient component, in
+  // logits, of its objective divided by its weight is at most this; entries are then within
+  // about this much of the optimum. EM iterates until it holds; a backend that stops short of it
+  // is restarted from where it stopped, twice at most. > 0.
+  double stationarity_tolerance = 1e-8;
 
   // ---- The report -----------------------------------------------------------------------------
 
