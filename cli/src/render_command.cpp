@@ -12,6 +12,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
@@ -77,6 +78,7 @@ void run_render(const RenderArgs& a, bool density_given) {
     config.height = map.height;
     origin = a.map_file + "[" + std::to_string(a.map_index) + "]";
   } else {
+    config.r_obs = std::min(config.r_obs, (std::min(config.width, config.height) - 1) / 2);
     std::string error;
     if (!config.is_valid(&error)) throw CliError("invalid settings: " + error);
     map = generate_map(map_spec(config), a.map_seed);
@@ -84,6 +86,8 @@ void run_render(const RenderArgs& a, bool density_given) {
     o << "map seed " << a.map_seed << ", " << density_name(config.density) << " density";
     origin = o.str();
   }
+  // Rendering never shows the agents' views, so a map smaller than the view is fine here.
+  config.r_obs = std::min(config.r_obs, (std::min(config.width, config.height) - 1) / 2);
   auto set = std::make_shared<MapSet>();
   set->name = origin;
   set->maps.push_back(map);

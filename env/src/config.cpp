@@ -136,6 +136,8 @@ bool EnvConfig::is_valid(std::string* error) const {
   if (num_agents > 255) {
     return fail(error, "num_agents = " + str(num_agents) + ", expected <= 255");
   }
+  if (width < 1) return fail(error, "width = " + str(width) + ", expected >= 1");
+  if (height < 1) return fail(error, "height = " + str(height) + ", expected >= 1");
   if (r_obs < 0) return fail(error, "r_obs = " + str(r_obs) + ", expected >= 0");
   if (r_com < 1) return fail(error, "r_com = " + str(r_com) + ", expected >= 1");
   const int view = 2 * r_obs + 1;

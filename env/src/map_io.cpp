@@ -123,13 +123,37 @@ Map map_from_json(const json& j, const std::string& where) {
   return m;
 }
 
+namespace {
+
+// One map laid out for people: scalars on one line, one hazard row per line, start cells on one
+// line. `pad` indents every line.
+void write_map(std::string& out, const Map& map, const semantics::Schema* schema,
+               const std::string& pad) {
+  const json j = map_to_json(map, schema);
+  out += pad + "{\n";
+  out += pad + "  \"width\": " + j["width"].dump() + ", \"height\": " + j["height"].dump() +
+         ", \"num_causes\": " + j["num_causes"].dump() + ", \"seed\": " + j["seed"].dump() +
+         ", \"density\": " + j["density"].dump() + ",\n";
+  if (j.contains("causes")) out += pad + "  \"causes\": " + j["causes"].dump() + ",\n";
+  out += pad + "  \"hazard\": [\n";
+  for (std::size_t r = 0; r < j["hazard"].size(); ++r) {
+    out += pad + "    " + j["hazard"][r].dump() + (r + 1 < j["hazard"].size() ? ",\n" : "\n");
+  }
+  out += pad + "  ],\n";
+  out += pad + "  \"start_cells\": " + j["start_cells"].dump() + "\n";
+  out += pad + "}";
+}
+
+}  // namespace
+
 std::string map_set_to_json(const MapSet& set, const semantics::Schema* schema) {
-  json j;
-  j["name"] = set.name;
-  json maps = json::array();
-  for (const Map& m : set.maps) maps.push_back(map_to_json(m, schema));
-  j["maps"] = maps;
-  return j.dump(1) + "\n";
+  std::string out = "{\n  \"name\": " + json(set.name).dump() + ",\n  \"maps\": [\n";
+  for (std::size_t i = 0; i < set.maps.size(); ++i) {
+    write_map(out, set.maps[i], schema, "    ");
+    out += i + 1 < set.maps.size() ? ",\n" : "\n";
+  }
+  out += "  ]\n}\n";
+  return out;
 }
 
 MapSet parse_map_set(const std::string& text, const std::string& source) {
