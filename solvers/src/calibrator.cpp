@@ -205,6 +205,7 @@ CalibrationReport Calibrator::calibrate(const Tables& prior, const Tables& start
         const auto& row = problem.rows()[r];
         if (row.is_free() && row.in_terms) solve(problem.row_block(r), true);
       }
+      if (em_iterations == options_.max_em_iterations) break;  // checked below anyway
       double residual = 0.0;
       for (int b = 0; b < num_blocks; ++b) {
         if (!problem.blocks()[b].terms.empty()) residual = std::max(residual, residual_of(b));

@@ -16,6 +16,8 @@ const OnlineCalibratorOptions& validated(const OnlineCalibratorOptions& options)
 CalibrationOptions default_online_calibration_options() {
   CalibrationOptions options;
   options.max_step = 0.02;
+  options.coupled_solve = CoupledSolve::kEm;
+  options.max_em_iterations = 1;
   return options;
 }
 

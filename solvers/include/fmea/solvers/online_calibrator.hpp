@@ -30,7 +30,11 @@
 
 namespace fmea::solvers {
 
-// The defaults of the online calibrator: CalibrationOptions with max_step = 0.02.
+// The defaults of the online calibrator: CalibrationOptions with max_step = 0.02, and coupled
+// rows (cause beliefs, effects without modes, mode noise) solved by one EM iteration per update,
+// which costs one pass over the buffer's distinct belief patterns instead of a joint solve. The
+// EM iterations of successive updates add up: on a fixed buffer the tables reach the same
+// optimum, and report.converged turns true once they are there.
 CalibrationOptions default_online_calibration_options();
 
 struct OnlineCalibratorOptions {
