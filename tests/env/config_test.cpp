@@ -10,6 +10,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <functional>
 
 namespace fmea::env {
@@ -263,6 +264,27 @@ TEST(EnvConfigJson, ErrorsNameTheKeyAndSource) {
       "{\"truth\": \"paper-misspecified\", \"density\": \"low\", \"num_agents\": 3}");
   EXPECT_EQ(c.truth.schema.name, "paper-misspecified");
   EXPECT_DOUBLE_EQ(c.density, kLowDensity);
+}
+
+TEST(EnvConfigJson, LoadsAFileWithMapsBesideIt) {
+  const auto dir = std::filesystem::temp_directory_path() / "fmea_env_config_test";
+  std::filesystem::create_directories(dir);
+  MapSet set;
+  set.name = "two";
+  set.maps.push_back(map_from_rows({"......", "..11..", "......"}, 6, {{0, 0}, {5, 2}}));
+  set.maps.push_back(map_from_rows({"..2...", "..2...", "......"}, 6, {{0, 0}, {5, 2}}));
+  save_map_set(set, (dir / "maps.json").string());
+  semantics::write_file_atomic((dir / "env.json").string(),
+                               R"({"maps": "maps.json", "width": 6, "height": 3, "num_agents": 2,
+                                   "r_obs": 1, "observation_noise": 0.05})");
+  const EnvConfig c = load_env_config((dir / "env.json").string());
+  ASSERT_TRUE(c.maps);
+  EXPECT_EQ(c.maps->maps, set.maps);
+  EXPECT_DOUBLE_EQ(c.observation_noise, 0.05);
+  CoverageWorld w(c);
+  w.reset(0);
+  EXPECT_EQ(w.map().at(2, 1), 1);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -230,10 +230,13 @@ TEST(VecEnv, StepAllocatesNothingAutoResetsIncluded) {
   EXPECT_GT(events, 1000);
 }
 
+// Observation noise has its own generator, so leaving out the observations changes nothing else.
 TEST(VecEnv, DynamicsOnlyGivesTheSameDynamics) {
   EnvConfig c;
   c.density = kHighDensity;
   c.t_max = 60;
+  c.observation_noise = 0.2;
+  c.actuation_noise = 0.1;
   VecEnv full(c, 4, 2), bare(c, 4, 2, VecEnvOptions{false, false, false});
   EXPECT_TRUE(bare.observations().empty());
   EXPECT_TRUE(bare.state_grid().empty());
