@@ -359,56 +359,97 @@ void WorldCore::fill_result() {
   result.truncated = truncated;
 }
 
+namespace {
+
+struct ViewSource {
+  const std::uint8_t* code;       // padded grids, at the view's top-left cell
+  const std::uint8_t* cover;
+  const std::uint8_t* occupancy;
+  int padded_width;
+  int num_causes;
+  int coverage_channel, edge_channel, teammate_channel;
+  std::uint64_t misread_below;  // observation noise, 0 for none
+  bool misread_always;
+  bool noisy;
+};
+
+// One agent's view [C, V, V]. kView > 0 fixes V at compile time for the common radii, which lets
+// the compiler unroll and vectorize the per-channel loops; 0 reads it from `v`.
+template <int kView>
+void write_view(const ViewSource& s, int v_runtime, bool self_active, std::uint8_t* vc,
+                FastRng& noise_rng, float* o) {
+  const int v = kView > 0 ? kView : v_runtime;
+  const int vv = v * v, k = s.num_causes, pw = s.padded_width;
+  for (int dy = 0; dy < v; ++dy) {
+    for (int dx = 0; dx < v; ++dx) vc[dy * v + dx] = s.code[dy * pw + dx];
+  }
+  if (s.noisy) {
+    for (int c = 0; c < vv; ++c) {
+      const int shown = vc[c];
+      if (shown > k || (!s.misread_always && noise_rng() >= s.misread_below)) continue;
+      const int other = noise_rng.below(k);  // uniform over the K classes other than `shown`
+      vc[c] = static_cast<std::uint8_t>(other < shown ? other : other + 1);
+    }
+  }
+  for (int ch = 0; ch < k; ++ch) {
+    const auto target = static_cast<std::uint8_t>(ch + 1);
+    float* oc = o + ch * vv;
+    for (int c = 0; c < vv; ++c) oc[c] = vc[c] == target ? 1.0f : 0.0f;
+  }
+  const auto outside = static_cast<std::uint8_t>(k + 1);
+  float* edge = o + s.edge_channel * vv;
+  for (int c = 0; c < vv; ++c) edge[c] = vc[c] == outside ? 1.0f : 0.0f;
+  float* cov = o + s.coverage_channel * vv;
+  float* team = o + s.teammate_channel * vv;
+  for (int dy = 0; dy < v; ++dy) {
+    for (int dx = 0; dx < v; ++dx) {
+      cov[dy * v + dx] = s.cover[dy * pw + dx];
+      team[dy * v + dx] = s.occupancy[dy * pw + dx];
+    }
+  }
+  if (self_active) team[(v / 2) * v + v / 2] -= 1.0f;
+}
+
+}  // namespace
+
 void WorldCore::write_observations() {
   const EnvConfig& cfg = sh->config;
   const ObservationLayout& l = sh->layout;
-  const int n = cfg.num_agents, k = l.num_causes, v = l.view, vv = v * v, r = cfg.r_obs;
+  const int n = cfg.num_agents, v = l.view;
   const int pw = sh->padded_width, w = map->width, h = map->height;
   const std::size_t os = static_cast<std::size_t>(l.observation_size());
-  const double noise = cfg.observation_noise;
   const float sx = w > 1 ? 1.0f / static_cast<float>(w - 1) : 0.0f;
   const float sy = h > 1 ? 1.0f / static_cast<float>(h - 1) : 0.0f;
   const float inv_com = 1.0f / static_cast<float>(cfg.r_com);
   const int com2 = cfg.r_com * cfg.r_com;
   std::uint8_t* const vc = view_codes.data();
+  ViewSource src{nullptr,
+                 nullptr,
+                 nullptr,
+                 pw,
+                 l.num_causes,
+                 l.coverage_channel,
+                 l.edge_channel,
+                 l.teammate_channel,
+                 sh->misread_below,
+                 sh->misread_always,
+                 cfg.observation_noise > 0.0};
 
   for (int i = 0; i < n; ++i) {
     const Cell p = pos[i];
     const std::size_t base = static_cast<std::size_t>(p.y) * pw + p.x;  // view's top-left, padded
     float* const o = out.observations + i * os;
-
-    for (int dy = 0; dy < v; ++dy) std::memcpy(vc + dy * v, &code[base + dy * pw], v);
-    if (noise > 0.0) {
-      const std::uint64_t below = sh->misread_below;
-      const bool always = sh->misread_always;
-      for (int c = 0; c < vv; ++c) {
-        const int shown = vc[c];
-        if (shown > k || (!always && noise_rng() >= below)) continue;  // outside, or read right
-        const int other = noise_rng.below(k);  // uniform over the K classes other than `shown`
-        vc[c] = static_cast<std::uint8_t>(other < shown ? other : other + 1);
-      }
+    src.code = &code[base];
+    src.cover = &cover[base];
+    src.occupancy = &occupancy[base];
+    const bool self = active[i] != 0;
+    switch (v) {
+      case 9: write_view<9>(src, v, self, vc, noise_rng, o); break;
+      case 7: write_view<7>(src, v, self, vc, noise_rng, o); break;
+      case 5: write_view<5>(src, v, self, vc, noise_rng, o); break;
+      case 3: write_view<3>(src, v, self, vc, noise_rng, o); break;
+      default: write_view<0>(src, v, self, vc, noise_rng, o); break;
     }
-    for (int ch = 0; ch < k; ++ch) {
-      const auto target = static_cast<std::uint8_t>(ch + 1);
-      float* oc = o + ch * vv;
-      for (int c = 0; c < vv; ++c) oc[c] = vc[c] == target ? 1.0f : 0.0f;
-    }
-    {
-      const auto outside = static_cast<std::uint8_t>(k + 1);
-      float* oc = o + l.edge_channel * vv;
-      for (int c = 0; c < vv; ++c) oc[c] = vc[c] == outside ? 1.0f : 0.0f;
-    }
-    float* cov = o + l.coverage_channel * vv;
-    float* team = o + l.teammate_channel * vv;
-    for (int dy = 0; dy < v; ++dy) {
-      const std::uint8_t* cs = &cover[base + dy * pw];
-      const std::uint8_t* os_ = &occupancy[base + dy * pw];
-      for (int dx = 0; dx < v; ++dx) {
-        cov[dy * v + dx] = cs[dx];
-        team[dy * v + dx] = os_[dx];
-      }
-    }
-    if (active[i]) team[r * v + r] -= 1.0f;
 
     float* f = out.features + i * l.features;
     f[0] = static_cast<float>(p.x) * sx;
