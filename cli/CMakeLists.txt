@@ -4,9 +4,10 @@ add_executable(fmeanet
   src/main.cpp
   src/graph_command.cpp
   src/demo_command.cpp
+  src/calibrate_command.cpp
   src/learn_handoff.cpp
   src/render_command.cpp)
-target_link_libraries(fmeanet PRIVATE fmea::semantics fmea::env CLI11::CLI11)
+target_link_libraries(fmeanet PRIVATE fmea::semantics fmea::solvers fmea::env CLI11::CLI11)
 target_include_directories(fmeanet PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 fmea_warnings(fmeanet)
 install(TARGETS fmeanet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

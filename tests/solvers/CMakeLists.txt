@@ -8,3 +8,10 @@ fmea_test(solvers_tests
     report_test.cpp
     diagnostic_noise_test.cpp
   LIBS fmea::solvers)
+
+if(TARGET fmeanet)
+  add_test(NAME solvers.cli_calibrate
+    COMMAND ${CMAKE_COMMAND} -DFMEANET=$<TARGET_FILE:fmeanet>
+            -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_calibrate_work
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_calibrate_test.cmake)
+endif()
