@@ -7,8 +7,13 @@
 #include <algorithm>
 #include <charconv>
 #include <climits>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
@@ -412,43 +417,101 @@ std::string format_event(const Schema& schema, const Event& e) {
   return j.dump();
 }
 
+namespace {
+
+// The line loop shared by parse_event_log and load_event_log: numbers lines, skips blank ones,
+// reads each through the fast scanner or the full parser, and records or throws bad lines.
+class LineReader {
+ public:
+  LineReader(const Schema& schema, const EventLogOptions& options, const std::string& source,
+             EventLog* log)
+      : schema_(schema), index_(schema), options_(options), source_(source), log_(log) {}
+
+  void read(std::string_view line) {
+    ++line_no_;
+    if (line.find_first_not_of(" \t\r") == std::string_view::npos) return;
+    ++log_->lines_read;
+    Event fast;
+    if (parse_event_fast(line, index_, options_.belief_tolerance, &fast)) {
+      log_->events.push_back(std::move(fast));
+      return;
+    }
+    try {
+      log_->events.push_back(parse_event(std::string(line), schema_, options_.belief_tolerance));
+    } catch (const BadLine& bad) {
+      const std::string msg = source_ + ":" + std::to_string(line_no_) + ": " + bad.message;
+      if (!options_.skip_bad) throw std::runtime_error(msg);
+      ++log_->bad_lines;
+      ++log_->bad_by_kind[bad.kind];
+      if (log_->first_errors.size() < 10) log_->first_errors.push_back(msg);
+    }
+  }
+
+  // Every line of `text` but a last one without '\n', which is returned.
+  std::string_view read_lines(std::string_view text) {
+    std::size_t pos = 0;
+    for (std::size_t end; (end = text.find('\n', pos)) != std::string_view::npos; pos = end + 1) {
+      read(text.substr(pos, end - pos));
+    }
+    return text.substr(pos);
+  }
+
+ private:
+  const Schema& schema_;
+  const SchemaIndex index_;
+  const EventLogOptions& options_;
+  const std::string& source_;
+  EventLog* log_;
+  std::size_t line_no_ = 0;
+};
+
+struct FileCloser {
+  void operator()(std::FILE* f) const { std::fclose(f); }
+};
+
+}  // namespace
+
 EventLog parse_event_log(const std::string& text, const Schema& schema,
                          const EventLogOptions& options, const std::string& source) {
   EventLog log;
   log.events.reserve(static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) + 1);
-  const SchemaIndex index(schema);
-  const std::string_view all(text);
-  std::size_t line_no = 0;
-  std::size_t pos = 0;
-  while (pos < all.size()) {
-    std::size_t end = all.find('\n', pos);
-    if (end == std::string_view::npos) end = all.size();
-    const std::string_view line = all.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
-    if (line.find_first_not_of(" \t\r") == std::string_view::npos) continue;
-    ++log.lines_read;
-    Event fast;
-    if (parse_event_fast(line, index, options.belief_tolerance, &fast)) {
-      log.events.push_back(std::move(fast));
-      continue;
-    }
-    try {
-      log.events.push_back(parse_event(std::string(line), schema, options.belief_tolerance));
-    } catch (const BadLine& bad) {
-      const std::string msg = source + ":" + std::to_string(line_no) + ": " + bad.message;
-      if (!options.skip_bad) throw std::runtime_error(msg);
-      ++log.bad_lines;
-      ++log.bad_by_kind[bad.kind];
-      if (log.first_errors.size() < 10) log.first_errors.push_back(msg);
-    }
-  }
+  LineReader reader(schema, options, source, &log);
+  const std::string_view rest = reader.read_lines(text);
+  if (!rest.empty()) reader.read(rest);
   return log;
 }
 
 EventLog load_event_log(const std::string& path, const Schema& schema,
                         const EventLogOptions& options) {
-  return parse_event_log(read_file(path), schema, options, path);
+  // Read in chunks rather than the whole file at once: fresh pages are what a large log costs
+  // most (on some VMs a page fault is ~15 us, more than parsing the 40 lines it holds).
+  std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
+  if (!file) throw std::runtime_error(path + ": cannot open file");
+  EventLog log;
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  // Lines are rarely under 48 bytes; reserved but untouched memory costs nothing.
+  if (!ec) log.events.reserve(static_cast<std::size_t>(size / 48) + 1);
+  LineReader reader(schema, options, path, &log);
+  constexpr std::size_t kChunk = 1 << 20;
+  std::string buffer(kChunk, '\0');
+  std::size_t carried = 0;  // bytes of an unfinished line at the start of buffer
+  for (;;) {
+    if (carried == buffer.size()) buffer.resize(2 * buffer.size());
+    const std::size_t got = std::fread(buffer.data() + carried, 1, buffer.size() - carried, file.get());
+    if (got == 0) {
+      if (std::ferror(file.get())) {
+        throw std::runtime_error(path + ": cannot read file (" + std::strerror(errno) + ")");
+      }
+      break;
+    }
+    const std::string_view rest =
+        reader.read_lines(std::string_view(buffer.data(), carried + got));
+    carried = rest.size();
+    std::memmove(buffer.data(), rest.data(), carried);
+  }
+  if (carried > 0) reader.read(std::string_view(buffer.data(), carried));
+  return log;
 }
 
 void save_event_log(const std::string& path, const Schema& schema,

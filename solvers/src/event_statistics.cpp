@@ -79,29 +79,83 @@ int EventStatistics::one_hot_cause(const Event& e) const {
   return found;
 }
 
-BeliefPattern EventStatistics::pattern_of(const Event& e) const {
-  BeliefPattern p;
-  for (int c = 0; c < num_causes_; ++c) {
-    if (e.cause_belief[c] > 0.0) p.belief.emplace_back(c, e.cause_belief[c]);
+std::uint64_t EventStatistics::hash_of(const Event& e) {
+  // FNV-1a over the bytes of mode, effect and each (cause, p) with p > 0.
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](const void* data, std::size_t n) {
+    const auto* bytes = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < n; ++i) h = (h ^ bytes[i]) * 1099511628211ull;
+  };
+  mix(&e.mode, sizeof e.mode);
+  mix(&e.effect, sizeof e.effect);
+  for (Eigen::Index c = 0; c < e.cause_belief.size(); ++c) {
+    const double p = e.cause_belief[c];
+    if (!(p > 0.0)) continue;
+    const int k = static_cast<int>(c);
+    mix(&k, sizeof k);
+    mix(&p, sizeof p);
   }
-  p.mode = e.mode;
-  p.effect = e.effect;
-  return p;
+  return h;
 }
 
-std::string EventStatistics::key_of(const BeliefPattern& p) {
-  std::string key;
-  key.reserve(2 * sizeof(int) + p.belief.size() * (sizeof(int) + sizeof(double)));
-  auto put = [&key](const void* data, std::size_t n) {
-    key.append(static_cast<const char*>(data), n);
-  };
-  put(&p.mode, sizeof p.mode);
-  put(&p.effect, sizeof p.effect);
-  for (const auto& [c, b] : p.belief) {
-    put(&c, sizeof c);
-    put(&b, sizeof b);
+bool EventStatistics::same(const BeliefPattern& p, const Event& e) {
+  if (p.mode != e.mode || p.effect != e.effect) return false;
+  std::size_t k = 0;
+  for (Eigen::Index c = 0; c < e.cause_belief.size(); ++c) {
+    const double b = e.cause_belief[c];
+    if (!(b > 0.0)) continue;
+    if (k == p.belief.size() || p.belief[k].first != c || p.belief[k].second != b) return false;
+    ++k;
   }
-  return key;
+  return k == p.belief.size();
+}
+
+std::size_t EventStatistics::find_slot(const Event& e, std::uint64_t hash) const {
+  const std::size_t mask = slots_.size() - 1;
+  std::size_t i = hash & mask;
+  while (slots_[i] != 0) {
+    const std::size_t p = slots_[i] - 1;
+    if (belief_hashes_[p] == hash && same(beliefs_[p], e)) return i;
+    i = (i + 1) & mask;
+  }
+  return i;
+}
+
+std::size_t EventStatistics::slot_of_index(std::size_t index) const {
+  const std::size_t mask = slots_.size() - 1;
+  std::size_t i = belief_hashes_[index] & mask;
+  while (slots_[i] != index + 1) i = (i + 1) & mask;
+  return i;
+}
+
+void EventStatistics::insert_slot(std::size_t index) {
+  auto place = [this](std::size_t p) {
+    const std::size_t mask = slots_.size() - 1;
+    std::size_t i = belief_hashes_[p] & mask;
+    while (slots_[i] != 0) i = (i + 1) & mask;
+    slots_[i] = static_cast<std::uint32_t>(p + 1);
+  };
+  if (2 * beliefs_.size() > slots_.size()) {
+    slots_.assign(std::max<std::size_t>(64, 2 * slots_.size()), 0);
+    for (std::size_t p = 0; p < beliefs_.size(); ++p) place(p);
+    return;
+  }
+  place(index);
+}
+
+void EventStatistics::erase_slot(std::size_t hole) {
+  // Backward-shift deletion keeps every probe sequence unbroken without tombstones.
+  const std::size_t mask = slots_.size() - 1;
+  slots_[hole] = 0;
+  for (std::size_t j = (hole + 1) & mask; slots_[j] != 0; j = (j + 1) & mask) {
+    const std::size_t home = belief_hashes_[slots_[j] - 1] & mask;
+    // The entry at j may move to the hole unless its home lies cyclically in (hole, j].
+    const bool stays = hole <= j ? (home > hole && home <= j) : (home > hole || home <= j);
+    if (stays) continue;
+    slots_[hole] = slots_[j];
+    slots_[j] = 0;
+    hole = j;
+  }
 }
 
 void EventStatistics::add(const Event& e) {
@@ -122,10 +176,24 @@ void EventStatistics::add(const Event& e) {
     weight_[i] += w;
     ++events_[i];
   } else {
-    BeliefPattern fresh = pattern_of(e);
-    auto [it, inserted] = belief_index_.try_emplace(key_of(fresh), beliefs_.size());
-    if (inserted) beliefs_.push_back(std::move(fresh));
-    BeliefPattern& p = beliefs_[it->second];
+    const std::uint64_t hash = hash_of(e);
+    std::size_t index = 0;
+    const std::size_t slot = slots_.empty() ? 0 : find_slot(e, hash);
+    if (!slots_.empty() && slots_[slot] != 0) {
+      index = slots_[slot] - 1;
+    } else {
+      index = beliefs_.size();
+      BeliefPattern fresh;
+      for (int c = 0; c < num_causes_; ++c) {
+        if (e.cause_belief[c] > 0.0) fresh.belief.emplace_back(c, e.cause_belief[c]);
+      }
+      fresh.mode = e.mode;
+      fresh.effect = e.effect;
+      beliefs_.push_back(std::move(fresh));
+      belief_hashes_.push_back(hash);
+      insert_slot(index);
+    }
+    BeliefPattern& p = beliefs_[index];
     p.weight += w;
     ++p.events;
     ++num_belief_events_;
@@ -162,19 +230,22 @@ void EventStatistics::remove(const Event& e) {
     // Exact zero when the last event of a cell leaves, whatever the rounding of the weights.
     weight_[i] = --events_[i] == 0 ? 0.0 : weight_[i] - w;
   } else {
-    const auto it = belief_index_.find(key_of(pattern_of(e)));
-    if (it == belief_index_.end()) not_added();
-    const std::size_t i = it->second;
+    const std::size_t slot = slots_.empty() ? 0 : find_slot(e, hash_of(e));
+    if (slots_.empty() || slots_[slot] == 0) not_added();
+    const std::size_t i = slots_[slot] - 1;
     BeliefPattern& p = beliefs_[i];
     if (--p.events > 0) {
       p.weight -= w;
     } else {
-      belief_index_.erase(it);
-      if (i + 1 != beliefs_.size()) {
-        beliefs_[i] = std::move(beliefs_.back());
-        belief_index_[key_of(beliefs_[i])] = i;
+      erase_slot(slot);
+      const std::size_t last = beliefs_.size() - 1;
+      if (i != last) {
+        slots_[slot_of_index(last)] = static_cast<std::uint32_t>(i + 1);
+        beliefs_[i] = std::move(beliefs_[last]);
+        belief_hashes_[i] = belief_hashes_[last];
       }
       beliefs_.pop_back();
+      belief_hashes_.pop_back();
     }
     --num_belief_events_;
   }
@@ -185,7 +256,8 @@ void EventStatistics::clear() {
   std::fill(weight_.begin(), weight_.end(), 0.0);
   std::fill(events_.begin(), events_.end(), 0u);
   beliefs_.clear();
-  belief_index_.clear();
+  belief_hashes_.clear();
+  slots_.clear();
   num_events_ = num_gated_out_ = num_uninformative_ = num_belief_events_ = 0;
 }
 

@@ -3,6 +3,7 @@
 // fast line scanner of semantics/src/events.cpp against the full JSON parser.
 #include "fmea/solvers/event_statistics.hpp"
 
+#include "fmea/semantics/events.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "solvers_test_util.hpp"
 
@@ -228,6 +229,39 @@ TEST(EventLog, LoadingAndAggregatingGivesTheStatisticsOfTheEvents) {
   EXPECT_EQ(a.num_gated_out(), b.num_gated_out());
   EXPECT_EQ(a.num_belief_events(), b.num_belief_events());
   for (int m = -1; m < truth.num_modes(); ++m) EXPECT_EQ(a.count(2, m, 1), b.count(2, m, 1));
+}
+
+TEST(EventLog, LoadingAFileReadsAsParsingItsText) {
+  // load_event_log reads in 1 MiB chunks: a 3 MB log with a line longer than a chunk, lines
+  // across chunk boundaries, blank lines, CRLF endings, no final newline, and a bad line far in.
+  const Tables truth = testing::paper_true();
+  const auto events = semantics::simulate_events(truth, 25000, 12, semantics::DiagnosticModel{});
+  std::string text;
+  for (std::size_t i = 0; i < events.size(); ++i) {
+    text += semantics::format_event(truth.schema, events[i]);
+    text += i % 7 == 0 ? "\r\n" : "\n";
+    if (i % 1000 == 0) text += "\n  \n";
+    if (i == 9000) {
+      text += R"({"cause":"low_battery","note":")" + std::string(1500000, 'x') + "\"}\n";
+    }
+    if (i == 20000) text += R"({"cause":"low_battery","mode":"nap"})" "\n";
+  }
+  text += semantics::format_event(truth.schema, events[0]);  // no final newline
+  TempFile file("chunks.jsonl");
+  semantics::write_file_atomic(file.path(), text);
+  EventLogOptions options;
+  options.skip_bad = true;
+  const EventLog loaded = semantics::load_event_log(file.path(), truth.schema, options);
+  const EventLog parsed = semantics::parse_event_log(text, truth.schema, options, file.path());
+  EXPECT_EQ(loaded.events, parsed.events);
+  EXPECT_EQ(loaded.events.size(), events.size() + 2);
+  EXPECT_EQ(loaded.lines_read, parsed.lines_read);
+  EXPECT_EQ(loaded.first_errors, parsed.first_errors);
+  ASSERT_EQ(loaded.first_errors.size(), 1u);
+  // Line of the bad event: 20001 events, 21 pairs of blank lines and the long line before it.
+  EXPECT_NE(loaded.first_errors[0].find(":" + std::to_string(20001 + 2 * 21 + 1 + 1) + ": unknown mode"),
+            std::string::npos)
+      << loaded.first_errors[0];
 }
 
 Schema paper_schema() { return testing::paper_true().schema; }

@@ -17,8 +17,6 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <string>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -73,10 +71,15 @@ class EventStatistics {
            (effect + 1);
   }
   void check(const semantics::Event& event) const;
-  // The pattern of a belief event, weight and events left at 0.
-  BeliefPattern pattern_of(const semantics::Event& event) const;
-  // Identifies a (belief, mode, effect) among the patterns.
-  static std::string key_of(const BeliefPattern& pattern);
+  // Belief patterns are found through an open-addressing table of indices into beliefs_ + 1
+  // (0: empty slot), keyed by a hash of (mode, effect, belief): no allocation to look one up.
+  static std::uint64_t hash_of(const semantics::Event& event);
+  static bool same(const BeliefPattern& pattern, const semantics::Event& event);
+  // Slot holding the pattern of `event`, or the empty slot where it would go.
+  std::size_t find_slot(const semantics::Event& event, std::uint64_t hash) const;
+  std::size_t slot_of_index(std::size_t index) const;
+  void insert_slot(std::size_t index);
+  void erase_slot(std::size_t slot);
   // The cause of a one-hot belief, else -1.
   int one_hot_cause(const semantics::Event& event) const;
 
@@ -85,7 +88,8 @@ class EventStatistics {
   std::vector<double> weight_;
   std::vector<std::uint32_t> events_;
   std::vector<BeliefPattern> beliefs_;
-  std::unordered_map<std::string, std::size_t> belief_index_;  // pattern_key -> beliefs_ index
+  std::vector<std::uint64_t> belief_hashes_;  // per pattern
+  std::vector<std::uint32_t> slots_;          // size a power of 2, at most half full
   std::size_t num_events_ = 0, num_gated_out_ = 0, num_uninformative_ = 0;
   std::size_t num_belief_events_ = 0;
 };
