@@ -1,3 +1,5 @@
 add_executable(declare_custom_graph declare_custom_graph.cpp)
 target_link_libraries(declare_custom_graph PRIVATE fmea::semantics)
 fmea_warnings(declare_custom_graph)
+add_executable(offline_calibration offline_calibration.cpp)
+target_link_libraries(offline_calibration PRIVATE fmea::solvers)
