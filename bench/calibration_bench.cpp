@@ -100,15 +100,17 @@ const char* solver_name(int which) {
 
 // One offline solve of the paper preset from the mis-specified prior, on 20,000 aggregated events.
 // Arg 1 selects the data: 0 known causes and modes (rows separate), 1 half the modes missing
-// (rows coupled, one joint solve), 2 cause beliefs (coupled).
+// (rows coupled, one joint solve), 2 cause beliefs (coupled, joint solve), 3 cause beliefs solved
+// by EM to convergence.
 void BM_OfflineSolvePaper(benchmark::State& state) {
   const int which = static_cast<int>(state.range(0));
   const int data = static_cast<int>(state.range(1));
   DiagnosticModel d;
   if (data == 1) d.mode_observed = 0.5;
   std::vector<Event> events = simulate_events(paper_true(), 20000, 3, d);
-  if (data == 2) events = with_beliefs(std::move(events), 6, 4);
-  const CalibrationOptions o = solver_options(which);
+  if (data >= 2) events = with_beliefs(std::move(events), 6, 4);
+  CalibrationOptions o = solver_options(which);
+  if (data == 3) o.coupled_solve = CoupledSolve::kEm;
   const EventStatistics stats = aggregate(events, paper_true().schema, o.gating);
   Calibrator calibrator(o);
   bool converged = true;
@@ -120,44 +122,55 @@ void BM_OfflineSolvePaper(benchmark::State& state) {
   }
   if (!converged) state.SkipWithError("did not converge");
   state.SetLabel(std::string(solver_name(which)) +
-                 (data == 0 ? ", known causes" : data == 1 ? ", half the modes missing"
-                                                           : ", cause beliefs (20k distinct)"));
+                 (data == 0   ? ", known causes"
+                  : data == 1 ? ", half the modes missing"
+                  : data == 2 ? ", cause beliefs (20k distinct), joint"
+                              : ", cause beliefs (20k distinct), EM"));
   state.counters["events/s"] = benchmark::Counter(
       static_cast<double>(state.iterations() * events.size()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_OfflineSolvePaper)
     ->ArgsProduct({{0, 1, 2}, {0}})
-    ->ArgsProduct({{0, 1}, {1, 2}})
+    ->ArgsProduct({{0, 1}, {1, 2, 3}})
     ->Unit(benchmark::kMillisecond);
 
 // One online update: 256 new events into a full 50,000-event buffer, then one bounded,
-// warm-started update (the call a training iteration makes).
+// warm-started update (the call a training iteration makes). Arg 1: 1 for cause beliefs (every
+// event its own belief, one EM step per update over the buffer's 50,000 patterns).
 void BM_OnlineUpdate(benchmark::State& state) {
   const int which = static_cast<int>(state.range(0));
+  const bool beliefs = state.range(1) != 0;
   OnlineCalibratorOptions o;
   const CalibrationOptions s = solver_options(which);
   o.calibration.backend = s.backend;
   o.calibration.nlopt_algorithm = s.nlopt_algorithm;
   OnlineCalibrator calibrator(paper_misspecified(), o);
   const std::size_t pool_size = 1 << 21;
-  const std::vector<Event> pool = simulate_events(paper_true(), pool_size, 5, DiagnosticModel{});
+  std::vector<Event> pool = simulate_events(paper_true(), beliefs ? pool_size / 8 : pool_size, 5,
+                                            DiagnosticModel{});
+  if (beliefs) pool = with_beliefs(std::move(pool), 6, 8);
+  const std::size_t pool_used = pool.size();
   calibrator.add(std::vector<Event>(pool.begin(), pool.begin() + 50000));
   std::size_t next = 50000;
   std::vector<Event> batch(256);
   for (auto _ : state) {
     for (Event& e : batch) {
       e = pool[next];
-      next = next + 1 == pool_size ? 0 : next + 1;
+      next = next + 1 == pool_used ? 0 : next + 1;
     }
     calibrator.add(batch);
     const CalibrationReport r = calibrator.update();
     benchmark::DoNotOptimize(r.tables.w_cm.data());
   }
-  state.SetLabel(std::string(solver_name(which)) + ", buffer 50,000, 256 new events");
+  state.SetLabel(std::string(solver_name(which)) + ", buffer 50,000, 256 new events" +
+                 (beliefs ? ", cause beliefs" : ""));
   state.counters["events/s"] = benchmark::Counter(static_cast<double>(state.iterations() * 256),
                                                   benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_OnlineUpdate)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_OnlineUpdate)
+    ->ArgsProduct({{0, 1, 2}, {0}})
+    ->ArgsProduct({{0, 1}, {1}})
+    ->Unit(benchmark::kMicrosecond);
 
 // prefix followed by i; appending avoids a GCC 12 -Wrestrict false positive on "c" + to_string.
 std::string numbered(const char* prefix, int i) {

@@ -145,7 +145,10 @@ json report_to_json(const CalibrationReport& r, const CalibrationOptions& option
       {"effect_accuracy", options.effect_accuracy},
       {"noise_model", std::string(to_string(options.noise_model))},
       {"max_step", options.max_step},
+      {"coupled_solve", std::string(to_string(options.coupled_solve))},
+      {"max_em_iterations", options.max_em_iterations},
       {"max_iterations", options.max_iterations},
+      {"stationarity_tolerance", options.stationarity_tolerance},
       {"gradient_tolerance", options.gradient_tolerance},
       {"function_tolerance", options.function_tolerance},
       {"moved_threshold", options.moved_threshold}};
