@@ -12,6 +12,7 @@ fmea_library(env
     src/world_core.cpp
     src/world.cpp
     src/vec_env.cpp
+    src/state_io.cpp
     src/scripted.cpp
     src/render.cpp
   PUBLIC_DEPS fmea::semantics

@@ -2,6 +2,7 @@
 // implementation-defined, and maps must be the same with every standard library.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <random>
 
@@ -58,6 +59,11 @@ class FastRng {
   int below(int n) {
     __extension__ using u128 = unsigned __int128;
     return static_cast<int>((static_cast<u128>((*this)()) * static_cast<std::uint64_t>(n)) >> 64);
+  }
+  // The four state words, for VecEnv::save_state / load_state.
+  std::array<std::uint64_t, 4> state() const { return {s_[0], s_[1], s_[2], s_[3]}; }
+  void set_state(const std::array<std::uint64_t, 4>& s) {
+    for (int i = 0; i < 4; ++i) s_[i] = s[static_cast<std::size_t>(i)];
   }
 
  private:

@@ -5,6 +5,7 @@ fmea_test(env_tests
     metrics_test.cpp
     world_test.cpp
     vec_env_test.cpp
+    vec_env_state_test.cpp
     scripted_test.cpp
     render_test.cpp
     alloc_counter.cpp

@@ -32,6 +32,7 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace fmea::env {
@@ -100,6 +101,35 @@ class VecEnv {
 
   // Read access to one env (positions, map, infos of the last step, running statistics).
   const CoverageWorld& world(int env) const;
+
+  // Checkpoint and resume. save_state() returns the complete dynamic state as a binary blob:
+  // every world's episode (map, t, positions, coverage, effect counters, damage, running
+  // statistics, infos, events of the last step), the generators (std::mt19937_64 through its
+  // standard stream form, the observation-noise generator word for word), the seed and the
+  // episode-id and step counters, and the contents of every output buffer, final_* included,
+  // with the events, failures and finished episodes of the last step. load_state() of that blob
+  // into a VecEnv with the same configuration makes it indistinguishable from the saved one:
+  // every accessor returns the same values, episode_seed() included, and step() continues bit
+  // for bit as the saved VecEnv would have. A resumed run thus equals an uninterrupted one.
+  //
+  // Same configuration means: num_envs, the options and the EnvConfig as JSON
+  // (env_config_to_json without the maps) equal, and the same map fingerprints (Map::
+  // fingerprint) in the same order; the seed may differ (it is part of the state). Anything else
+  // throws std::invalid_argument naming the difference, e.g. "state is for 16 envs, this VecEnv
+  // has 8", "configuration differs: t_max is 40 in the state, 50 here", "not a VecEnv state (bad
+  // magic)", "truncated state (...)", "corrupt state: checksum mismatch", and leaves this VecEnv
+  // unchanged. load_state() writes into the existing buffers, so spans and pointers taken from
+  // the accessors stay valid, and step() still allocates nothing afterwards.
+  //
+  // Format, little-endian: the 8 bytes "FMEAVENV", a uint32 format version (1; a build reads
+  // only its own version), the uint64 size of the payload and its uint64 FNV-1a 64 checksum,
+  // then the payload: num_envs, the options, the configuration fingerprint, its JSON and the map
+  // fingerprints, then the VecEnv's counters, buffers and last-step records, then each world
+  // (the field order is in env/src/state_io.hpp and vec_env.cpp). The generator words are those
+  // of this standard library's std::mt19937_64; about 61 kB per env of 20x20 with 5 agents and
+  // r_obs 4, most of it the observation and state buffers.
+  std::string save_state() const;
+  void load_state(const std::string& state);
 
  private:
   struct Impl;
