@@ -81,6 +81,7 @@ void OnlineCalibrator::add(const semantics::Event& event) {
 }
 
 void OnlineCalibrator::add(const std::vector<semantics::Event>& events) {
+  for (const auto& e : events) statistics_.check(e);  // all or nothing
   for (const auto& e : events) add(e);
 }
 

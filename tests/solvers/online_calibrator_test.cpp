@@ -150,6 +150,10 @@ TEST(OnlineInputs, RejectsBadOptionsTablesAndEvents) {
   Event bad;
   bad.cause = 99;
   EXPECT_THROW(calibrator.add(bad), std::invalid_argument);
+  Event good;
+  good.cause = 0;
+  good.mode = 0;
+  EXPECT_THROW(calibrator.add(std::vector<Event>{good, good, bad}), std::invalid_argument);
   EXPECT_EQ(calibrator.size(), 0u);
   EXPECT_EQ(calibrator.total_added(), 0u);
   EXPECT_THROW(calibrator.set_tables(testing::random_tables(2, 2, 2, 1, 1.0)),

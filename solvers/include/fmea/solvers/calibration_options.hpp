@@ -46,7 +46,7 @@ struct EventGating {
 };
 
 enum class CalibrationBackend {
-  kCeres,  // Ceres GradientProblem, LBFGS on per-row softmax logits (the default)
+  kCeres,  // Ceres GradientProblem, BFGS (LBFGS above 200 entries) on per-row softmax logits
   kNlopt,  // NLopt, see NloptAlgorithm
 };
 

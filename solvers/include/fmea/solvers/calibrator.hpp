@@ -9,11 +9,13 @@
 // How it solves: the objective is split into independent blocks of rows. With known causes and
 // reported modes every row of w_cm and w_me is its own block (the data term separates), solved
 // alone; events that report an effect without a mode, cause beliefs, or the marginal noise model
-// with mode_accuracy < 1 couple rows, and each connected group of coupled rows is solved as one
-// joint problem over all its rows. Every block is minimized exactly, not by EM: both backends
-// work on the same objective and reach the same optimum. Rows are parameterized so that they are
-// exactly on the simplex (per-row softmax over the supported entries for LBFGS; bounds plus
-// equality constraints for SLSQP) and entries outside the support are never touched.
+// with mode_accuracy < 1 couple rows, and each connected group of coupled rows is one block,
+// minimized jointly over all its rows (CoupledSolve::kJoint) or by EM (kEm, one solve per row
+// per iteration). Either way the result is a stationary point of the same objective, checked by
+// its KKT residual, whatever the backend. Rows are parameterized so that they are exactly on the
+// simplex (per-row softmax over the supported entries for (L)BFGS; bounds plus equality
+// constraints for SLSQP) and entries outside the support are never touched. docs/calibration.md
+// has the details and the measured speed.
 //
 // A Calibrator keeps its solver objects (Ceres GradientProblems, NLopt optimizers, one per problem
 // size) between calls, so repeated calls (the online calibrator) do not rebuild them. It is not

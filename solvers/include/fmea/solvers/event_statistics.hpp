@@ -43,6 +43,8 @@ class EventStatistics {
   // Removes an event added before. Throws std::invalid_argument if no such event was added.
   void remove(const semantics::Event& event);
   void clear();
+  // Throws std::invalid_argument, as add() would, if the event does not fit the shape.
+  void check(const semantics::Event& event) const;
 
   int num_causes() const { return num_causes_; }
   int num_modes() const { return num_modes_; }
@@ -70,7 +72,6 @@ class EventStatistics {
     return (static_cast<std::size_t>(cause) * (num_modes_ + 1) + (mode + 1)) * (num_effects_ + 1) +
            (effect + 1);
   }
-  void check(const semantics::Event& event) const;
   // Belief patterns are found through an open-addressing table of indices into beliefs_ + 1
   // (0: empty slot), keyed by a hash of (mode, effect, belief): no allocation to look one up.
   static std::uint64_t hash_of(const semantics::Event& event);

@@ -57,7 +57,8 @@ class OnlineCalibrator {
                    OnlineCalibratorOptions options);
 
   // Appends events to the buffer, evicting the oldest beyond capacity. Events are checked against
-  // the schema (std::invalid_argument naming the field); below-gate events take a slot too.
+  // the schema first (std::invalid_argument naming the field; then none is added); below-gate
+  // events take a slot too.
   void add(const semantics::Event& event);
   void add(const std::vector<semantics::Event>& events);
 
