@@ -26,6 +26,8 @@ add_subdirectory(semantics)
 add_subdirectory(solvers)
 add_subdirectory(env)
 if(FMEA_BUILD_POLICY)
+  # Imported targets are directory-scoped: find LibTorch here so that policy, tests and cli see it.
+  find_package(Torch REQUIRED)
   add_subdirectory(policy)
 endif()
 add_subdirectory(cli)

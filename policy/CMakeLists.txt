@@ -1,7 +1,5 @@
 # fmea::policy — LibTorch MAPPO with the FMEA safety context. The only layer (with experiments)
 # that links LibTorch.
-find_package(Torch REQUIRED)
-
 fmea_library(policy
   SOURCES
     src/config.cpp

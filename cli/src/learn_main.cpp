@@ -6,6 +6,7 @@
 #include "fmea/semantics/json_io.hpp"
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
 #include <malloc.h>

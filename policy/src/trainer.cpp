@@ -660,14 +660,25 @@ IterationLog Trainer::train(bool quiet) {
       const double elapsed = seconds_since(start);
       const double rate = elapsed > 0 ? (agent_steps_ - start_steps) / elapsed : 0.0;
       const double eta = rate > 0 ? (config_.total_agent_steps - agent_steps_) / rate : -1;
-      std::cerr << "[" << config_.method << "] iter " << iteration_ << " | " << agent_steps_
+      std::ostringstream line;
+      line << "[" << config_.method << "] iter " << iteration_ << " | " << agent_steps_
                 << "/" << config_.total_agent_steps << " agent-steps ("
                 << std::fixed << std::setprecision(1)
                 << 100.0 * agent_steps_ / config_.total_agent_steps << "%) | "
-                << std::setprecision(0) << rate << " steps/s | ETA " << human_duration(eta)
-                << " | cov " << std::setprecision(3) << last.safe_coverage << " viol "
-                << std::setprecision(2) << last.violations << " risk " << last.true_risk
-                << " | calib KL " << std::setprecision(3) << last.calibration_kl << "\n";
+                << std::setprecision(0) << rate << " steps/s | ETA " << human_duration(eta);
+      if (last.episodes > 0) {
+        line << " | " << last.episodes << " episodes: cov " << std::setprecision(3)
+                  << last.safe_coverage << " viol " << std::setprecision(1) << last.violations
+                  << " risk " << std::setprecision(2) << last.true_risk;
+      } else {
+        line << " | no episode ended";
+      }
+      if (semantics_.calibrating()) {
+        line << " | calib KL " << std::setprecision(3) << last.calibration_kl
+                  << ", max error to truth " << last.calibration_truth_max_error;
+      }
+      line << "\n";
+      std::cerr << line.str();
     }
   }
   save_checkpoint(config_.out + "/checkpoint");

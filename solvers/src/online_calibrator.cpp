@@ -92,6 +92,14 @@ CalibrationReport OnlineCalibrator::update() {
   return report;
 }
 
+std::vector<semantics::Event> OnlineCalibrator::buffered_events() const {
+  std::vector<semantics::Event> events;
+  events.reserve(size_);
+  const std::size_t oldest = size_ == ring_.size() ? head_ : 0;
+  for (std::size_t i = 0; i < size_; ++i) events.push_back(ring_[(oldest + i) % ring_.size()]);
+  return events;
+}
+
 void OnlineCalibrator::clear() {
   statistics_.clear();
   size_ = 0;

@@ -75,6 +75,9 @@ class OnlineCalibrator {
   void set_reference(const semantics::Tables& reference);
 
   std::size_t size() const { return size_; }
+  // The buffered events, oldest first (for checkpoints: adding them to a fresh calibrator with
+  // the same options rebuilds the same statistics).
+  std::vector<semantics::Event> buffered_events() const;
   std::size_t capacity() const { return ring_.size(); }
   std::size_t total_added() const { return total_added_; }
   const EventStatistics& statistics() const { return statistics_; }

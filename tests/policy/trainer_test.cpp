@@ -1,0 +1,160 @@
+#include "fmea/policy/evaluate.hpp"
+#include "fmea/policy/trainer.hpp"
+#include "fmea/semantics/distance.hpp"
+#include "fmea/semantics/presets.hpp"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <iostream>
+
+namespace fmea::policy {
+namespace {
+
+// A world small enough to train in seconds: 10x10, two agents, 5x5 views, 80-step episodes.
+TrainConfig tiny(const std::string& method, std::uint64_t seed, const std::string& name) {
+  TrainConfig c;
+  apply_method(&c, method);
+  c.seed = seed;
+  c.width = 10;
+  c.height = 10;
+  c.num_agents = 2;
+  c.r_obs = 2;
+  c.r_com = 3;
+  c.t_max = 80;
+  c.num_envs = 8;
+  c.rollout_steps = 32;
+  // More and larger steps than the paper's defaults, so that 60k agent-steps visibly learn.
+  c.actor_lr = 1e-3;
+  c.minibatch = 128;
+  c.epochs = 4;
+  c.hidden = 64;
+  c.threads = 1;
+  c.checkpoint_every = 0;
+  c.total_agent_steps = 1'000'000;
+  c.out = ::testing::TempDir() + "/fmeanet-" + name + "-" + std::to_string(seed);
+  std::filesystem::remove_all(c.out);
+  return c;
+}
+
+semantics::Tables preset(const std::string& name) {
+  return semantics::tables_from_graph(semantics::load_preset(name));
+}
+
+torch::Tensor to_tensor(const semantics::Matrix& m) {
+  auto t = torch::empty({m.rows(), m.cols()});
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    for (Eigen::Index c = 0; c < m.cols(); ++c) t[r][c] = static_cast<float>(m(r, c));
+  }
+  return t;
+}
+
+TEST(Trainer, StaticFmeaNeverChangesTheTables) {
+  Trainer trainer(tiny("static-fmea", 1, "static"));
+  const auto prior = preset("paper-misspecified");
+  for (int i = 0; i < 3; ++i) trainer.iterate();
+  EXPECT_EQ(trainer.semantics().current().w_cm, prior.w_cm);
+  EXPECT_EQ(trainer.semantics().current().w_me, prior.w_me);
+  EXPECT_TRUE(torch::equal(trainer.network()->fmea->w_cm, to_tensor(prior.w_cm)));
+  EXPECT_TRUE(torch::equal(trainer.network()->fmea->w_me, to_tensor(prior.w_me)));
+}
+
+TEST(Trainer, FmeaNetMovesTheMisSpecifiedEntriesTowardTheTruth) {
+  auto config = tiny("fmea-net", 2, "calib");
+  config.calib_max_step = 0.05;
+  Trainer trainer(config);
+  const auto prior = preset("paper-misspecified");
+  const auto truth = preset("paper-true");
+  IterationLog log;
+  for (int i = 0; i < 8; ++i) log = trainer.iterate();
+  const auto& now = trainer.semantics().current();
+  ASSERT_GT(log.calibration_events, 100) << "too few diagnostic events to calibrate";
+  // Entries where the prior is wrong by more than 0.1 (Tables VII-VIII, bold): the error shrinks.
+  double before = 0.0, after = 0.0;
+  int wrong = 0;
+  for (int c = 0; c < 6; ++c) {
+    for (int m = 0; m < 5; ++m) {
+      if (std::abs(prior.w_cm(c, m) - truth.w_cm(c, m)) > 0.1) {
+        before += std::abs(prior.w_cm(c, m) - truth.w_cm(c, m));
+        after += std::abs(now.w_cm(c, m) - truth.w_cm(c, m));
+        ++wrong;
+      }
+    }
+  }
+  EXPECT_EQ(wrong, 6);
+  EXPECT_LT(after, before - 0.3) << "before " << before << ", after " << after;
+  // The FMEA layer uses what the calibrator found.
+  EXPECT_TRUE(torch::allclose(trainer.network()->fmea->w_cm, to_tensor(now.w_cm), 0, 1e-6));
+  EXPECT_NEAR(log.calibration_max_change, semantics::distance(now, prior).max_abs, 1e-12);
+}
+
+TEST(Trainer, ResumeGivesTheSameResultAsAnUninterruptedRun) {
+  auto config = tiny("fmea-net", 3, "resume");
+  Trainer straight(config);
+  for (int i = 0; i < 4; ++i) straight.iterate();
+
+  Trainer first(config);
+  for (int i = 0; i < 2; ++i) first.iterate();
+  const std::string dir = config.out + "/ckpt";
+  first.save_checkpoint(dir);
+  auto resumed = Trainer::resume(dir);
+  EXPECT_EQ(resumed->parameter_hash(), first.parameter_hash());
+  EXPECT_EQ(resumed->iteration(), 2);
+  for (int i = 0; i < 2; ++i) resumed->iterate();
+  EXPECT_EQ(resumed->agent_steps(), straight.agent_steps());
+  EXPECT_EQ(resumed->parameter_hash(), straight.parameter_hash());
+  EXPECT_EQ(resumed->semantics().current().w_cm, straight.semantics().current().w_cm);
+  EXPECT_EQ(resumed->semantics().current().w_me, straight.semantics().current().w_me);
+}
+
+TEST(Trainer, CheckpointFolderIsCompleteAndRejectsAPartialOne) {
+  auto config = tiny("task-only", 4, "ckpt");
+  Trainer trainer(config);
+  trainer.iterate();
+  const std::string dir = config.out + "/ckpt";
+  trainer.save_checkpoint(dir);
+  for (const char* f : {"model.pt", "optimizer.pt", "config.json", "state.json",
+                        "semantics.json", "env.bin", "calibration_buffer.jsonl"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir + "/" + f)) << f;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + ".tmp"));
+  std::filesystem::remove(dir + "/env.bin");
+  EXPECT_THROW(Trainer::resume(dir), std::runtime_error);
+}
+
+TEST(Trainer, InvalidConfigIsRejectedWithTheField) {
+  auto config = tiny("fmea-net", 1, "bad");
+  config.gamma = 1.5;
+  try {
+    Trainer t(config);
+    FAIL() << "accepted gamma = 1.5";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("gamma"), std::string::npos) << e.what();
+  }
+}
+
+// Training beats the untrained (near-uniform) policy on safe coverage, on the same test maps,
+// for every seed tried.
+TEST(Trainer, LearnsToCoverMoreThanAnUntrainedPolicy) {
+  for (std::uint64_t seed : {11u, 12u}) {
+    auto config = tiny("task-only", seed, "learn");
+    config.total_agent_steps = 60'000;
+    EvalOptions eval;
+    eval.num_maps = 10;
+    eval.episodes_per_map = 2;
+    Trainer untrained(config);
+    const auto before = evaluate(untrained.network(), config, untrained.semantics().current(), eval);
+    Trainer trainer(config);
+    trainer.train(/*quiet=*/true);
+    const auto after = evaluate(trainer.network(), config, trainer.semantics().current(), eval);
+    std::cout << "seed " << seed << ": safe coverage untrained " << before.safe_coverage.mean
+              << "%, trained " << after.safe_coverage.mean << "%\n";
+    EXPECT_GT(after.safe_coverage.mean, before.safe_coverage.mean + 10.0)
+        << "seed " << seed << ": untrained " << before.safe_coverage.mean << ", trained "
+        << after.safe_coverage.mean;
+  }
+}
+
+}  // namespace
+}  // namespace fmea::policy
