@@ -51,8 +51,12 @@ TEST_P(Online, TheBufferHoldsTheMostRecentEvents) {
       }
     }
   }
+  EXPECT_EQ(calibrator.buffered_events(), std::vector<Event>(events.end() - 1000, events.end()));
   calibrator.clear();
   EXPECT_EQ(calibrator.size(), 0u);
+  EXPECT_TRUE(calibrator.buffered_events().empty());
+  calibrator.add(events[0]);
+  EXPECT_EQ(calibrator.buffered_events(), std::vector<Event>{events[0]});
   EXPECT_EQ(calibrator.statistics().num_events(), 0u);
 }
 
