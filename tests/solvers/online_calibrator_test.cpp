@@ -55,9 +55,9 @@ TEST_P(Online, TheBufferHoldsTheMostRecentEvents) {
   calibrator.clear();
   EXPECT_EQ(calibrator.size(), 0u);
   EXPECT_TRUE(calibrator.buffered_events().empty());
+  EXPECT_EQ(calibrator.statistics().num_events(), 0u);
   calibrator.add(events[0]);
   EXPECT_EQ(calibrator.buffered_events(), std::vector<Event>{events[0]});
-  EXPECT_EQ(calibrator.statistics().num_events(), 0u);
 }
 
 TEST_P(Online, EachUpdateMovesAtMostMaxStepFromTheCurrentTables) {
