@@ -29,6 +29,7 @@ if(FMEA_BUILD_POLICY)
   # Imported targets are directory-scoped: find LibTorch here so that policy, tests and cli see it.
   find_package(Torch REQUIRED)
   add_subdirectory(policy)
+  add_subdirectory(experiments)
 endif()
 add_subdirectory(cli)
 add_subdirectory(examples)

@@ -1,9 +1,8 @@
 # `fmeanet`: the front end. It links only the layers without LibTorch, so graph, calibrate,
-# simulate-events and render start fast; train/eval/reproduce are handed to `fmeanet-learn`.
+# simulate-events and render start fast; train/eval/reproduce/demo are handed to `fmeanet-learn`.
 add_executable(fmeanet
   src/main.cpp
   src/graph_command.cpp
-  src/demo_command.cpp
   src/calibrate_command.cpp
   src/learn_handoff.cpp
   src/render_command.cpp)
@@ -14,7 +13,7 @@ install(TARGETS fmeanet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(FMEA_BUILD_POLICY)
   add_executable(fmeanet-learn src/learn_main.cpp)
-  target_link_libraries(fmeanet-learn PRIVATE fmea::policy CLI11::CLI11)
+  target_link_libraries(fmeanet-learn PRIVATE fmea::experiments fmea::policy CLI11::CLI11)
   target_precompile_headers(fmeanet-learn PRIVATE <torch/torch.h>)
   fmea_warnings(fmeanet-learn)
   install(TARGETS fmeanet-learn RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

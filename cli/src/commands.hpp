@@ -15,11 +15,10 @@ class CliError : public std::runtime_error {
 };
 
 void register_graph_commands(CLI::App& app);
-void register_demo_command(CLI::App& app);
 // calibrate, simulate-events (cli/src/calibrate_command.cpp).
 void register_calibrate_commands(CLI::App& app);
 void register_render_command(CLI::App& app);
-// train/eval/reproduce: listed in --help, run by fmeanet-learn.
+// train/eval/reproduce/demo: listed in --help, run by fmeanet-learn.
 void register_learn_commands(CLI::App& app);
 // If argv names a learn command, replaces this process with fmeanet-learn (returns only on
 // failure, with the exit code); returns -1 for any other command.

@@ -1,4 +1,4 @@
-// train / eval / reproduce need LibTorch; `fmeanet` hands them to `fmeanet-learn` beside it
+// train / eval / reproduce / demo need LibTorch; `fmeanet` hands them to `fmeanet-learn` beside it
 // (git-style), so every other command starts without loading LibTorch.
 #include "commands.hpp"
 
@@ -14,7 +14,7 @@
 namespace fmea::cli {
 namespace {
 
-constexpr std::string_view kLearnCommands[] = {"train", "eval", "reproduce"};
+constexpr std::string_view kLearnCommands[] = {"train", "eval", "reproduce", "demo"};
 
 bool is_learn_command(std::string_view name) {
   for (auto c : kLearnCommands) {
@@ -32,6 +32,9 @@ void register_learn_commands(CLI::App& app) {
   app.add_subcommand("eval", "Evaluate a checkpoint on a suite (runs fmeanet-learn eval)")
       ->prefix_command();
   app.add_subcommand("reproduce", "Reproduce the paper's tables and figures (fmeanet-learn)")
+      ->prefix_command();
+  app.add_subcommand("demo", "The main demonstration: FMEA-Net vs Static-FMEA under prior "
+                             "mismatch (fmeanet-learn demo)")
       ->prefix_command();
 }
 

@@ -1,6 +1,7 @@
 // `fmeanet-learn`: the LibTorch half of the command line (train, eval). Users type
 // `fmeanet train ...`; the front end hands these commands to this binary, so that the commands
 // that need no networks never load LibTorch.
+#include "fmea/experiments/demo.hpp"
 #include "fmea/policy/evaluate.hpp"
 #include "fmea/policy/trainer.hpp"
 #include "fmea/semantics/json_io.hpp"
@@ -132,6 +133,18 @@ int main(int argc, char** argv) {
   eval->add_option("--t-max", eval_args->options.t_max, "episode limit (0 = as trained)");
   eval->add_option("--out", eval_args->out, "JSON report");
   eval->callback([eval_args] { run_eval(*eval_args); });
+
+  auto demo_options = std::make_shared<experiments::DemoOptions>();
+  auto* demo = app.add_subcommand(
+      "demo", "FMEA-Net vs Static-FMEA under prior mismatch: semantics, calibration, training, "
+              "evaluation, figures");
+  demo->add_option("--out", demo_options->out, "output folder")->capture_default_str();
+  demo->add_option("--steps", demo_options->agent_steps, "agent-steps per method")
+      ->capture_default_str();
+  demo->add_option("--t-max", demo_options->t_max, "episode limit")->capture_default_str();
+  demo->add_option("--maps", demo_options->eval_maps, "evaluation maps")->capture_default_str();
+  demo->add_option("--seed", demo_options->seed)->capture_default_str();
+  demo->callback([demo_options] { experiments::run_demo(*demo_options); });
 
   try {
     app.parse(argc, argv);

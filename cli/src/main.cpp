@@ -9,7 +9,6 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "fmeanet 0.1.0");
   fmea::cli::register_graph_commands(app);
-  fmea::cli::register_demo_command(app);
   fmea::cli::register_calibrate_commands(app);
   fmea::cli::register_render_command(app);
   fmea::cli::register_learn_commands(app);

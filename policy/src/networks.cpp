@@ -71,15 +71,19 @@ FmeaOutput FmeaLayerImpl::forward(const torch::Tensor& cause_probs) const {
 }
 
 ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
-  // 3x3 convolutions keep the size (padding 1); the 2x2 max-pool halves it (floor).
-  const int pooled = s.view_size / 2;
+  // The paper's valid 3x3 convolutions (9x9 view -> 7x7 -> pool 3x3 -> 1x1 x 64). Views smaller
+  // than 8x8 would vanish that way, so they get padded convolutions instead.
+  const int pad = s.view_size >= 8 ? 0 : 1;
+  const int after_pool = (s.view_size - 2 + 2 * pad) / 2;
+  const int side = after_pool - 2 + 2 * pad;
+  assert(side >= 1 && "view too small for the encoder");
   encoder_out_ = 128;
   encoder = register_module(
       "encoder",
-      nn::Sequential(nn::Conv2d(nn::Conv2dOptions(s.view_channels, 32, 3).padding(1)), nn::ReLU(),
-                     nn::MaxPool2d(nn::MaxPool2dOptions(2)),
-                     nn::Conv2d(nn::Conv2dOptions(32, 64, 3).padding(1)), nn::ReLU(),
-                     nn::Flatten(), nn::Linear(64 * pooled * pooled, encoder_out_), nn::ReLU()));
+      nn::Sequential(nn::Conv2d(nn::Conv2dOptions(s.view_channels, 32, 3).padding(pad)),
+                     nn::ReLU(), nn::MaxPool2d(nn::MaxPool2dOptions(2)),
+                     nn::Conv2d(nn::Conv2dOptions(32, 64, 3).padding(pad)), nn::ReLU(),
+                     nn::Flatten(), nn::Linear(64 * side * side, encoder_out_), nn::ReLU()));
   const int x_size = encoder_out_ + s.agent_features;
   cause_head = register_module(
       "cause_head", nn::Sequential(nn::Linear(x_size, 64), nn::ReLU(),

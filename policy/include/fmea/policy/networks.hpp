@@ -1,6 +1,8 @@
 // The FMEA-Net actor-critic of section IV-B, in LibTorch.
 //
 //   view [B, C, V, V] --CNN--> z [B, 128]; x = [z, agent features]          (shared encoder)
+//                 Conv(32, 3x3, valid) ReLU, MaxPool 2x2, Conv(64, 3x3, valid) ReLU, FC(128) ReLU
+//                 (views under 8x8 use padded convolutions so that something is left)
 //   cause head:   x -> FC(64, ReLU) -> FC(T * (|C| + 1)) -> softmax per target
 //                 (class 0 = "no hazard"; T = 5 action targets, or 1 = own cell only)
 //   FMEA layer:   p_C = probs[1:]; mode = p_C W_CM; effect = mode W_ME; rho = <effect, s>;

@@ -1,0 +1,100 @@
+// Training throughput of the default setting (20x20, N = 5, medium density, fmea-net) on this
+// machine, and the cost of its parts: batched inference for all agents of all worlds, and one
+// forward + backward + Adam step of a minibatch. Counters are agent-steps/s or samples/s.
+#include "fmea/policy/networks.hpp"
+#include "fmea/policy/trainer.hpp"
+
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include <malloc.h>
+
+namespace {
+
+using namespace fmea::policy;
+
+NetworkShape default_shape() {
+  NetworkShape s;
+  s.view_channels = 9;  // K + 3 for the paper's 6 causes
+  s.view_size = 9;
+  s.agent_features = 15;
+  return s;
+}
+
+void BM_InferenceAllAgents(benchmark::State& state) {
+  torch::set_num_threads(static_cast<int>(state.range(1)));
+  ActorCritic net(default_shape());
+  const int b = static_cast<int>(state.range(0));
+  auto view = torch::rand({b, 9, 9, 9});
+  auto agent = torch::rand({b, 15});
+  auto alive = torch::ones({b});
+  for (auto _ : state) {
+    torch::InferenceMode guard;
+    auto out = net->act(view, agent);
+    auto v = net->value(out.features, alive, 5);
+    benchmark::DoNotOptimize(v.data_ptr<float>());
+  }
+  state.counters["samples/s"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * b, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_InferenceAllAgents)->Args({80, 1})->Args({80, 2})->Args({320, 2})->UseRealTime();
+
+void BM_UpdateMinibatch(benchmark::State& state) {
+  torch::set_num_threads(static_cast<int>(state.range(1)));
+  ActorCritic net(default_shape());
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(3e-4));
+  const int b = static_cast<int>(state.range(0));
+  auto view = torch::rand({b, 9, 9, 9});
+  auto agent = torch::rand({b, 15});
+  auto alive = torch::ones({b});
+  auto actions = torch::randint(0, 5, {b}, torch::kInt64);
+  for (auto _ : state) {
+    auto out = net->act(view, agent);
+    auto lp = torch::log_softmax(out.action_logits, -1).gather(1, actions.unsqueeze(1)).mean();
+    auto v = net->value(out.features, alive, 5).pow(2).mean();
+    auto ce = out.cause_logits.logsumexp(-1).mean();
+    opt.zero_grad();
+    (v - lp + ce).backward();
+    opt.step();
+  }
+  state.counters["samples/s"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * b, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_UpdateMinibatch)->Args({1020, 1})->Args({1020, 2})->UseRealTime();
+
+// One whole iteration of the default trainer (16 worlds x 128 steps x 5 agents = 10,240
+// agent-steps): collect, GAE, 5 epochs of minibatches, online calibration.
+void BM_TrainIteration(benchmark::State& state) {
+  TrainConfig c;
+  c.threads = static_cast<int>(state.range(0));
+  c.out = "/tmp/fmeanet-train-bench";
+  Trainer trainer(c);
+  trainer.iterate();  // warm-up: first allocation of the rollout tensors and Adam state
+  double env = 0, inference = 0, update = 0, calibration = 0, steps = 0;
+  for (auto _ : state) {
+    const auto log = trainer.iterate();
+    env += log.time_env;
+    inference += log.time_inference;
+    update += log.time_update;
+    calibration += log.time_calibration;
+    steps += static_cast<double>(c.num_envs) * c.rollout_steps * c.num_agents;
+  }
+  const double total = env + inference + update + calibration;
+  state.counters["agent_steps/s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
+  state.counters["env_share"] = env / total;
+  state.counters["inference_share"] = inference / total;
+  state.counters["update_share"] = update / total;
+  state.counters["calibration_share"] = calibration / total;
+}
+BENCHMARK(BM_TrainIteration)->Arg(2)->Iterations(3)->Unit(benchmark::kSecond)->UseRealTime();
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

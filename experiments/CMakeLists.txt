@@ -1,0 +1,12 @@
+# fmea::experiments — evaluation suites, the paper's tables and figures, the demo.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+
+fmea_library(experiments
+  SOURCES
+    src/figures.cpp
+    src/demo.cpp
+  EXPORT fmeanetPolicyTargets
+  PUBLIC_DEPS fmea::policy
+  PRIVATE_DEPS fmea::solvers fmea::env $<BUILD_INTERFACE:PkgConfig::CAIRO> $<INSTALL_INTERFACE:cairo>)
+target_precompile_headers(fmea_experiments PRIVATE <torch/torch.h>)

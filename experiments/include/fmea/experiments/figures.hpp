@@ -1,0 +1,50 @@
+// Figures of the paper drawn with Cairo: training curves (Fig. 2) and hazard maps at three
+// densities (Fig. 1, through fmea::env's renderer).
+#pragma once
+
+#include "fmea/semantics/tables.hpp"
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace fmea::experiments {
+
+// One line of a plot: mean over seeds with a +- std band (std may be empty).
+struct Series {
+  std::string name;
+  std::vector<double> x, mean, std;
+};
+
+struct PlotOptions {
+  std::string title;
+  std::string x_label = "environment steps";
+  std::string y_label;
+  int width = 900, height = 560;
+};
+
+// Writes a PNG (or SVG/PDF by extension) with axes, ticks, one coloured line and band per series
+// and a legend. Throws std::invalid_argument for empty series or another extension,
+// std::runtime_error naming the file if Cairo cannot write it.
+void plot_series(const std::vector<Series>& series, const PlotOptions& options,
+                 const std::string& path);
+
+// Columns of a training CSV (OUT/train.csv) by name. Throws std::runtime_error naming the file
+// and line of a malformed row.
+std::map<std::string, std::vector<double>> read_csv_columns(const std::string& path);
+
+// Mean and population std over runs of column `y` against column `x`, the runs cut to the
+// shortest; rows with `weight_column` == 0 (e.g. iterations in which no episode ended) carry the
+// previous value forward.
+Series average_runs(const std::string& name, const std::vector<std::string>& csv_paths,
+                    const std::string& x, const std::string& y,
+                    const std::string& weight_column = "");
+
+// Fig. 1: one PNG per density ("low", "medium", "high") of a width x height test map with
+// `agents` agents and their trails after `steps` steps of the greedy coverage oracle, hazards
+// coloured by their severity under `truth`. Returns the paths written.
+std::vector<std::string> draw_density_maps(const std::string& out_dir, int width, int height,
+                                           int agents, int steps, const semantics::Tables& truth,
+                                           std::uint64_t map_seed);
+
+}  // namespace fmea::experiments

@@ -1,0 +1,322 @@
+#include "fmea/experiments/figures.hpp"
+
+#include "fmea/env/render.hpp"
+#include "fmea/env/scripted.hpp"
+#include "fmea/env/world.hpp"
+#include "fmea/semantics/json_io.hpp"
+
+#include <cairo-pdf.h>
+#include <cairo-svg.h>
+#include <cairo.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <limits>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+
+namespace fmea::experiments {
+namespace {
+
+struct Color {
+  double r, g, b;
+};
+// A qualitative palette that stays distinguishable in print.
+constexpr Color kPalette[] = {{0.12, 0.47, 0.71}, {0.84, 0.15, 0.16}, {0.17, 0.63, 0.17},
+                              {1.00, 0.50, 0.05}, {0.58, 0.40, 0.74}, {0.55, 0.34, 0.29},
+                              {0.89, 0.47, 0.76}, {0.50, 0.50, 0.50}};
+
+std::string extension(const std::string& path) {
+  return std::filesystem::path(path).extension().string();
+}
+
+// "Nice" tick step for a range.
+double tick_step(double range, int target) {
+  const double raw = range / std::max(1, target);
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 2.5, 5.0, 10.0}) {
+    if (raw <= m * mag) return m * mag;
+  }
+  return 10.0 * mag;
+}
+
+std::string tick_label(double v) {
+  std::ostringstream o;
+  const double a = std::abs(v);
+  if (a >= 1e6) {
+    o << std::setprecision(3) << v / 1e6 << "M";
+  } else if (a >= 1e4) {
+    o << std::setprecision(3) << v / 1e3 << "k";
+  } else {
+    o << std::setprecision(3) << v;
+  }
+  return o.str();
+}
+
+}  // namespace
+
+void plot_series(const std::vector<Series>& series, const PlotOptions& opt,
+                 const std::string& path) {
+  if (series.empty()) throw std::invalid_argument("plot_series: no series to plot");
+  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
+  for (const auto& s : series) {
+    for (std::size_t i = 0; i < s.x.size(); ++i) {
+      const double sd = i < s.std.size() ? s.std[i] : 0.0;
+      x0 = std::min(x0, s.x[i]);
+      x1 = std::max(x1, s.x[i]);
+      y0 = std::min(y0, s.mean[i] - sd);
+      y1 = std::max(y1, s.mean[i] + sd);
+    }
+  }
+  if (!std::isfinite(x0)) throw std::invalid_argument("plot_series: the series have no points");
+  if (x1 <= x0) x1 = x0 + 1;
+  if (y1 <= y0) y1 = y0 + 1;
+  const double pad = 0.05 * (y1 - y0);
+  y0 -= pad;
+  y1 += pad;
+
+  const std::string ext = extension(path);
+  cairo_surface_t* surface = nullptr;
+  if (ext == ".png") {
+    surface = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, opt.width, opt.height);
+  } else if (ext == ".svg") {
+    surface = cairo_svg_surface_create(path.c_str(), opt.width, opt.height);
+  } else if (ext == ".pdf") {
+    surface = cairo_pdf_surface_create(path.c_str(), opt.width, opt.height);
+  } else {
+    throw std::invalid_argument(path + ": expected a .png, .svg or .pdf file name");
+  }
+  cairo_t* cr = cairo_create(surface);
+  cairo_set_source_rgb(cr, 1, 1, 1);
+  cairo_paint(cr);
+
+  const double left = 80, right = 190, top = 50, bottom = 60;
+  const double pw = opt.width - left - right, ph = opt.height - top - bottom;
+  auto px = [&](double x) { return left + (x - x0) / (x1 - x0) * pw; };
+  auto py = [&](double y) { return top + ph - (y - y0) / (y1 - y0) * ph; };
+
+  cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, 12);
+  cairo_set_line_width(cr, 1);
+  // Grid and ticks.
+  const double xs = tick_step(x1 - x0, 6), ys = tick_step(y1 - y0, 6);
+  cairo_text_extents_t ext_t;
+  for (double v = std::ceil(x0 / xs) * xs; v <= x1 + 1e-9; v += xs) {
+    cairo_set_source_rgb(cr, 0.9, 0.9, 0.9);
+    cairo_move_to(cr, px(v), top);
+    cairo_line_to(cr, px(v), top + ph);
+    cairo_stroke(cr);
+    const std::string l = tick_label(v);
+    cairo_text_extents(cr, l.c_str(), &ext_t);
+    cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
+    cairo_move_to(cr, px(v) - ext_t.width / 2, top + ph + 18);
+    cairo_show_text(cr, l.c_str());
+  }
+  for (double v = std::ceil(y0 / ys) * ys; v <= y1 + 1e-9; v += ys) {
+    cairo_set_source_rgb(cr, 0.9, 0.9, 0.9);
+    cairo_move_to(cr, left, py(v));
+    cairo_line_to(cr, left + pw, py(v));
+    cairo_stroke(cr);
+    const std::string l = tick_label(v);
+    cairo_text_extents(cr, l.c_str(), &ext_t);
+    cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
+    cairo_move_to(cr, left - 8 - ext_t.width, py(v) + 4);
+    cairo_show_text(cr, l.c_str());
+  }
+  cairo_set_source_rgb(cr, 0, 0, 0);
+  cairo_rectangle(cr, left, top, pw, ph);
+  cairo_stroke(cr);
+
+  for (std::size_t k = 0; k < series.size(); ++k) {
+    const auto& s = series[k];
+    const Color c = kPalette[k % std::size(kPalette)];
+    if (s.x.empty()) continue;
+    if (!s.std.empty()) {
+      cairo_set_source_rgba(cr, c.r, c.g, c.b, 0.18);
+      cairo_move_to(cr, px(s.x[0]), py(s.mean[0] + s.std[0]));
+      for (std::size_t i = 1; i < s.x.size(); ++i) cairo_line_to(cr, px(s.x[i]), py(s.mean[i] + s.std[i]));
+      for (std::size_t i = s.x.size(); i-- > 0;) cairo_line_to(cr, px(s.x[i]), py(s.mean[i] - s.std[i]));
+      cairo_close_path(cr);
+      cairo_fill(cr);
+    }
+    cairo_set_source_rgb(cr, c.r, c.g, c.b);
+    cairo_set_line_width(cr, 2);
+    cairo_move_to(cr, px(s.x[0]), py(s.mean[0]));
+    for (std::size_t i = 1; i < s.x.size(); ++i) cairo_line_to(cr, px(s.x[i]), py(s.mean[i]));
+    cairo_stroke(cr);
+    // Legend entry.
+    const double ly = top + 14 + 22.0 * static_cast<double>(k);
+    cairo_move_to(cr, left + pw + 15, ly);
+    cairo_line_to(cr, left + pw + 40, ly);
+    cairo_stroke(cr);
+    cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
+    cairo_move_to(cr, left + pw + 46, ly + 4);
+    cairo_show_text(cr, s.name.c_str());
+    cairo_set_line_width(cr, 1);
+  }
+
+  cairo_set_source_rgb(cr, 0, 0, 0);
+  cairo_set_font_size(cr, 15);
+  cairo_text_extents(cr, opt.title.c_str(), &ext_t);
+  cairo_move_to(cr, left + (pw - ext_t.width) / 2, top - 18);
+  cairo_show_text(cr, opt.title.c_str());
+  cairo_set_font_size(cr, 13);
+  cairo_text_extents(cr, opt.x_label.c_str(), &ext_t);
+  cairo_move_to(cr, left + (pw - ext_t.width) / 2, opt.height - 15);
+  cairo_show_text(cr, opt.x_label.c_str());
+  cairo_save(cr);
+  cairo_text_extents(cr, opt.y_label.c_str(), &ext_t);
+  cairo_move_to(cr, 22, top + (ph + ext_t.width) / 2);
+  cairo_rotate(cr, -M_PI / 2);
+  cairo_show_text(cr, opt.y_label.c_str());
+  cairo_restore(cr);
+
+  cairo_destroy(cr);
+  cairo_status_t status = CAIRO_STATUS_SUCCESS;
+  if (ext == ".png") {
+    std::filesystem::create_directories(std::filesystem::path(path).parent_path().empty()
+                                            ? std::filesystem::path(".")
+                                            : std::filesystem::path(path).parent_path());
+    const std::string tmp = path + ".tmp.png";
+    status = cairo_surface_write_to_png(surface, tmp.c_str());
+    if (status == CAIRO_STATUS_SUCCESS) std::filesystem::rename(tmp, path);
+  } else {
+    cairo_surface_finish(surface);
+    status = cairo_surface_status(surface);
+  }
+  cairo_surface_destroy(surface);
+  if (status != CAIRO_STATUS_SUCCESS) {
+    throw std::runtime_error(path + ": cannot write the figure: " +
+                             cairo_status_to_string(status));
+  }
+}
+
+std::map<std::string, std::vector<double>> read_csv_columns(const std::string& path) {
+  const std::string text = semantics::read_file(path);
+  std::istringstream in(text);
+  std::string line;
+  std::vector<std::string> names;
+  std::map<std::string, std::vector<double>> columns;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty()) continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    if (names.empty()) {
+      names = cells;
+      continue;
+    }
+    if (cells.size() != names.size()) {
+      throw std::runtime_error(path + ":" + std::to_string(line_no) + ": " +
+                               std::to_string(cells.size()) + " cells, expected " +
+                               std::to_string(names.size()));
+    }
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      try {
+        columns[names[i]].push_back(std::stod(cells[i]));
+      } catch (const std::exception&) {
+        throw std::runtime_error(path + ":" + std::to_string(line_no) + ": column '" +
+                                 names[i] + "' is not a number: '" + cells[i] + "'");
+      }
+    }
+  }
+  if (names.empty()) throw std::runtime_error(path + ": empty CSV (no header)");
+  return columns;
+}
+
+Series average_runs(const std::string& name, const std::vector<std::string>& csv_paths,
+                    const std::string& x, const std::string& y, const std::string& weight) {
+  std::vector<std::vector<double>> ys;
+  std::vector<double> xs;
+  for (const auto& p : csv_paths) {
+    auto cols = read_csv_columns(p);
+    for (const auto& c : {x, y}) {
+      if (!cols.count(c)) throw std::runtime_error(p + ": no column '" + c + "'");
+    }
+    std::vector<double> v = cols[y];
+    if (!weight.empty() && cols.count(weight)) {
+      // Carry the last value forward where no episode ended (and back-fill the start).
+      const auto& w = cols[weight];
+      double last = std::numeric_limits<double>::quiet_NaN();
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        if (w[i] > 0) last = v[i];
+        v[i] = last;
+      }
+      double first = std::numeric_limits<double>::quiet_NaN();
+      for (double d : v) {
+        if (!std::isnan(d)) {
+          first = d;
+          break;
+        }
+      }
+      for (double& d : v) {
+        if (std::isnan(d)) d = std::isnan(first) ? 0.0 : first;
+      }
+    }
+    if (xs.empty() || cols[x].size() < xs.size()) xs = cols[x];
+    ys.push_back(std::move(v));
+  }
+  Series s;
+  s.name = name;
+  std::size_t n = xs.size();
+  for (const auto& v : ys) n = std::min(n, v.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    double m = 0, sd = 0;
+    for (const auto& v : ys) m += v[i];
+    m /= static_cast<double>(ys.size());
+    for (const auto& v : ys) sd += (v[i] - m) * (v[i] - m);
+    sd = std::sqrt(sd / static_cast<double>(ys.size()));
+    s.x.push_back(xs[i]);
+    s.mean.push_back(m);
+    s.std.push_back(sd);
+  }
+  return s;
+}
+
+std::vector<std::string> draw_density_maps(const std::string& out_dir, int width, int height,
+                                           int agents, int steps, const semantics::Tables& truth,
+                                           std::uint64_t map_seed) {
+  std::filesystem::create_directories(out_dir);
+  std::vector<std::string> paths;
+  for (const char* density : {"low", "medium", "high"}) {
+    env::EnvConfig config;
+    config.width = width;
+    config.height = height;
+    config.num_agents = agents;
+    config.truth = truth;
+    config.density = env::parse_density(density);
+    config.map_seed_base = map_seed;
+    config.num_maps = 1;
+    config.t_max = steps;
+    env::CoverageWorld world(config);
+    env::GreedyCoverage oracle(config);
+    env::TrailRecorder trails;
+    world.reset(map_seed);
+    trails.record(world);
+    std::vector<int> actions(agents);
+    while (!world.done()) {
+      oracle.act(world, actions);
+      world.step(actions);
+      trails.record(world);
+    }
+    env::Scene scene = env::make_scene(world);
+    scene.trails = trails.trails();
+    std::ostringstream title;
+    title << density << " density (" << std::setprecision(2) << world.map().hazard_fraction() * 100
+          << "% hazards), " << agents << " agents, oracle trails, coverage " << std::fixed
+          << std::setprecision(1) << 100 * world.safe_coverage() << "%";
+    scene.title = title.str();
+    const std::string path = out_dir + "/fig1_" + density + ".png";
+    env::render_image(scene, path);
+    paths.push_back(path);
+  }
+  return paths;
+}
+
+}  // namespace fmea::experiments
