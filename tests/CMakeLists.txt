@@ -12,3 +12,8 @@ set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 300)
 if(FMEA_BUILD_POLICY)
   add_subdirectory(policy)
 endif()
+
+# The command line end to end (graph commands, errors, train -> resume -> eval through the
+# fmeanet -> fmeanet-learn hand-off).
+add_test(NAME cli.end_to_end COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(cli.end_to_end PROPERTIES TIMEOUT 600)

@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# End-to-end checks of the fmeanet command line: exit codes, error messages naming the problem,
+# the hand-off of train/eval to fmeanet-learn, and a tiny train -> resume -> eval round.
+# Usage: cli_test.sh BUILD_DIR
+set -uo pipefail
+bin="$1/cli/fmeanet"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+passed=0
+failed=0
+check() {  # check NAME EXPECTED_EXIT PATTERN -- command...
+  local name=$1 expected=$2 pattern=$3
+  shift 4
+  local out rc
+  out=$("$@" 2>&1)
+  rc=$?
+  if [[ $rc -ne $expected ]]; then
+    echo "FAIL $name: exit $rc, expected $expected"; echo "$out" | tail -5; failed=$((failed + 1))
+  elif [[ -n "$pattern" ]] && ! grep -qE -- "$pattern" <<<"$out"; then
+    echo "FAIL $name: output lacks /$pattern/"; echo "$out" | tail -5; failed=$((failed + 1))
+  else
+    echo "ok   $name"; passed=$((passed + 1))
+  fi
+}
+
+check validate-preset 0 "ok \(6 causes, 5 modes, 4 effects, 50 links\)" -- "$bin" graph validate paper-true
+check show 0 "FMEA worksheet" -- "$bin" graph show paper-misspecified
+check dot 0 "digraph" -- "$bin" graph dot paper-true
+check query-effect 0 "P\(C \| effect = damage\)" -- "$bin" graph query paper-true --observe effect=damage
+check query-belief 0 "risk attribution" -- "$bin" graph query paper-true --belief slippery_terrain=1
+check query-unknown 1 "unknown effect 'fire'" -- "$bin" graph query paper-true --observe effect=fire
+check corrupt 0 "entries changed" -- "$bin" graph corrupt paper-true --kind joint --seed 4 --out "$work/c.json"
+check corrupted-valid 0 "ok" -- "$bin" graph validate "$work/c.json"
+check corrupt-kind 1 "expected link-flip, severity, row-perm, col-perm or joint" -- "$bin" graph corrupt paper-true --kind shuffle --out "$work/x.json"
+printf '{"name": "x",\n  "causes": [{"id": "a"}],\n  "modes": [{"id": "m"}],\n  "effects": [{"id": "e", "severity": 1}],\n  "links": [{"from": "a", "to": "m", "p": 0.5}, {"from": "m", "to": "e", "p": 1}]}\n' > "$work/bad.json"
+check row-sum 1 "cause 'a': outgoing p sum to 0.5" -- "$bin" graph validate "$work/bad.json"
+printf '{"name": "x",\n "causes": [,]}' > "$work/broken.json"
+check malformed 1 "broken.json:2:13: malformed JSON" -- "$bin" graph validate "$work/broken.json"
+check missing 1 "no such file, and not a preset" -- "$bin" graph validate "$work/none.json"
+check no-command 106 "" -- "$bin"
+check help-lists-train 0 "train" -- "$bin" --help
+
+if [[ -x "$1/cli/fmeanet-learn" ]]; then
+  run="$work/run"
+  tiny=(--set width=10 --set height=10 --set num_agents=2 --set r_obs=2 --set t_max=60
+        --set num_envs=4 --set rollout_steps=16 --set checkpoint_every=1 --set threads=1)
+  check train 0 "done: 256 agent-steps" -- "$bin" train --method fmea-net --steps 200 --out "$run" "${tiny[@]}"
+  check train-log 0 "losses/approx_kl" -- head -1 "$run/train.csv"
+  check resume 0 "resuming fmea-net" -- "$bin" train --resume "$run/checkpoint"
+  check eval 0 "suite PM" -- "$bin" eval --checkpoint "$run/checkpoint" --suite PM --maps 2 --out "$work/pm.json"
+  check eval-report 0 '"suite": "PM"' -- cat "$work/pm.json"
+  check train-bad-set 1 "did you mean 'gamma'" -- "$bin" train --set gamm=0.9 --out "$work/r2"
+  check train-bad-method 1 "unknown method 'fmea'" -- "$bin" train --method fmea --out "$work/r3"
+fi
+echo "$passed passed, $failed failed"
+[[ $failed -eq 0 ]]
