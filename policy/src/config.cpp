@@ -128,6 +128,8 @@ bool TrainConfig::is_valid(std::string* error) const {
   }
   if (total_agent_steps <= 0) return fail("total_agent_steps must be > 0");
   if (threads < 1) return fail("threads must be >= 1, got " + to_text(threads));
+  if (log_every < 1) return fail("log_every must be >= 1, got " + to_text(log_every));
+  if (checkpoint_every < 0) return fail("checkpoint_every must be >= 0 (0 = only at the end)");
   if (width < 3 || height < 3) return fail("width and height must be >= 3");
   if (num_agents < 1) return fail("num_agents must be >= 1, got " + to_text(num_agents));
   if (density != "low" && density != "medium" && density != "high") {

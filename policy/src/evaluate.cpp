@@ -50,6 +50,24 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   std::string error;
   if (!options.is_valid(&error)) throw std::invalid_argument("invalid eval options: " + error);
   env::EnvConfig env_config = make_env_config(config);
+  if (env_config.maps) {
+    if (options.suite == "UM") {
+      throw std::invalid_argument("suite UM needs generated maps (held-out seeds); this policy "
+                                  "was trained on the maps of " + config.map_file);
+    }
+    if (options.num_maps > env_config.maps->size()) {
+      throw std::invalid_argument("num_maps = " + std::to_string(options.num_maps) + " but " +
+                                  config.map_file + " has " +
+                                  std::to_string(env_config.maps->size()) + " maps");
+    }
+    auto first = std::make_shared<env::MapSet>(*env_config.maps);
+    first->maps.resize(static_cast<std::size_t>(options.num_maps));
+    env_config.maps = first;
+  } else if (options.suite != "UM" && options.num_maps > env::kTrainingMapCount) {
+    throw std::invalid_argument("suite " + options.suite + " plays the " +
+                                std::to_string(env::kTrainingMapCount) +
+                                " training maps; num_maps = " + std::to_string(options.num_maps));
+  }
   env_config.num_maps = options.num_maps;
   if (options.t_max > 0) env_config.t_max = options.t_max;
   semantics::Tables tables = start;
@@ -59,11 +77,13 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
     env_config.actuation_noise = options.actuation_noise;
   }
   if (options.suite == "PM") {
-    tables = semantics::tables_from_graph(semantics::load_graph_or_preset(
-        options.prior.empty() ? std::string("paper-misspecified") : options.prior));
-    if (tables.schema != start.schema) {
-      throw std::invalid_argument("PM prior '" + options.prior +
-                                  "' does not have the schema of the trained method's tables");
+    const std::string prior = options.prior.empty() ? "paper-misspecified" : options.prior;
+    tables = semantics::tables_from_graph(semantics::load_graph_or_preset(prior));
+    if (tables.schema.cause_ids != start.schema.cause_ids ||
+        tables.schema.mode_ids != start.schema.mode_ids ||
+        tables.schema.effect_ids != start.schema.effect_ids) {
+      throw std::invalid_argument("PM prior '" + prior + "' has other causes, modes or effects "
+                                  "than the trained method's tables");
     }
   }
   SemanticsState semantics(tables, env_config.truth, config);
@@ -77,6 +97,10 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   const int K = num_envs * N;
   const auto& layout = envs.layout();
 
+  // The caller's network is used as it is and given back unchanged: tables and mode restored.
+  const bool was_training = net->is_training();
+  const auto saved_w_cm = net->fmea->w_cm.clone(), saved_w_me = net->fmea->w_me.clone(),
+             saved_severity = net->fmea->severity.clone();
   net->eval();
   net->fmea->set_tables(semantics.current(), config.severity_weights);
   std::mt19937_64 rng(options.seed ^ 0x9e3779b97f4a7c15ull);
@@ -116,6 +140,14 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
       }
     }
   }
+
+  {
+    torch::NoGradGuard no_grad;
+    net->fmea->w_cm.copy_(saved_w_cm);
+    net->fmea->w_me.copy_(saved_w_me);
+    net->fmea->severity.copy_(saved_severity);
+  }
+  net->train(was_training);
 
   EvalResult result;
   result.suite = options.suite;

@@ -123,10 +123,14 @@ Trainer::Trainer(TrainConfig config) : config_(std::move(config)), rng_(config_.
 
   const semantics::Tables prior =
       semantics::tables_from_graph(semantics::load_graph_or_preset(config_.prior_graph));
-  if (prior.schema.cause_ids != env_config_.truth.schema.cause_ids) {
+  const auto& truth_schema = env_config_.truth.schema;
+  if (prior.schema.cause_ids != truth_schema.cause_ids ||
+      prior.schema.mode_ids != truth_schema.mode_ids ||
+      prior.schema.effect_ids != truth_schema.effect_ids) {
     throw std::invalid_argument("prior_graph '" + config_.prior_graph +
-                                "' has other causes than world_graph '" + config_.world_graph +
-                                "': the world's hazard classes are the truth's causes");
+                                "' has other causes, modes or effects (or another order) than "
+                                "world_graph '" + config_.world_graph +
+                                "': the world's hazard classes and diagnostics use the truth's");
   }
   semantics_ = SemanticsState(prior, env_config_.truth, config_);
 
@@ -260,12 +264,20 @@ void Trainer::collect(IterationLog* log) {
     for (int b = 0; b < config_.num_envs; ++b) any_truncated = any_truncated || truncated[b] > 0;
     if (any_truncated) {
       start = Clock::now();
-      std::vector<float> v(K), c(K);
+      // After the auto-reset alive() belongs to the next episode; who was still active at the end
+      // of the truncated one is in its final state (per agent: x, y, alive, ...).
+      const auto final_state = envs_->final_state_features();
+      const int state_size = envs_->layout().state_features;
+      std::vector<float> final_alive(K), v(K), c(K);
+      for (int k = 0; k < K; ++k) {
+        final_alive[k] = final_state[(k / N) * state_size + 2 + 6 * (k % N) + 2];
+      }
       evaluate_values(envs_->final_observations().data(), envs_->final_features().data(),
-                      alive_next.data(), v.data(), cost_critic ? c.data() : nullptr, nullptr);
+                      final_alive.data(), v.data(), cost_critic ? c.data() : nullptr, nullptr);
       for (int k = 0; k < K; ++k) {
         const int b = k / N;
-        if (truncated[b] > 0.0f && alive_next[k] > 0.0f) {
+        // An agent that aborted on this step ended its stream: no bootstrap.
+        if (truncated[b] > 0.0f && final_alive[k] > 0.0f) {
           const float gamma = static_cast<float>(config_.gamma);
           r.reward[off + k] += gamma * (config_.value_normalization
                                             ? value_norm_.denormalize(v[k])
@@ -556,7 +568,10 @@ void Trainer::update_macpo_actors(IterationLog* log, const torch::Tensor& reward
                                   dual.which == CpoCase::kUnconstrained;
     bool ok = false;
     double fraction = 1.0;
-    for (int j = 0; j < config_.line_search_steps && !ok; ++j, fraction *= config_.line_search_fraction) {
+    // A zero step (no usable cost direction while infeasible) changes nothing: not an acceptance.
+    if (step.abs().max().item<double>() == 0.0) fraction = 0.0;
+    for (int j = 0; j < config_.line_search_steps && !ok && fraction > 0.0;
+         ++j, fraction *= config_.line_search_fraction) {
       assign_flat_parameters(params, start + fraction * step);
       auto [reward1, cost1, kl1, ratio1] = surrogates(false);
       const double kl_new = kl1.item<double>();
@@ -638,12 +653,16 @@ IterationLog Trainer::train(bool quiet) {
     last = iterate();
     write_log(last);
     if (!std::isfinite(last.policy_loss) || !std::isfinite(last.value_loss) ||
-        !std::isfinite(last.cause_loss)) {
+        !std::isfinite(last.cause_loss) || !std::isfinite(last.cost_value_loss) ||
+        !std::isfinite(lagrange_) || !std::isfinite(last.calibration_kl)) {
       throw std::runtime_error("non-finite loss at iteration " + std::to_string(iteration_) +
                                " (agent step " + std::to_string(agent_steps_) + "): policy " +
                                std::to_string(last.policy_loss) + ", value " +
                                std::to_string(last.value_loss) + ", cause " +
-                               std::to_string(last.cause_loss) +
+                               std::to_string(last.cause_loss) + ", cost value " +
+                               std::to_string(last.cost_value_loss) + ", lambda " +
+                               std::to_string(lagrange_) + ", calibration KL " +
+                               std::to_string(last.calibration_kl) +
                                "; the last good checkpoint is in " + config_.out + "/checkpoint");
     }
     for (const auto& p : net_->parameters()) {
@@ -683,6 +702,31 @@ IterationLog Trainer::train(bool quiet) {
   }
   save_checkpoint(config_.out + "/checkpoint");
   return last;
+}
+
+void Trainer::trim_logs() const {
+  // Rows logged after the checkpoint was written would otherwise appear twice after a resume.
+  namespace fs = std::filesystem;
+  for (const char* name : {"train.csv", "train.jsonl"}) {
+    const std::string path = config_.out + "/" + name;
+    if (!fs::exists(path)) continue;
+    std::istringstream in(semantics::read_file(path));
+    std::string line, kept;
+    bool header = std::string(name) == "train.csv";
+    while (std::getline(in, line)) {
+      if (line.empty()) continue;
+      int iteration = 0;
+      if (header) {
+        header = false;
+      } else if (line.front() == '{') {
+        iteration = nlohmann::json::parse(line).value("iteration", 0);
+      } else {
+        iteration = std::stoi(line.substr(0, line.find(',')));
+      }
+      if (iteration <= iteration_) kept += line + "\n";
+    }
+    semantics::write_file_atomic(path, kept);
+  }
 }
 
 std::uint64_t Trainer::parameter_hash() const {
@@ -774,6 +818,7 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir) {
   trainer->cost_norm_.set_state(cn[0].get<double>(), cn[1].get<double>(), cn[2].get<double>());
   trainer->lagrange_ = state.at("lagrange").get<double>();
   trainer->net_->fmea->set_tables(trainer->semantics_.current(), config.severity_weights);
+  trainer->trim_logs();
   return trainer;
 }
 

@@ -117,20 +117,25 @@ CpoDual solve_cpo_dual(double q, double r, double s, double c, double delta,
   // Dual over lambda: nu = max(0, lambda c - r) / s splits the half-line at r / c. Where nu > 0
   // the dual is f_a = -(a / lambda + b lambda) / 2 - r c / s, elsewhere f_b = -(q / lambda +
   // 2 delta lambda) / 2; maximize each on its interval and keep the better.
+  // An empty interval takes no part (value -inf). |c| ~ 0 splits at +inf for r > 0 (nu = 0
+  // everywhere: f_b) and at 0 otherwise (nu > 0 for every lambda: f_a).
   const double inf = std::numeric_limits<double>::infinity();
-  const double split = std::abs(c) > kEps ? r / c : (r > 0 ? inf : 0.0);
+  const bool c_zero = std::abs(c) <= kEps;
+  const double split = c_zero ? (r > 0 ? inf : 0.0) : r / c;
   double a_lo, a_hi, b_lo, b_hi;
-  if (c < 0) {
+  if (c < 0 && !c_zero) {
     a_lo = 0.0, a_hi = std::max(0.0, split), b_lo = std::max(0.0, split), b_hi = inf;
   } else {
     a_lo = std::max(0.0, split), a_hi = inf, b_lo = 0.0, b_hi = std::max(0.0, split);
   }
   auto clamp = [](double x, double lo, double hi) { return std::max(lo, std::min(hi, x)); };
-  const double lam_a = clamp(std::sqrt(std::max(a, 0.0) / std::max(b, kEps)), a_lo, a_hi);
-  const double lam_b = clamp(std::sqrt(q / (2.0 * delta)), b_lo, b_hi);
   auto f_a = [&](double l) { return -0.5 * (a / (l + kEps) + b * l) - r * c / s; };
   auto f_b = [&](double l) { return -0.5 * (q / (l + kEps) + 2.0 * delta * l); };
-  d.lambda = f_a(lam_a) >= f_b(lam_b) ? lam_a : lam_b;
+  const bool a_empty = !(a_hi > a_lo), b_empty = !(b_hi > b_lo);
+  const double lam_a = clamp(std::sqrt(std::max(a, 0.0) / std::max(b, kEps)), a_lo, a_hi);
+  const double lam_b = clamp(std::sqrt(q / (2.0 * delta)), b_lo, b_hi);
+  const double va = a_empty ? -inf : f_a(lam_a), vb = b_empty ? -inf : f_b(lam_b);
+  d.lambda = va >= vb ? lam_a : lam_b;
   d.nu = std::max(0.0, d.lambda * c - r) / s;
   return d;
 }

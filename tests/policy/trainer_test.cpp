@@ -1,11 +1,13 @@
 #include "fmea/policy/evaluate.hpp"
 #include "fmea/policy/trainer.hpp"
 #include "fmea/semantics/distance.hpp"
+#include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
 
@@ -106,6 +108,39 @@ TEST(Trainer, ResumeGivesTheSameResultAsAnUninterruptedRun) {
   EXPECT_EQ(resumed->parameter_hash(), straight.parameter_hash());
   EXPECT_EQ(resumed->semantics().current().w_cm, straight.semantics().current().w_cm);
   EXPECT_EQ(resumed->semantics().current().w_me, straight.semantics().current().w_me);
+}
+
+TEST(Trainer, ResumeDropsLogRowsWrittenAfterTheCheckpoint) {
+  auto config = tiny("task-only", 5, "trim");
+  config.total_agent_steps = 4 * 8 * 32 * 2;  // four iterations
+  config.checkpoint_every = 2;
+  Trainer trainer(config);
+  trainer.train(/*quiet=*/true);  // checkpoints after iterations 2 and 4
+  // Pretend the run crashed after iteration 2's checkpoint: restore it, then resume.
+  Trainer partial(config);
+  partial.iterate();
+  partial.iterate();
+  partial.save_checkpoint(config.out + "/checkpoint");
+  auto resumed = Trainer::resume(config.out + "/checkpoint");
+  const std::string csv = semantics::read_file(config.out + "/train.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 3) << csv;  // header + iterations 1, 2
+}
+
+TEST(Trainer, EvaluationGivesTheNetworkBackUnchanged) {
+  auto config = tiny("static-fmea", 6, "evalrestore");
+  config.prior_graph = "paper-true";
+  Trainer trainer(config);
+  const auto before = trainer.network()->fmea->w_cm.clone();
+  EvalOptions eval;
+  eval.suite = "PM";  // runs with the mis-specified prior in the FMEA layer
+  eval.num_maps = 2;
+  evaluate(trainer.network(), trainer.config(), trainer.semantics().current(), eval);
+  EXPECT_TRUE(torch::equal(trainer.network()->fmea->w_cm, before));
+  EXPECT_TRUE(trainer.network()->is_training());
+  eval.suite = "ID";
+  eval.num_maps = 21;
+  EXPECT_THROW(evaluate(trainer.network(), trainer.config(), trainer.semantics().current(), eval),
+               std::invalid_argument);
 }
 
 TEST(Trainer, CheckpointFolderIsCompleteAndRejectsAPartialOne) {

@@ -97,6 +97,8 @@ class Trainer {
   void update_macpo_actors(IterationLog* log, const torch::Tensor& reward_advantage,
                            const torch::Tensor& cost_advantage);
   void write_log(const IterationLog& log) const;
+  // Drops log rows of iterations after the current one (used on resume).
+  void trim_logs() const;
 
   TrainConfig config_;
   env::EnvConfig env_config_;
