@@ -79,9 +79,7 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   if (options.suite == "PM") {
     const std::string prior = options.prior.empty() ? "paper-misspecified" : options.prior;
     tables = semantics::tables_from_graph(semantics::load_graph_or_preset(prior));
-    if (tables.schema.cause_ids != start.schema.cause_ids ||
-        tables.schema.mode_ids != start.schema.mode_ids ||
-        tables.schema.effect_ids != start.schema.effect_ids) {
+    if (!tables.schema.same_nodes(start.schema)) {
       throw std::invalid_argument("PM prior '" + prior + "' has other causes, modes or effects "
                                   "than the trained method's tables");
     }

@@ -123,10 +123,7 @@ Trainer::Trainer(TrainConfig config) : config_(std::move(config)), rng_(config_.
 
   const semantics::Tables prior =
       semantics::tables_from_graph(semantics::load_graph_or_preset(config_.prior_graph));
-  const auto& truth_schema = env_config_.truth.schema;
-  if (prior.schema.cause_ids != truth_schema.cause_ids ||
-      prior.schema.mode_ids != truth_schema.mode_ids ||
-      prior.schema.effect_ids != truth_schema.effect_ids) {
+  if (!prior.schema.same_nodes(env_config_.truth.schema)) {
     throw std::invalid_argument("prior_graph '" + config_.prior_graph +
                                 "' has other causes, modes or effects (or another order) than "
                                 "world_graph '" + config_.world_graph +
@@ -279,12 +276,10 @@ void Trainer::collect(IterationLog* log) {
         // An agent that aborted on this step ended its stream: no bootstrap.
         if (truncated[b] > 0.0f && final_alive[k] > 0.0f) {
           const float gamma = static_cast<float>(config_.gamma);
-          r.reward[off + k] += gamma * (config_.value_normalization
-                                            ? value_norm_.denormalize(v[k])
-                                            : v[k]);
+          r.reward[off + k] += gamma * to_value(value_norm_, v[k]);
           if (cost_critic) {
             r.cost[off + k] += static_cast<float>(config_.cost_gamma) *
-                               (config_.value_normalization ? cost_norm_.denormalize(c[k]) : c[k]);
+                               to_value(cost_norm_, c[k]);
           }
         }
       }
@@ -311,18 +306,15 @@ void Trainer::collect(IterationLog* log) {
     evaluate_values(envs_->observations().data(), envs_->features().data(),
                     envs_->alive().data(), v.data(), cost_critic ? c.data() : nullptr, nullptr);
     for (int k = 0; k < K; ++k) {
-      r.value[off + k] = config_.value_normalization ? value_norm_.denormalize(v[k]) : v[k];
-      r.cost_value[off + k] = config_.value_normalization ? cost_norm_.denormalize(c[k]) : c[k];
+      r.value[off + k] = to_value(value_norm_, v[k]);
+      r.cost_value[off + k] = to_value(cost_norm_, c[k]);
     }
     t_inf += seconds_since(start);
   }
   const auto tk = static_cast<std::size_t>(r.T) * K;
   for (std::size_t i = 0; i < tk; ++i) {
-    r.value[i] = config_.value_normalization ? value_norm_.denormalize(r.norm_value[i])
-                                             : r.norm_value[i];
-    r.cost_value[i] = config_.value_normalization
-                          ? cost_norm_.denormalize(r.norm_cost_value[i])
-                          : r.norm_cost_value[i];
+    r.value[i] = to_value(value_norm_, r.norm_value[i]);
+    r.cost_value[i] = to_value(cost_norm_, r.norm_cost_value[i]);
   }
   log->episodes = episodes;
   if (episodes > 0) {
@@ -365,9 +357,8 @@ void Trainer::update(IterationLog* log) {
   }
   std::vector<float> target(tk), cost_target(tk);
   for (std::int64_t i = 0; i < tk; ++i) {
-    target[i] = config_.value_normalization ? value_norm_.normalize(r.returns[i]) : r.returns[i];
-    cost_target[i] = config_.value_normalization ? cost_norm_.normalize(r.cost_returns[i])
-                                                 : r.cost_returns[i];
+    target[i] = to_target(value_norm_, r.returns[i]);
+    cost_target[i] = to_target(cost_norm_, r.cost_returns[i]);
   }
 
   // Rows grouped by world step: (t * B + b) holds the N agents of world b at step t.

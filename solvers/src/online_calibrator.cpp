@@ -48,10 +48,7 @@ OnlineCalibrator::OnlineCalibrator(semantics::Tables prior, semantics::Tables cu
 void OnlineCalibrator::set_tables(const semantics::Tables& tables) {
   const std::string problem = tables.check(1e-6);
   if (!problem.empty()) throw std::invalid_argument("tables: " + problem);
-  if (tables.schema.cause_ids != prior_.schema.cause_ids ||
-      tables.schema.mode_ids != prior_.schema.mode_ids ||
-      tables.schema.effect_ids != prior_.schema.effect_ids ||
-      tables.cm_support != prior_.cm_support || tables.me_support != prior_.me_support) {
+  if (!tables.schema.same_nodes(prior_.schema) || tables.cm_support != prior_.cm_support || tables.me_support != prior_.me_support) {
     throw std::invalid_argument("tables: other nodes or links than the prior");
   }
   current_ = tables;
@@ -60,9 +57,7 @@ void OnlineCalibrator::set_tables(const semantics::Tables& tables) {
 void OnlineCalibrator::set_reference(const semantics::Tables& reference) {
   const std::string problem = reference.check(1e-6);
   if (!problem.empty()) throw std::invalid_argument("reference: " + problem);
-  if (reference.schema.cause_ids != prior_.schema.cause_ids ||
-      reference.schema.mode_ids != prior_.schema.mode_ids ||
-      reference.schema.effect_ids != prior_.schema.effect_ids) {
+  if (!reference.schema.same_nodes(prior_.schema)) {
     throw std::invalid_argument("reference: other nodes than the prior");
   }
   reference_ = reference;

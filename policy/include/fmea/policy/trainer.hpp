@@ -97,6 +97,13 @@ class Trainer {
   void update_macpo_actors(IterationLog* log, const torch::Tensor& reward_advantage,
                            const torch::Tensor& cost_advantage);
   void write_log(const IterationLog& log) const;
+  // Critic output -> value, and return -> critic target, through the normalizer when on.
+  float to_value(const ValueNormalizer& n, float x) const {
+    return config_.value_normalization ? n.denormalize(x) : x;
+  }
+  float to_target(const ValueNormalizer& n, float x) const {
+    return config_.value_normalization ? n.normalize(x) : x;
+  }
   // Drops log rows of iterations after the current one (used on resume).
   void trim_logs() const;
 

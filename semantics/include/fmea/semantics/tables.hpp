@@ -35,6 +35,11 @@ struct Schema {
   std::optional<int> cause_index(const std::string& id) const;
   std::optional<int> mode_index(const std::string& id) const;
   std::optional<int> effect_index(const std::string& id) const;
+  // Same cause, mode and effect ids in the same order (names and labels may differ).
+  bool same_nodes(const Schema& other) const {
+    return cause_ids == other.cause_ids && mode_ids == other.mode_ids &&
+           effect_ids == other.effect_ids;
+  }
   bool operator==(const Schema&) const = default;
 };
 
