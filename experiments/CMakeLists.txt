@@ -6,6 +6,10 @@ fmea_library(experiments
   SOURCES
     src/figures.cpp
     src/demo.cpp
+    src/job_pool.cpp
+    src/reproduce.cpp
+    src/reproduce_tables.cpp
+    src/table_specs.cpp
   EXPORT fmeanetPolicyTargets
   PUBLIC_DEPS fmea::policy
   PRIVATE_DEPS fmea::solvers fmea::env $<BUILD_INTERFACE:PkgConfig::CAIRO> $<INSTALL_INTERFACE:cairo>)

@@ -11,6 +11,7 @@ set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 300)
 
 if(FMEA_BUILD_POLICY)
   add_subdirectory(policy)
+  add_subdirectory(experiments)
 endif()
 
 # The command line end to end (graph commands, errors, train -> resume -> eval through the

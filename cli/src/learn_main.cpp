@@ -2,6 +2,7 @@
 // `fmeanet train ...`; the front end hands these commands to this binary, so that the commands
 // that need no networks never load LibTorch.
 #include "fmea/experiments/demo.hpp"
+#include "fmea/experiments/reproduce.hpp"
 #include "fmea/policy/evaluate.hpp"
 #include "fmea/policy/trainer.hpp"
 #include "fmea/semantics/json_io.hpp"
@@ -12,6 +13,7 @@
 
 #include <malloc.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -92,6 +94,21 @@ void run_eval(EvalArgs a) {
   }
 }
 
+// RANK / WORLD_SIZE of a launcher (torchrun, a scheduler) as the share of a reproduction.
+void share_from_environment(experiments::ReproduceOptions* o) {
+  const char* rank = std::getenv("RANK");
+  const char* size = std::getenv("WORLD_SIZE");
+  if (!rank && !size) return;
+  if (!rank || !size) throw std::invalid_argument("RANK and WORLD_SIZE must be set together");
+  try {
+    o->rank = std::stoi(rank);
+    o->world_size = std::stoi(size);
+  } catch (const std::exception&) {
+    throw std::invalid_argument(std::string("RANK and WORLD_SIZE must be integers, got '") + rank +
+                                "' and '" + size + "'");
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -124,6 +141,8 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingDirectory);
   eval->add_option("--suite", eval_args->options.suite, "ID, UM, PM or SN")->capture_default_str();
   eval->add_option("--maps", eval_args->options.num_maps, "test maps")->capture_default_str();
+  eval->add_option("--split", eval_args->options.heldout_split, "UM: held-out map set")
+      ->capture_default_str();
   eval->add_option("--episodes-per-map", eval_args->options.episodes_per_map)
       ->capture_default_str();
   eval->add_option("--seed", eval_args->options.seed)->capture_default_str();
@@ -145,6 +164,37 @@ int main(int argc, char** argv) {
   demo->add_option("--maps", demo_options->eval_maps, "evaluation maps")->capture_default_str();
   demo->add_option("--seed", demo_options->seed)->capture_default_str();
   demo->callback([demo_options] { experiments::run_demo(*demo_options); });
+
+  auto repro = std::make_shared<experiments::ReproduceOptions>();
+  auto repro_rank = std::make_shared<std::optional<int>>();
+  auto repro_size = std::make_shared<std::optional<int>>();
+  auto* reproduce = app.add_subcommand(
+      "reproduce", "Train and evaluate what the paper's tables need; write them beside the "
+                   "paper's numbers (OUT/table_*.md, .csv, RESULTS.md, figures)");
+  reproduce->add_option("--table", repro->tables, "II III IV V VI VII VIII IX or all (repeatable)")
+      ->delimiter(',')
+      ->capture_default_str();
+  reproduce->add_option("--preset", repro->preset, "tiny, quick or paper")->capture_default_str();
+  reproduce->add_option("--seeds", repro->seeds, "training seeds 1..K")->capture_default_str();
+  reproduce->add_option("--out", repro->out, "output folder")->capture_default_str();
+  reproduce->add_option("--jobs", repro->jobs, "runs at once (processes)")->capture_default_str();
+  reproduce->add_option("--threads", repro->threads,
+                        "LibTorch threads per run (0 = cores / jobs)")
+      ->capture_default_str();
+  reproduce->add_option("--set", repro->sets, "key=value for every training run (repeatable)");
+  reproduce->add_option("--rank", *repro_rank, "this process's share (default: $RANK)");
+  reproduce->add_option("--world-size", *repro_size, "number of shares (default: $WORLD_SIZE)");
+  reproduce->add_flag("--dry-run", repro->dry_run, "print the jobs, run nothing");
+  reproduce->callback([repro, repro_rank, repro_size, argc, argv] {
+    share_from_environment(repro.get());
+    if (*repro_rank) repro->rank = **repro_rank;
+    if (*repro_size) repro->world_size = **repro_size;
+    repro->learn_exe = std::filesystem::read_symlink("/proc/self/exe").string();
+    repro->command_line = "fmeanet";
+    for (int i = 1; i < argc; ++i) repro->command_line += std::string(" ") + argv[i];
+    const int rc = experiments::run_reproduce(*repro);
+    if (rc != 0) std::exit(rc);
+  });
 
   try {
     app.parse(argc, argv);

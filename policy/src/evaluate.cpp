@@ -28,6 +28,10 @@ bool EvalOptions::is_valid(std::string* error) const {
     *error = "observation_noise and actuation_noise must be in [0, 1]";
     return false;
   }
+  if (heldout_split < 0) {
+    *error = "heldout_split must be >= 0, got " + std::to_string(heldout_split);
+    return false;
+  }
   if (calibrate_every < 1 || t_max < 0) {
     *error = "calibrate_every must be >= 1 and t_max >= 0";
     return false;
@@ -71,7 +75,7 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   env_config.num_maps = options.num_maps;
   if (options.t_max > 0) env_config.t_max = options.t_max;
   semantics::Tables tables = start;
-  if (options.suite == "UM") env_config.map_seed_base = env::held_out_seed_base(0);
+  if (options.suite == "UM") env_config.map_seed_base = env::held_out_seed_base(options.heldout_split);
   if (options.suite == "SN") {
     env_config.observation_noise = options.observation_noise;
     env_config.actuation_noise = options.actuation_noise;
@@ -148,6 +152,7 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   net->train(was_training);
 
   EvalResult result;
+  result.options = options;
   result.suite = options.suite;
   result.method = config.method;
   result.episodes = first;
@@ -169,6 +174,20 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   return result;
 }
 
+nlohmann::json eval_options_to_json(const EvalOptions& o) {
+  return {{"suite", o.suite},
+          {"num_maps", o.num_maps},
+          {"heldout_split", o.heldout_split},
+          {"episodes_per_map", o.episodes_per_map},
+          {"seed", o.seed},
+          {"greedy", o.greedy},
+          {"prior", o.prior},
+          {"observation_noise", o.observation_noise},
+          {"actuation_noise", o.actuation_noise},
+          {"calibrate_every", o.calibrate_every},
+          {"t_max", o.t_max}};
+}
+
 std::string eval_result_to_json(const EvalResult& r) {
   using nlohmann::json;
   auto metric = [](const MetricSummary& m) { return json{{"mean", m.mean}, {"std", m.std}}; };
@@ -183,6 +202,7 @@ std::string eval_result_to_json(const EvalResult& r) {
   }
   json j = {{"suite", r.suite},
             {"method", r.method},
+            {"options", eval_options_to_json(r.options)},
             {"safe_coverage_percent", metric(r.safe_coverage)},
             {"violations", metric(r.violations)},
             {"true_risk", metric(r.true_risk)},

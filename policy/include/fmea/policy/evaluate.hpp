@@ -4,7 +4,7 @@
 //
 // Suites (Table I):
 //   ID  the training maps (seed base 123), no noise
-//   UM  held-out maps (held-out split 0), no noise
+//   UM  held-out maps (held-out split `heldout_split`, default 0), no noise
 //   PM  the training maps, with the method's tables replaced at test time by `prior` (default the
 //       paper's mis-specified prior); fmea-net recalibrates from it, static-fmea keeps it
 //   SN  the training maps with observation and actuation noise
@@ -16,6 +16,8 @@
 #include "fmea/policy/networks.hpp"
 #include "fmea/policy/semantics_state.hpp"
 
+#include <nlohmann/json_fwd.hpp>
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -25,6 +27,7 @@ namespace fmea::policy {
 struct EvalOptions {
   std::string suite = "ID";  // ID, UM, PM, SN
   int num_maps = 10;         // test maps of the suite (the first num_maps of its map set)
+  int heldout_split = 0;     // UM: which held-out map set (env::held_out_seed_base)
   int episodes_per_map = 1;
   std::uint64_t seed = 2024;
   bool greedy = false;               // argmax actions instead of sampling
@@ -43,6 +46,7 @@ struct MetricSummary {
 };
 
 struct EvalResult {
+  EvalOptions options;  // what was run
   std::string suite;
   std::string method;
   std::vector<env::EpisodeStats> episodes;
@@ -62,6 +66,9 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
                     const EvalOptions& options);
 
 MetricSummary summarize(const std::vector<double>& values);
+
+// The report's "options" object (docs/formats.md).
+nlohmann::json eval_options_to_json(const EvalOptions& options);
 
 // JSON report of an evaluation (docs/formats.md, "evaluation report").
 std::string eval_result_to_json(const EvalResult& result);

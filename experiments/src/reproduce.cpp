@@ -1,0 +1,357 @@
+#include "fmea/experiments/reproduce.hpp"
+
+#include "job_pool.hpp"
+#include "table_specs.hpp"
+
+#include "fmea/semantics/corruption.hpp"
+#include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/presets.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <stdexcept>
+#include <thread>
+
+namespace fmea::experiments {
+namespace {
+
+namespace fs = std::filesystem;
+using internal::TableSpec;
+
+// Fields that may differ between a run on disk and the plan without making it another run.
+bool ignored_field(const std::string& key) {
+  return key == "out" || key == "threads" || key == "log_every" || key == "checkpoint_every";
+}
+
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read " + path);
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(path + ": not valid JSON (" + e.what() + ")");
+  }
+}
+
+// The first field where the run on disk differs from the plan's, "" when none does.
+std::string config_difference(const nlohmann::json& disk, const nlohmann::json& plan) {
+  for (auto it = plan.begin(); it != plan.end(); ++it) {
+    if (ignored_field(it.key())) continue;
+    if (!disk.contains(it.key())) return it.key() + " (missing on disk)";
+    if (disk[it.key()] != it.value()) {
+      return it.key() + ": " + disk[it.key()].dump() + " on disk, " + it.value().dump() +
+             " planned";
+    }
+  }
+  return "";
+}
+
+enum class RunStatus { kMissing, kPartial, kDone };
+
+// Throws std::runtime_error naming the file and field when the folder holds another run.
+RunStatus run_status(const TrainJob& job) {
+  const std::string state = job.dir + "/checkpoint/state.json";
+  if (!fs::exists(state)) return RunStatus::kMissing;
+  const auto disk = read_json(job.dir + "/checkpoint/config.json");
+  const std::string diff = config_difference(disk, policy::config_to_json(job.config));
+  if (!diff.empty()) {
+    throw std::runtime_error(job.dir + " holds a run trained with other settings (" + diff +
+                             "); use another --out or remove that folder");
+  }
+  const auto steps = read_json(state).at("agent_steps").get<std::int64_t>();
+  return steps >= job.config.total_agent_steps ? RunStatus::kDone : RunStatus::kPartial;
+}
+
+bool eval_done(const EvalJob& job) {
+  if (!fs::exists(job.path)) return false;
+  const auto report = read_json(job.path);
+  return report.contains("options") && report["options"] == policy::eval_options_to_json(job.options);
+}
+
+std::vector<std::string> train_argv(const std::string& exe, const TrainJob& job,
+                                    RunStatus status, int threads) {
+  if (status == RunStatus::kPartial) {
+    return {exe, "train", "--resume", job.dir + "/checkpoint"};
+  }
+  return {exe, "train", "--config", job.dir + "/request.json", "--out", job.dir,
+          "--set", "threads=" + std::to_string(threads)};
+}
+
+std::vector<std::string> eval_argv(const std::string& exe, const TrainJob& run,
+                                   const EvalJob& job) {
+  const auto& o = job.options;
+  std::vector<std::string> a = {exe, "eval", "--checkpoint", run.dir + "/checkpoint",
+                                "--suite", o.suite, "--maps", std::to_string(o.num_maps),
+                                "--episodes-per-map", std::to_string(o.episodes_per_map),
+                                "--split", std::to_string(o.heldout_split),
+                                "--seed", std::to_string(o.seed), "--out", job.path};
+  if (!o.prior.empty()) {
+    a.push_back("--prior");
+    a.push_back(o.prior);
+  }
+  return a;
+}
+
+// Table VI's priors: the truth through each corruption operator, seed 7.
+void write_corrupted_priors(const std::string& out) {
+  const auto truth = semantics::tables_from_graph(semantics::load_preset("paper-true"));
+  for (const auto& kind : internal::corruption_kinds()) {
+    const std::string path = internal::corrupted_prior_path(out, kind);
+    semantics::CorruptionOptions options;
+    options.seed = 7;
+    const auto r = semantics::corrupt(truth, semantics::parse_corruption_kind(kind), options);
+    fs::create_directories(fs::path(path).parent_path());
+    semantics::save_graph(semantics::graph_from_tables(r.tables), path);
+  }
+}
+
+}  // namespace
+
+const std::vector<std::string>& preset_names() {
+  static const std::vector<std::string> names = {"tiny", "quick", "paper"};
+  return names;
+}
+
+ReproducePreset reproduce_preset(const std::string& name) {
+  ReproducePreset p;
+  p.name = name;
+  if (name == "tiny") {
+    // Seconds per run: the pipeline end to end, and calibration strong enough to be seen.
+    p.size = 7;
+    p.num_agents = 2;
+    p.t_max = 60;
+    p.agent_steps = 6144;
+    p.eval_maps = 2;
+    p.scale_grid = {{7, 2}, {9, 2}};
+    p.sets = {"r_obs=2", "r_com=3", "num_envs=4", "rollout_steps=64", "minibatch=256",
+              "epochs=2", "calib_max_step=0.1", "checkpoint_every=0"};
+    p.description = "7x7, N=2, view 5x5, T_max 60, 6,144 agent-steps per run (a pipeline check, "
+                    "not a result)";
+  } else if (name == "quick") {
+    p.size = 10;
+    p.num_agents = 3;
+    p.t_max = 200;
+    p.agent_steps = 150'000;
+    p.eval_maps = 5;
+    p.episodes_per_map = 2;
+    p.scale_grid = {{10, 3}, {10, 5}, {15, 3}, {15, 5}};
+    p.sets = {"num_envs=8", "checkpoint_every=10"};
+    p.description = "10x10, N=3, medium density, T_max 200, 150,000 agent-steps per run";
+  } else if (name == "paper") {
+    p.size = 20;
+    p.num_agents = 5;
+    p.t_max = 2500;
+    p.agent_steps = 2'000'000;
+    p.eval_maps = 10;
+    p.scale_grid = {{10, 3}, {10, 5}, {10, 8}, {15, 3}, {15, 5}, {15, 8}, {20, 3},
+                    {20, 5}, {20, 8}, {20, 12}, {30, 3}, {30, 5}, {30, 8}, {30, 12}};
+    p.description = "20x20, N=5, medium density, T_max 2500, 2,000,000 agent-steps per run "
+                    "(the paper's setting; Table IV over its full grid)";
+  } else {
+    std::string list;
+    for (const auto& n : preset_names()) list += (list.empty() ? "" : ", ") + n;
+    throw std::invalid_argument("unknown preset '" + name + "' (expected one of: " + list + ")");
+  }
+  return p;
+}
+
+const std::vector<std::string>& table_ids() {
+  static const std::vector<std::string> ids = {"II", "III", "IV", "V", "VI", "VII", "VIII", "IX"};
+  return ids;
+}
+
+bool ReproduceOptions::is_valid(std::string* error) const {
+  if (tables.empty()) {
+    *error = "--table needs at least one of II..IX or all";
+    return false;
+  }
+  for (const auto& t : tables) {
+    if (t != "all" && std::find(table_ids().begin(), table_ids().end(), t) == table_ids().end()) {
+      *error = "unknown table '" + t + "' (expected II, III, IV, V, VI, VII, VIII, IX or all)";
+      return false;
+    }
+  }
+  if (std::find(preset_names().begin(), preset_names().end(), preset) == preset_names().end()) {
+    *error = "unknown preset '" + preset + "' (expected tiny, quick or paper)";
+    return false;
+  }
+  if (seeds < 1) {
+    *error = "--seeds must be >= 1, got " + std::to_string(seeds);
+    return false;
+  }
+  if (jobs < 1 || threads < 0) {
+    *error = "--jobs must be >= 1 and --threads >= 0";
+    return false;
+  }
+  if (world_size < 1 || rank < 0 || rank >= world_size) {
+    *error = "rank " + std::to_string(rank) + " is not in [0, world size " +
+             std::to_string(world_size) + ")";
+    return false;
+  }
+  if (out.empty()) {
+    *error = "--out must not be empty";
+    return false;
+  }
+  return true;
+}
+
+Plan make_plan(const ReproduceOptions& options) {
+  std::string error;
+  if (!options.is_valid(&error)) throw std::invalid_argument(error);
+  Plan plan;
+  plan.preset = reproduce_preset(options.preset);
+  for (const auto& id : table_ids()) {
+    const bool wanted = std::find(options.tables.begin(), options.tables.end(), id) !=
+                            options.tables.end() ||
+                        std::find(options.tables.begin(), options.tables.end(), "all") !=
+                            options.tables.end();
+    if (wanted) plan.tables.push_back(id);
+  }
+
+  std::map<std::string, int> train_index;
+  std::map<std::string, int> eval_index;
+  auto add_train = [&](policy::TrainConfig c, int seed) {
+    c.seed = static_cast<std::uint64_t>(seed);
+    if (!internal::uses_prior(c)) c.prior_graph = "paper-misspecified";
+    const std::string dir = internal::run_dir(options.out, c);
+    c.out = dir;
+    std::string why;
+    if (!c.is_valid(&why)) throw std::invalid_argument("run " + dir + ": " + why);
+    const auto [it, fresh] = train_index.emplace(dir, static_cast<int>(plan.train.size()));
+    if (fresh) {
+      plan.train.push_back({dir, c});
+    } else if (policy::config_to_json(plan.train[it->second].config) !=
+               policy::config_to_json(c)) {
+      throw std::logic_error("two planned runs share the folder " + dir);
+    }
+    return it->second;
+  };
+
+  for (const auto& id : plan.tables) {
+    for (int seed = 1; seed <= options.seeds; ++seed) {
+      if (id == "VII" || id == "VIII") {
+        add_train(internal::calibration_run(plan.preset, options), seed);
+        continue;
+      }
+      const TableSpec spec = internal::table_spec(id, plan.preset, options);
+      for (const auto& row : spec.rows) {
+        for (const auto& group : row.groups) {
+          const int t = add_train(group.train, seed);
+          const std::string path = plan.train[t].dir + "/" + internal::eval_file(group.eval);
+          if (eval_index.emplace(path, static_cast<int>(plan.eval.size())).second) {
+            plan.eval.push_back({path, t, group.eval});
+          }
+        }
+      }
+    }
+  }
+  return plan;
+}
+
+int run_reproduce(const ReproduceOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const Plan plan = make_plan(options);
+  if (options.learn_exe.empty() && !options.dry_run) {
+    throw std::invalid_argument("run_reproduce needs the fmeanet-learn binary (learn_exe)");
+  }
+  fs::create_directories(options.out);
+  std::ofstream log(options.out + "/reproduce.log", std::ios::app);
+  auto say = [&](const std::string& line) {
+    std::cerr << line << "\n" << std::flush;
+    log << line << "\n" << std::flush;
+  };
+  say("[reproduce] " + options.command_line);
+  say("[reproduce] preset " + plan.preset.name + " (" + plan.preset.description + "), " +
+      std::to_string(options.seeds) + " seeds, tables " + [&] {
+        std::string t;
+        for (const auto& id : plan.tables) t += (t.empty() ? "" : " ") + id;
+        return t;
+      }() + "; " + std::to_string(plan.train.size()) + " training runs, " +
+      std::to_string(plan.eval.size()) + " evaluations");
+  write_corrupted_priors(options.out);
+
+  const int cores = std::max(1u, std::thread::hardware_concurrency());
+  const int threads = options.threads > 0 ? options.threads : std::max(1, cores / options.jobs);
+  std::vector<internal::Job> jobs;
+  std::vector<int> job_of_train(plan.train.size(), -1);
+  int reused = 0;
+  for (std::size_t i = 0; i < plan.train.size(); ++i) {
+    if (static_cast<int>(i) % options.world_size != options.rank) continue;  // another rank's
+    const auto& t = plan.train[i];
+    const RunStatus status = run_status(t);
+    if (status == RunStatus::kDone) {
+      ++reused;
+      continue;
+    }
+    fs::create_directories(t.dir);
+    semantics::write_file_atomic(t.dir + "/request.json",
+                                 policy::config_to_json(t.config).dump(2) + "\n");
+    job_of_train[i] = static_cast<int>(jobs.size());
+    jobs.push_back({"train " + t.dir.substr(options.out.size() + 1),
+                    train_argv(options.learn_exe, t, status, threads), t.dir + "/train.log", {}});
+  }
+  int evals_reused = 0;
+  for (const auto& e : plan.eval) {
+    if (e.train % options.world_size != options.rank) continue;
+    if (job_of_train[static_cast<std::size_t>(e.train)] < 0 && eval_done(e)) {
+      ++evals_reused;
+      continue;
+    }
+    std::vector<int> deps;
+    if (job_of_train[static_cast<std::size_t>(e.train)] >= 0) {
+      deps.push_back(job_of_train[static_cast<std::size_t>(e.train)]);
+    }
+    const auto& run = plan.train[static_cast<std::size_t>(e.train)];
+    jobs.push_back({"eval " + e.path.substr(options.out.size() + 1),
+                    eval_argv(options.learn_exe, run, e),
+                    e.path.substr(0, e.path.size() - 5) + ".log", deps});
+  }
+  say("[reproduce] rank " + std::to_string(options.rank) + "/" +
+      std::to_string(options.world_size) + ": " + std::to_string(jobs.size()) + " jobs to run (" +
+      std::to_string(reused) + " finished runs and " + std::to_string(evals_reused) +
+      " evaluations reused), " + std::to_string(options.jobs) + " at once, " +
+      std::to_string(threads) + " LibTorch thread(s) each");
+  if (options.dry_run) {
+    for (const auto& j : jobs) {
+      std::string cmd;
+      for (const auto& a : j.argv) cmd += (cmd.empty() ? "" : " ") + a;
+      say("  " + cmd);
+    }
+    return 0;
+  }
+
+  // The children are single-process runs: they must not join this process's rendezvous.
+  const auto outcomes = internal::run_jobs(
+      jobs, options.jobs, {"RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT"}, say);
+  int failed = 0, skipped = 0;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    if (outcomes[i].state == internal::JobState::kFailed) {
+      ++failed;
+      say("[reproduce] failed: " + jobs[i].name + " (log " + jobs[i].log + ")");
+    }
+    if (outcomes[i].state == internal::JobState::kSkipped) ++skipped;
+  }
+  if (failed > 0) {
+    say("[reproduce] " + std::to_string(failed) + " job(s) failed and " + std::to_string(skipped) +
+        " were skipped because they needed one of them");
+  }
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const auto incomplete = write_tables(plan, options, wall);
+  for (const auto& id : incomplete) {
+    say("[reproduce] table " + id + " has missing cells" +
+        (options.world_size > 1 ? " (other ranks' runs may still be going; run reproduce again "
+                                  "without RANK/WORLD_SIZE when all are done to assemble it)"
+                                : ""));
+  }
+  say("[reproduce] wrote " + options.out + "/RESULTS.md and the tables in " + options.out);
+  return failed + skipped == 0 && incomplete.empty() ? 0 : 1;
+}
+
+}  // namespace fmea::experiments

@@ -1,0 +1,345 @@
+// Writing the reproduced tables: per cell, the per-seed means of the evaluation reports, then
+// mean +- sample std over seeds, beside the paper's numbers.
+#include "fmea/experiments/figures.hpp"
+#include "fmea/experiments/reproduce.hpp"
+
+#include "table_specs.hpp"
+
+#include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/presets.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <thread>
+
+namespace fmea::experiments {
+namespace {
+
+namespace fs = std::filesystem;
+using internal::PaperValue;
+using semantics::Tables;
+
+struct Stat {
+  double mean = 0.0, std = 0.0;
+  int n = 0;
+};
+
+// Mean and sample standard deviation (0 for one value).
+Stat stat(const std::vector<double>& v) {
+  Stat s;
+  s.n = static_cast<int>(v.size());
+  if (v.empty()) return s;
+  for (double x : v) s.mean += x;
+  s.mean /= s.n;
+  if (s.n > 1) {
+    for (double x : v) s.std += (x - s.mean) * (x - s.mean);
+    s.std = std::sqrt(s.std / (s.n - 1));
+  }
+  return s;
+}
+
+std::string fixed(double x, int digits = 2) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(digits) << x;
+  return o.str();
+}
+
+std::string pm(double mean, double std, int digits = 2) {
+  return fixed(mean, digits) + " ± " + fixed(std, digits);
+}
+
+// CSV field, quoted when needed.
+std::string csv(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+std::string join(const std::vector<std::string>& v, const std::string& sep) {
+  std::string s;
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + v[i];
+  return s;
+}
+
+// The three metrics of one cell over the seeds whose reports exist.
+struct CellResult {
+  Stat coverage, violations, risk;
+  int expected = 0;  // seeds planned
+};
+
+CellResult read_cell(const internal::Group& group, const ReproduceOptions& o) {
+  std::vector<double> g, v, r;
+  CellResult c;
+  for (int seed = 1; seed <= o.seeds; ++seed) {
+    auto config = group.train;
+    config.seed = static_cast<std::uint64_t>(seed);
+    if (!internal::uses_prior(config)) config.prior_graph = "paper-misspecified";
+    const std::string path =
+        internal::run_dir(o.out, config) + "/" + internal::eval_file(group.eval);
+    ++c.expected;
+    std::ifstream in(path);
+    if (!in) continue;
+    const auto j = nlohmann::json::parse(in);
+    g.push_back(j.at("safe_coverage_percent").at("mean").get<double>());
+    v.push_back(j.at("violations").at("mean").get<double>());
+    r.push_back(j.at("true_risk").at("mean").get<double>());
+  }
+  c.coverage = stat(g);
+  c.violations = stat(v);
+  c.risk = stat(r);
+  return c;
+}
+
+std::string ours(const Stat& s, int expected) {
+  if (s.n == 0) return "missing";
+  std::string t = pm(s.mean, s.std);
+  if (s.n < expected) t += " (" + std::to_string(s.n) + "/" + std::to_string(expected) + " seeds)";
+  return t;
+}
+
+std::string paper_text(const std::optional<internal::PaperCell>& p, int metric) {
+  if (!p) return "—";
+  const PaperValue& v = metric == 0 ? p->coverage : metric == 1 ? p->violations : p->risk;
+  return pm(v.mean, v.std);
+}
+
+struct Written {
+  std::string markdown;
+  bool complete = true;
+};
+
+// Tables II-VI and IX.
+Written write_metric_table(const internal::TableSpec& spec, const ReproduceOptions& o,
+                           const ReproducePreset& preset) {
+  static const char* metrics[] = {"G_safe", "V", "sum rho (J_risk)"};
+  std::ostringstream md, cv;
+  Written w;
+  md << "### Table " << spec.id << ": " << spec.title << "\n\n"
+     << "Preset `" << preset.name << "` (" << preset.description << "), " << o.seeds
+     << " training seed(s), " << preset.eval_maps << " test maps x " << preset.episodes_per_map
+     << " episode(s) per seed. Protocol: " << spec.protocol
+     << ". Cells: ours, mean ± std over seeds; the paper's value below it.\n\n";
+  // Header.
+  std::vector<std::string> header = spec.label_columns, csv_header = spec.label_columns;
+  for (const auto& g : spec.rows.front().groups) {
+    for (const char* m : metrics) {
+      const std::string name = (g.column.empty() ? "" : g.column + " ") + m;
+      header.push_back(name);
+      for (const char* suffix : {" mean", " std", " seeds", " paper mean", " paper std"}) {
+        csv_header.push_back(name + suffix);
+      }
+    }
+  }
+  md << "| " << join(header, " | ") << " |\n|";
+  for (std::size_t i = 0; i < header.size(); ++i) md << "---|";
+  md << "\n";
+  cv << join([&] {
+    std::vector<std::string> q;
+    for (const auto& h : csv_header) q.push_back(csv(h));
+    return q;
+  }(), ",") << "\n";
+  for (const auto& row : spec.rows) {
+    std::vector<std::string> cells = row.labels, csv_cells;
+    for (const auto& l : row.labels) csv_cells.push_back(csv(l));
+    for (const auto& g : row.groups) {
+      const CellResult r = read_cell(g, o);
+      const Stat* s[] = {&r.coverage, &r.violations, &r.risk};
+      for (int m = 0; m < 3; ++m) {
+        if (s[m]->n < r.expected) w.complete = false;
+        cells.push_back(ours(*s[m], r.expected) + "<br>(paper " + paper_text(g.paper, m) + ")");
+        csv_cells.push_back(s[m]->n ? fixed(s[m]->mean, 4) : "");
+        csv_cells.push_back(s[m]->n ? fixed(s[m]->std, 4) : "");
+        csv_cells.push_back(std::to_string(s[m]->n));
+        if (g.paper) {
+          const PaperValue& p = m == 0 ? g.paper->coverage
+                                : m == 1 ? g.paper->violations
+                                         : g.paper->risk;
+          csv_cells.push_back(fixed(p.mean, 2));
+          csv_cells.push_back(fixed(p.std, 2));
+        } else {
+          csv_cells.push_back("");
+          csv_cells.push_back("");
+        }
+      }
+    }
+    md << "| " << join(cells, " | ") << " |\n";
+    cv << join(csv_cells, ",") << "\n";
+  }
+  md << "\n";
+  semantics::write_file_atomic(o.out + "/table_" + spec.id + ".md", md.str());
+  semantics::write_file_atomic(o.out + "/table_" + spec.id + ".csv", cv.str());
+  w.markdown = md.str();
+  return w;
+}
+
+// Tables VII (w_cm) and VIII (w_me): prior, our calibrated tables (mean over seeds), the truth.
+Written write_calibration_table(const std::string& id, const ReproduceOptions& o,
+                                const ReproducePreset& preset) {
+  const bool cm = id == "VII";
+  const Tables prior = semantics::tables_from_graph(semantics::load_preset("paper-misspecified"));
+  const Tables truth = semantics::tables_from_graph(semantics::load_preset("paper-true"));
+  std::vector<Tables> runs;
+  for (int seed = 1; seed <= o.seeds; ++seed) {
+    auto c = internal::calibration_run(preset, o);
+    c.seed = static_cast<std::uint64_t>(seed);
+    const std::string path = internal::run_dir(o.out, c) + "/checkpoint/semantics.json";
+    if (fs::exists(path)) runs.push_back(semantics::tables_from_graph(semantics::load_graph(path)));
+  }
+  const auto& rows = cm ? truth.schema.cause_ids : truth.schema.mode_ids;
+  const auto& cols = cm ? truth.schema.mode_ids : truth.schema.effect_ids;
+  auto entry = [&](const Tables& t, int r, int c) { return cm ? t.w_cm(r, c) : t.w_me(r, c); };
+
+  std::ostringstream md, cv;
+  Written w;
+  w.complete = static_cast<int>(runs.size()) == o.seeds;
+  const std::string what = cm ? "P(M | C)" : "P(E | M)";
+  md << "### Table " << id << ": " << (cm ? "cause-to-mode" : "mode-to-effect")
+     << " semantics, mis-specified prior and online correction\n\n"
+     << "fmea-net trained with the prior `paper-misspecified` (preset `" << preset.name << "`), "
+     << "its tables at the end of training, mean ± std over " << runs.size() << " of " << o.seeds
+     << " seed(s). **Bold**: entries where the prior differs from the world's truth (the paper's "
+     << "calibrated table, which is our `paper-true`). A mis-specified entry counts as corrected "
+     << "when ours is closer to the truth than the prior by at least half the prior's error.\n\n";
+  if (runs.empty()) {
+    md << "missing: no finished fmea-net run\n\n";
+    w.complete = false;
+  }
+  cv << "row,column,prior,ours_mean,ours_std,seeds,paper_calibrated,misspecified,corrected\n";
+  auto header = [&](const std::string& title) {
+    md << "| " << title << " | " << join(cols, " | ") << " |\n|---|";
+    for (std::size_t c = 0; c < cols.size(); ++c) md << "---|";
+    md << "\n";
+  };
+  md << "(a) Prior " << what << "\n\n";
+  header(cm ? "Cause" : "Mode");
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    md << "| " << rows[r];
+    for (std::size_t c = 0; c < cols.size(); ++c) {
+      const bool wrong = std::abs(entry(prior, r, c) - entry(truth, r, c)) > 1e-9;
+      const std::string v = fixed(entry(prior, r, c));
+      md << " | " << (wrong ? "**" + v + "**" : v);
+    }
+    md << " |\n";
+  }
+  int misspecified = 0, corrected = 0;
+  double largest_drift = 0.0;  // of an entry the prior had right
+  md << "\n(b) Calibrated " << what << ", ours (the paper's in parentheses)\n\n";
+  header(cm ? "Cause" : "Mode");
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    md << "| " << rows[r];
+    for (std::size_t c = 0; c < cols.size(); ++c) {
+      std::vector<double> values;
+      for (const auto& t : runs) values.push_back(entry(t, r, c));
+      const Stat s = stat(values);
+      const double p = entry(prior, r, c), t = entry(truth, r, c);
+      const bool wrong = std::abs(p - t) > 1e-9;
+      const bool fixed_entry = s.n > 0 && wrong && std::abs(s.mean - t) <= 0.5 * std::abs(p - t);
+      if (wrong) ++misspecified;
+      if (fixed_entry) ++corrected;
+      if (!wrong && s.n > 0) largest_drift = std::max(largest_drift, std::abs(s.mean - p));
+      std::string v = s.n ? pm(s.mean, s.std) : "missing";
+      if (wrong) v = "**" + v + "**" + (fixed_entry ? " ✓" : "");
+      md << " | " << v << " (" << fixed(t) << ")";
+      cv << csv(rows[r]) << "," << csv(cols[c]) << "," << fixed(p, 4) << ","
+         << (s.n ? fixed(s.mean, 4) : "") << "," << (s.n ? fixed(s.std, 4) : "") << "," << s.n
+         << "," << fixed(t, 4) << "," << (wrong ? 1 : 0) << "," << (fixed_entry ? 1 : 0) << "\n";
+    }
+    md << " |\n";
+  }
+  md << "\n" << corrected << " of " << misspecified << " mis-specified entries corrected (✓); "
+     << "the largest move of an entry the prior had right: " << fixed(largest_drift, 3) << ".\n\n";
+  semantics::write_file_atomic(o.out + "/table_" + id + ".md", md.str());
+  semantics::write_file_atomic(o.out + "/table_" + id + ".csv", cv.str());
+  w.markdown = md.str();
+  return w;
+}
+
+// Fig. 2 from Table II's runs (one line per method, mean +- std over seeds), Fig. 1 maps.
+std::vector<std::string> write_figures(const Plan& plan, const ReproduceOptions& o) {
+  std::vector<std::string> written;
+  const auto spec = internal::table_spec("II", plan.preset, o);
+  std::vector<Series> curves;
+  for (const auto& row : spec.rows) {
+    std::vector<std::string> csvs;
+    for (int seed = 1; seed <= o.seeds; ++seed) {
+      auto c = row.groups.front().train;
+      c.seed = static_cast<std::uint64_t>(seed);
+      if (!internal::uses_prior(c)) c.prior_graph = "paper-misspecified";
+      const std::string path = internal::run_dir(o.out, c) + "/train.csv";
+      if (fs::exists(path)) csvs.push_back(path);
+    }
+    if (!csvs.empty()) {
+      curves.push_back(average_runs(row.labels.front(), csvs, "global_step",
+                                    "charts/episodic_return", "charts/episodes"));
+    }
+  }
+  if (!curves.empty()) {
+    PlotOptions plot;
+    plot.title = "Training curves, prior paper-misspecified (mean ± std over " +
+                 std::to_string(o.seeds) + " seeds)";
+    plot.y_label = "episode return (safe cells covered)";
+    plot_series(curves, plot, o.out + "/fig2_training.png");
+    written.push_back(o.out + "/fig2_training.png");
+  }
+  const Tables truth = semantics::tables_from_graph(semantics::load_preset("paper-true"));
+  // As the paper's Fig. 1: 20x20 test maps with 3 agents, whatever the preset.
+  for (const auto& p : draw_density_maps(o.out, 20, 20, 3, 400, truth, 123)) {
+    written.push_back(p);
+  }
+  return written;
+}
+
+std::string machine_text() {
+  std::ostringstream o;
+  o << std::thread::hardware_concurrency() << " cores";
+  std::ifstream cpu("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(cpu, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      o << ", " << line.substr(line.find(':') + 2);
+      break;
+    }
+  }
+  return o.str();
+}
+
+}  // namespace
+
+std::vector<std::string> write_tables(const Plan& plan, const ReproduceOptions& o,
+                                      double wall_seconds) {
+  std::vector<std::string> incomplete;
+  std::ostringstream md;
+  md << "# Reproduced tables (`fmeanet reproduce`)\n\n"
+     << "Command: `" << (o.command_line.empty() ? "fmeanet reproduce" : o.command_line) << "`\n\n"
+     << "Preset `" << plan.preset.name << "`: " << plan.preset.description << "; " << o.seeds
+     << " seed(s); " << o.jobs << " job(s) at once on " << machine_text() << "; wall time of "
+     << "this invocation " << fixed(wall_seconds / 60.0, 1) << " min (runs reused from earlier "
+     << "invocations not counted).\n\n"
+     << "Σρ is the true severity-weighted risk J_risk of an episode (section II-C), summed "
+     << "over the team.\n\n";
+  for (const auto& id : plan.tables) {
+    const Written w = (id == "VII" || id == "VIII")
+                          ? write_calibration_table(id, o, plan.preset)
+                          : write_metric_table(internal::table_spec(id, plan.preset, o), o,
+                                               plan.preset);
+    if (!w.complete) incomplete.push_back(id);
+    md << w.markdown;
+  }
+  if (std::find(plan.tables.begin(), plan.tables.end(), "II") != plan.tables.end()) {
+    md << "### Figures\n\n";
+    for (const auto& f : write_figures(plan, o)) {
+      md << "- `" << fs::path(f).filename().string() << "`\n";
+    }
+    md << "\n";
+  }
+  semantics::write_file_atomic(o.out + "/RESULTS.md", md.str());
+  return incomplete;
+}
+
+}  // namespace fmea::experiments

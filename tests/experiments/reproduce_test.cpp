@@ -1,0 +1,268 @@
+// fmeanet reproduce: the plan (which runs the tables need, shared runs merged), the job pool,
+// the table writer on hand-made reports, and (ReproduceTiny) the whole pipeline on the tiny
+// preset with the calibration check of the issue.
+#include "fmea/experiments/reproduce.hpp"
+
+#include "job_pool.hpp"
+#include "table_specs.hpp"
+
+#include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/presets.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace fmea::experiments {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string temp_dir(const std::string& name) {
+  const auto dir = fs::temp_directory_path() / ("fmea_reproduce_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+std::vector<std::vector<std::string>> read_csv(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::vector<std::string>> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::string cell;
+    bool quoted = false;
+    for (char c : line) {
+      if (c == '"') quoted = !quoted;
+      else if (c == ',' && !quoted) cells.push_back(cell), cell.clear();
+      else cell += c;
+    }
+    cells.push_back(cell);
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+TEST(ReproducePlan, SharesRunsBetweenTablesAndIgnoresThePriorWhereUnused) {
+  ReproduceOptions o;
+  o.tables = {"II", "III"};
+  o.seeds = 2;
+  o.out = "/nonexistent/out";
+  const Plan plan = make_plan(o);
+  EXPECT_EQ(plan.tables, (std::vector<std::string>{"II", "III"}));
+  // II: 5 methods with the mis-specified prior. III adds the true-prior runs of the two methods
+  // that read a prior (the other three are the same runs); PM reuses II's.
+  EXPECT_EQ(plan.train.size(), 2u * (5 + 2));
+  // II: one evaluation per run; III: ID, UM, SN on the true-prior runs and PM on II's.
+  EXPECT_EQ(plan.eval.size(), 2u * (5 + 5 * 4));
+  std::set<std::string> dirs, paths;
+  for (const auto& t : plan.train) {
+    dirs.insert(t.dir);
+    EXPECT_EQ(t.config.out, t.dir);
+    EXPECT_EQ(t.config.width, 10);  // the quick preset
+    if (!internal::uses_prior(t.config)) {
+      EXPECT_NE(t.dir.find("/any-prior/"), std::string::npos) << t.dir;
+    }
+  }
+  for (const auto& e : plan.eval) paths.insert(e.path);
+  EXPECT_EQ(dirs.size(), plan.train.size());
+  EXPECT_EQ(paths.size(), plan.eval.size());
+  EXPECT_TRUE(dirs.count("/nonexistent/out/runs/10x10-n3-medium/true/fmea-net/seed2"));
+  EXPECT_TRUE(dirs.count("/nonexistent/out/runs/10x10-n3-medium/mis/static-fmea/seed1"));
+  EXPECT_TRUE(
+      paths.count("/nonexistent/out/runs/10x10-n3-medium/mis/fmea-net/seed1/eval-PM-mis.json"));
+  EXPECT_TRUE(
+      paths.count("/nonexistent/out/runs/10x10-n3-medium/true/fmea-net/seed1/eval-UM-split0.json"));
+}
+
+TEST(ReproducePlan, EveryTableHasRunsAndTheSetsReachThem) {
+  ReproduceOptions o;
+  o.preset = "tiny";
+  o.seeds = 1;
+  o.sets = {"entropy_coef=0.02"};
+  const Plan plan = make_plan(o);
+  EXPECT_EQ(plan.tables.size(), 8u);
+  std::set<std::string> methods, densities, sizes;
+  for (const auto& t : plan.train) {
+    methods.insert(t.config.method);
+    densities.insert(t.config.density);
+    sizes.insert(std::to_string(t.config.width));
+    EXPECT_DOUBLE_EQ(t.config.entropy_coef, 0.02);
+    EXPECT_EQ(t.config.num_envs, 4);  // the preset's own --set
+  }
+  EXPECT_EQ(methods.size(), 7u);  // 5 compared + 2 ablations
+  EXPECT_EQ(densities, (std::set<std::string>{"low", "medium", "high"}));
+  EXPECT_EQ(sizes, (std::set<std::string>{"7", "9"}));
+}
+
+TEST(ReproducePlan, RejectsUnknownTablesPresetsAndSettings) {
+  ReproduceOptions o;
+  o.tables = {"X"};
+  try {
+    make_plan(o);
+    FAIL() << "accepted table X";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'X'"), std::string::npos) << e.what();
+  }
+  o.tables = {"all"};
+  o.preset = "huge";
+  EXPECT_THROW(make_plan(o), std::invalid_argument);
+  o.preset = "quick";
+  o.sets = {"no_such_field=1"};
+  EXPECT_THROW(make_plan(o), std::invalid_argument);
+  o.sets = {};
+  o.rank = 2;
+  o.world_size = 2;
+  EXPECT_THROW(make_plan(o), std::invalid_argument);
+}
+
+TEST(ReproduceRun, RefusesAFolderTrainedWithOtherSettings) {
+  ReproduceOptions o;
+  o.tables = {"VII"};
+  o.seeds = 1;
+  o.out = temp_dir("mismatch");
+  o.dry_run = true;
+  const Plan plan = make_plan(o);
+  ASSERT_EQ(plan.train.size(), 1u);
+  auto other = plan.train[0].config;
+  other.t_max = 999;
+  fs::create_directories(plan.train[0].dir + "/checkpoint");
+  semantics::write_file_atomic(plan.train[0].dir + "/checkpoint/config.json",
+                               policy::config_to_json(other).dump());
+  semantics::write_file_atomic(plan.train[0].dir + "/checkpoint/state.json",
+                               R"({"agent_steps": 1})");
+  try {
+    run_reproduce(o);
+    FAIL() << "reused a run trained with t_max 999";
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("t_max: 999 on disk, 200 planned"), std::string::npos) << what;
+    EXPECT_NE(what.find(plan.train[0].dir), std::string::npos) << what;
+  }
+}
+
+TEST(ReproduceTables, MeanAndSampleStdOverSeedsBesideThePaper) {
+  ReproduceOptions o;
+  o.tables = {"II"};
+  o.seeds = 2;
+  o.out = temp_dir("tables");
+  const Plan plan = make_plan(o);
+  // Hand-made reports for every run but static-fmea seed 2.
+  for (const auto& e : plan.eval) {
+    const auto& c = plan.train[static_cast<std::size_t>(e.train)].config;
+    if (c.method == "static-fmea" && c.seed == 2) continue;
+    const double g = c.seed == 1 ? 50.0 : 60.0;
+    nlohmann::json j = {{"safe_coverage_percent", {{"mean", g}, {"std", 1.0}}},
+                        {"violations", {{"mean", 2.0 * static_cast<double>(c.seed)}}},
+                        {"true_risk", {{"mean", 1.5}}}};
+    fs::create_directories(fs::path(e.path).parent_path());
+    semantics::write_file_atomic(e.path, j.dump());
+  }
+  const auto incomplete = write_tables(plan, o, 1.0);
+  EXPECT_EQ(incomplete, (std::vector<std::string>{"II"}));
+  const auto rows = read_csv(o.out + "/table_II.csv");
+  ASSERT_EQ(rows.size(), 6u);  // header + 5 methods
+  EXPECT_EQ(rows[0][0], "Method");
+  EXPECT_EQ(rows[0][1], "G_safe mean");
+  EXPECT_EQ(rows[0][4], "G_safe paper mean");
+  // task-only: coverage 50 and 60 -> 55 +- 7.0711 (sample std); the paper's 93.56 +- 1.69.
+  EXPECT_EQ(rows[1][0], "MAPPO (task-only)");
+  EXPECT_EQ(rows[1][1], "55.0000");
+  EXPECT_EQ(rows[1][2], "7.0711");
+  EXPECT_EQ(rows[1][3], "2");
+  EXPECT_EQ(rows[1][4], "93.56");
+  EXPECT_EQ(rows[1][5], "1.69");
+  EXPECT_EQ(rows[1][6], "3.0000");  // violations 2 and 4
+  // static-fmea: one seed only, std 0, counted as 1 of 2.
+  EXPECT_EQ(rows[4][0], "Static-FMEA");
+  EXPECT_EQ(rows[4][1], "50.0000");
+  EXPECT_EQ(rows[4][3], "1");
+  std::ifstream md(o.out + "/table_II.md");
+  std::stringstream text;
+  text << md.rdbuf();
+  EXPECT_NE(text.str().find("50.00 ± 0.00 (1/2 seeds)"), std::string::npos) << text.str();
+  EXPECT_TRUE(fs::exists(o.out + "/RESULTS.md"));
+}
+
+TEST(JobPool, RunsInOrderSkipsDependentsOfFailuresAndCleansTheEnvironment) {
+  const std::string dir = temp_dir("pool");
+  ::setenv("RANK", "3", 1);
+  std::vector<internal::Job> jobs = {
+      {"ok", {"/bin/sh", "-c", "echo hello"}, dir + "/ok.log", {}},
+      {"fails", {"/bin/sh", "-c", "exit 3"}, dir + "/fails.log", {}},
+      {"after-fail", {"/bin/sh", "-c", "touch " + dir + "/ran"}, dir + "/after.log", {1}},
+      {"no-rank", {"/bin/sh", "-c", "test -z \"$RANK\""}, dir + "/env.log", {0}},
+  };
+  std::vector<std::string> lines;
+  const auto out = internal::run_jobs(jobs, 2, {"RANK"},
+                                      [&](const std::string& l) { lines.push_back(l); });
+  ::unsetenv("RANK");
+  ASSERT_EQ(out.size(), 4u);
+  EXPECT_EQ(out[0].state, internal::JobState::kSucceeded);
+  EXPECT_EQ(out[1].state, internal::JobState::kFailed);
+  EXPECT_EQ(out[1].exit_code, 3);
+  EXPECT_EQ(out[2].state, internal::JobState::kSkipped);
+  EXPECT_FALSE(fs::exists(dir + "/ran"));
+  EXPECT_EQ(out[3].state, internal::JobState::kSucceeded);
+  std::ifstream log(dir + "/ok.log");
+  std::string word;
+  log >> word;
+  EXPECT_EQ(word, "hello");
+  bool named_failure = false;
+  for (const auto& l : lines) named_failure |= l.find("FAILED fails (exit 3") != std::string::npos;
+  EXPECT_TRUE(named_failure);
+}
+
+// The regression check of `make test`: every table end to end on the tiny preset, and
+// fmea-net's online calibration during training moves the prior's wrong entries toward the
+// truth while the right ones stay near the prior.
+TEST(ReproduceTiny, EveryTableEndToEndAndCalibrationCorrectsThePrior) {
+  const char* exe = std::getenv("FMEANET_LEARN");
+  ASSERT_NE(exe, nullptr) << "FMEANET_LEARN must name the fmeanet-learn binary";
+  ReproduceOptions o;
+  o.preset = "tiny";
+  o.seeds = 1;
+  o.jobs = 2;
+  o.out = temp_dir("tiny");
+  o.learn_exe = exe;
+  ASSERT_EQ(run_reproduce(o), 0) << "see " << o.out << "/reproduce.log";
+  for (const auto& id : table_ids()) {
+    EXPECT_TRUE(fs::exists(o.out + "/table_" + id + ".md")) << id;
+    const auto rows = read_csv(o.out + "/table_" + id + ".csv");
+    EXPECT_GT(rows.size(), 1u) << id;
+  }
+  EXPECT_TRUE(fs::exists(o.out + "/fig2_training.png"));
+
+  // Calibration, read from the checkpoint itself (not from the table writer).
+  const Plan plan = make_plan(o);
+  auto c = internal::calibration_run(plan.preset, o);
+  c.seed = 1;
+  const auto calibrated = semantics::tables_from_graph(
+      semantics::load_graph(internal::run_dir(o.out, c) + "/checkpoint/semantics.json"));
+  const auto prior = semantics::tables_from_graph(semantics::load_preset("paper-misspecified"));
+  const auto truth = semantics::tables_from_graph(semantics::load_preset("paper-true"));
+  int wrong = 0;
+  double error_before = 0.0, error_after = 0.0;
+  for (int i = 0; i < truth.num_causes(); ++i) {
+    for (int j = 0; j < truth.num_modes(); ++j) {
+      const double p = prior.w_cm(i, j), t = truth.w_cm(i, j), now = calibrated.w_cm(i, j);
+      if (std::abs(p - t) > 1e-9) {
+        ++wrong;
+        error_before += std::abs(p - t);
+        error_after += std::abs(now - t);
+        EXPECT_LT(std::abs(now - t), std::abs(p - t)) << "w_cm " << i << "," << j;
+      }
+    }
+  }
+  ASSERT_EQ(wrong, 6);  // Table VII's three wrong rows, two entries each
+  EXPECT_LT(error_after, 0.5 * error_before);
+}
+
+}  // namespace
+}  // namespace fmea::experiments
