@@ -278,39 +278,37 @@ int run_reproduce(const ReproduceOptions& options) {
 
   const int cores = std::max(1u, std::thread::hardware_concurrency());
   const int threads = options.threads > 0 ? options.threads : std::max(1, cores / options.jobs);
+  // Each run's evaluations right after it: the pool starts ready jobs in index order, so a
+  // finished run is evaluated before the next runs start and results arrive table by table.
+  std::vector<std::vector<const EvalJob*>> evals_of(plan.train.size());
+  for (const auto& e : plan.eval) evals_of[static_cast<std::size_t>(e.train)].push_back(&e);
   std::vector<internal::Job> jobs;
-  std::vector<int> job_of_train(plan.train.size(), -1);
-  int reused = 0;
+  int reused = 0, evals_reused = 0;
   for (std::size_t i = 0; i < plan.train.size(); ++i) {
     if (static_cast<int>(i) % options.world_size != options.rank) continue;  // another rank's
     const auto& t = plan.train[i];
     const RunStatus status = run_status(t);
+    std::vector<int> deps;
     if (status == RunStatus::kDone) {
       ++reused;
-      continue;
+    } else {
+      fs::create_directories(t.dir);
+      semantics::write_file_atomic(t.dir + "/request.json",
+                                   policy::config_to_json(t.config).dump(2) + "\n");
+      deps.push_back(static_cast<int>(jobs.size()));
+      jobs.push_back({"train " + t.dir.substr(options.out.size() + 1),
+                      train_argv(options.learn_exe, t, status, threads), t.dir + "/train.log",
+                      {}});
     }
-    fs::create_directories(t.dir);
-    semantics::write_file_atomic(t.dir + "/request.json",
-                                 policy::config_to_json(t.config).dump(2) + "\n");
-    job_of_train[i] = static_cast<int>(jobs.size());
-    jobs.push_back({"train " + t.dir.substr(options.out.size() + 1),
-                    train_argv(options.learn_exe, t, status, threads), t.dir + "/train.log", {}});
-  }
-  int evals_reused = 0;
-  for (const auto& e : plan.eval) {
-    if (e.train % options.world_size != options.rank) continue;
-    if (job_of_train[static_cast<std::size_t>(e.train)] < 0 && eval_done(e)) {
-      ++evals_reused;
-      continue;
+    for (const EvalJob* e : evals_of[i]) {
+      if (deps.empty() && eval_done(*e)) {
+        ++evals_reused;
+        continue;
+      }
+      jobs.push_back({"eval " + e->path.substr(options.out.size() + 1),
+                      eval_argv(options.learn_exe, t, *e),
+                      e->path.substr(0, e->path.size() - 5) + ".log", deps});
     }
-    std::vector<int> deps;
-    if (job_of_train[static_cast<std::size_t>(e.train)] >= 0) {
-      deps.push_back(job_of_train[static_cast<std::size_t>(e.train)]);
-    }
-    const auto& run = plan.train[static_cast<std::size_t>(e.train)];
-    jobs.push_back({"eval " + e.path.substr(options.out.size() + 1),
-                    eval_argv(options.learn_exe, run, e),
-                    e.path.substr(0, e.path.size() - 5) + ".log", deps});
   }
   say("[reproduce] rank " + std::to_string(options.rank) + "/" +
       std::to_string(options.world_size) + ": " + std::to_string(jobs.size()) + " jobs to run (" +
