@@ -1,5 +1,6 @@
 #include "fmea/policy/config.hpp"
 
+#include "fmea/env/config.hpp"
 #include "fmea/semantics/json_io.hpp"
 
 #include <nlohmann/json.hpp>
@@ -70,7 +71,8 @@ const std::vector<ConfigField>& config_fields() {
       {"coverage_threshold", &C::coverage_threshold}, {"world_graph", &C::world_graph},
       {"prior_graph", &C::prior_graph}, {"observation_noise", &C::observation_noise},
       {"actuation_noise", &C::actuation_noise}, {"r_obs", &C::r_obs}, {"r_com", &C::r_com},
-      {"map_file", &C::map_file}, {"num_envs", &C::num_envs},
+      {"map_file", &C::map_file}, {"effect_kinds", &C::effect_kinds},
+      {"num_envs", &C::num_envs},
       {"rollout_steps", &C::rollout_steps}, {"gamma", &C::gamma},
       {"gae_lambda", &C::gae_lambda}, {"clip", &C::clip}, {"value_clip", &C::value_clip},
       {"entropy_coef", &C::entropy_coef}, {"value_coef", &C::value_coef},
@@ -118,6 +120,32 @@ void apply_method(TrainConfig* c, const std::string& method) {
   c->penalty_beta = method == "scalar-penalty" ? 0.2 : 0.0;
 }
 
+std::vector<std::pair<std::string, std::string>> parse_effect_kinds(const std::string& text) {
+  std::vector<std::pair<std::string, std::string>> pairs;
+  if (text.empty()) return pairs;
+  std::istringstream in(text);
+  std::string entry;
+  while (std::getline(in, entry, ',')) {
+    const auto eq = entry.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == entry.size()) {
+      throw std::invalid_argument("effect_kinds: '" + entry +
+                                  "' is not effect_id=kind (e.g. abort=none)");
+    }
+    std::string id = entry.substr(0, eq), kind = entry.substr(eq + 1);
+    try {
+      env::parse_effect_kind(kind);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("effect_kinds: " + id + ": " + e.what());
+    }
+    for (const auto& p : pairs) {
+      if (p.first == id) throw std::invalid_argument("effect_kinds: '" + id + "' named twice");
+    }
+    pairs.emplace_back(std::move(id), std::move(kind));
+  }
+  if (text.back() == ',') throw std::invalid_argument("effect_kinds: trailing ','");
+  return pairs;
+}
+
 bool TrainConfig::is_valid(std::string* error) const {
   auto fail = [&](const std::string& what) {
     *error = what;
@@ -142,6 +170,11 @@ bool TrainConfig::is_valid(std::string* error) const {
   if (!(observation_noise >= 0.0 && observation_noise <= 1.0) ||
       !(actuation_noise >= 0.0 && actuation_noise <= 1.0)) {
     return fail("observation_noise and actuation_noise must be in [0, 1]");
+  }
+  try {
+    parse_effect_kinds(effect_kinds);
+  } catch (const std::invalid_argument& e) {
+    return fail(e.what());
   }
   if (num_envs < 1 || rollout_steps < 1) return fail("num_envs and rollout_steps must be >= 1");
   auto unit = [](double x) { return x >= 0.0 && x <= 1.0; };

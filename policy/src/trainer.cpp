@@ -110,6 +110,19 @@ env::EnvConfig make_env_config(const TrainConfig& c) {
   if (!c.map_file.empty()) {
     e.maps = std::make_shared<const env::MapSet>(env::load_map_set(c.map_file));
   }
+  if (!c.effect_kinds.empty()) {
+    e.effect_kinds = e.resolved_effect_kinds();
+    for (const auto& [id, kind] : parse_effect_kinds(c.effect_kinds)) {
+      const auto index = e.truth.schema.effect_index(id);
+      if (!index) {
+        std::string known;
+        for (const auto& k : e.truth.schema.effect_ids) known += (known.empty() ? "" : ", ") + k;
+        throw std::invalid_argument("effect_kinds: '" + id + "' is not an effect of world_graph '" +
+                                    c.world_graph + "' (its effects: " + known + ")");
+      }
+      e.effect_kinds[static_cast<std::size_t>(*index)] = env::parse_effect_kind(kind);
+    }
+  }
   return e;
 }
 
@@ -552,29 +565,16 @@ void Trainer::update_macpo_actors(IterationLog* log, const torch::Tensor& reward
     const CpoDual dual = solve_cpo_dual(q, rr, ss, c, delta, b_zero);
     const auto step = cpo_step(dual, v, w, ss, delta);
 
-    const auto start = flatten_parameters(params);
-    const double reward0 = reward_surr.item<double>(), cost0 = cost_surr.item<double>();
-    const bool need_improvement = dual.which == CpoCase::kMostlyFeasible ||
-                                  dual.which == CpoCase::kWholeRegionFeasible ||
-                                  dual.which == CpoCase::kUnconstrained;
-    bool ok = false;
-    double fraction = 1.0;
-    // A zero step (no usable cost direction while infeasible) changes nothing: not an acceptance.
-    if (step.abs().max().item<double>() == 0.0) fraction = 0.0;
-    for (int j = 0; j < config_.line_search_steps && !ok && fraction > 0.0;
-         ++j, fraction *= config_.line_search_fraction) {
-      assign_flat_parameters(params, start + fraction * step);
-      auto [reward1, cost1, kl1, ratio1] = surrogates(false);
-      const double kl_new = kl1.item<double>();
-      ok = std::isfinite(kl_new) && kl_new <= delta &&
-           (!need_improvement || reward1.item<double>() > reward0) &&
-           cost1.item<double>() - cost0 <= std::max(-c, 0.0);
-      if (ok) final_kl += kl_new;
-    }
-    if (ok) {
+    const Surrogates before{reward_surr.item<double>(), cost_surr.item<double>(), 0.0};
+    const auto search = cpo_line_search(
+        params, step, dual.which, c, before, delta, config_.line_search_steps,
+        config_.line_search_fraction, [&] {
+          const auto [reward1, cost1, kl1, ratio1] = surrogates(false);
+          return Surrogates{reward1.item<double>(), cost1.item<double>(), kl1.item<double>()};
+        });
+    if (search.accepted) {
       ++accepted;
-    } else {
-      assign_flat_parameters(params, start);  // no acceptable step: keep the old policy
+      final_kl += search.at.kl;
     }
     auto [reward2, cost2, kl2, ratio2] = surrogates(false);
     compound = compound * ratio2.detach();

@@ -149,4 +149,34 @@ torch::Tensor cpo_step(const CpoDual& dual, const torch::Tensor& v, const torch:
   return -(v + dual.nu * w) / (dual.lambda + kEps);
 }
 
+LineSearchResult cpo_line_search(const std::vector<torch::Tensor>& params,
+                                 const torch::Tensor& step, CpoCase which, double c,
+                                 const Surrogates& before, double delta, int steps,
+                                 double fraction, const std::function<Surrogates()>& evaluate) {
+  LineSearchResult result;
+  result.at = before;
+  if (step.abs().max().item<double>() == 0.0) return result;
+  const bool need_improvement = which == CpoCase::kMostlyFeasible ||
+                                which == CpoCase::kWholeRegionFeasible ||
+                                which == CpoCase::kUnconstrained;
+  const double cost_slack = std::max(-c, 0.0);
+  const auto start = flatten_parameters(params);
+  double f = 1.0;
+  for (int j = 0; j < steps; ++j, f *= fraction) {
+    assign_flat_parameters(params, start + f * step);
+    const Surrogates now = evaluate();
+    ++result.tries;
+    if (std::isfinite(now.kl) && now.kl <= delta &&
+        (!need_improvement || now.reward > before.reward) &&
+        now.cost - before.cost <= cost_slack) {
+      result.accepted = true;
+      result.fraction = f;
+      result.at = now;
+      return result;
+    }
+  }
+  assign_flat_parameters(params, start);
+  return result;
+}
+
 }  // namespace fmea::policy

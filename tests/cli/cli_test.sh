@@ -46,6 +46,21 @@ if [[ -x "$1/cli/fmeanet-learn" ]]; then
         --set num_envs=4 --set rollout_steps=16 --set checkpoint_every=1 --set threads=1)
   check train 0 "done: 256 agent-steps" -- "$bin" train --method fmea-net --steps 200 --out "$run" "${tiny[@]}"
   check train-log 0 "losses/approx_kl" -- head -1 "$run/train.csv"
+  # The constrained baselines write the same logs (columns, one row per iteration) and the same
+  # checkpoint files as the other methods, and resume and evaluate from them.
+  for m in macpo mappo-lagrangian; do
+    out="$work/$m"
+    check "train-$m" 0 "done: 256 agent-steps" -- "$bin" train --method "$m" --steps 200 --out "$out" "${tiny[@]}"
+    check "train-$m-columns" 0 "" -- cmp <(head -1 "$run/train.csv") <(head -1 "$out/train.csv")
+    check "train-$m-rows" 0 "" -- cmp <(wc -l <"$run/train.csv") <(wc -l <"$out/train.csv")
+    check "train-$m-jsonl" 0 "\"method\": ?\"$m\"" -- tail -1 "$out/train.jsonl"
+    check "train-$m-jsonl-keys" 0 "" -- cmp <(head -1 "$run/train.jsonl" | grep -oE '"[a-z_/]+":' | sort) \
+      <(head -1 "$out/train.jsonl" | grep -oE '"[a-z_/]+":' | sort)
+    check "train-$m-checkpoint" 0 "" -- diff <(ls "$run/checkpoint") <(ls "$out/checkpoint")
+    check "train-$m-config" 0 "\"method\": \"$m\"" -- cat "$out/checkpoint/config.json"
+    check "resume-$m" 0 "resuming $m" -- "$bin" train --resume "$out/checkpoint"
+    check "eval-$m" 0 "suite ID" -- "$bin" eval --checkpoint "$out/checkpoint" --suite ID --maps 2 --out "$work/$m-id.json"
+  done
   check resume 0 "resuming fmea-net" -- "$bin" train --resume "$run/checkpoint"
   check eval 0 "suite PM" -- "$bin" eval --checkpoint "$run/checkpoint" --suite PM --maps 2 --out "$work/pm.json"
   check eval-report 0 '"suite": "PM"' -- cat "$work/pm.json"

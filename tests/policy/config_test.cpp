@@ -5,6 +5,9 @@
 
 #include <cstdio>
 #include <fstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace fmea::policy {
 namespace {
@@ -112,6 +115,33 @@ TEST(TrainConfig, JsonRoundTripAndFileLoading) {
   std::ofstream(path) << R"({"epoch": 2})";
   EXPECT_THROW(load_config_file(path), std::invalid_argument);
   std::remove(path.c_str());
+}
+
+TEST(TrainConfig, EffectKindsAreParsedAndBadOnesNamed) {
+  using Pairs = std::vector<std::pair<std::string, std::string>>;
+  EXPECT_EQ(parse_effect_kinds(""), Pairs{});
+  EXPECT_EQ(parse_effect_kinds("abort=none,damage=delay"),
+            (Pairs{{"abort", "none"}, {"damage", "delay"}}));
+  for (const auto& [text, expected] :
+       std::vector<std::pair<std::string, std::string>>{
+           {"abort", "'abort' is not effect_id=kind"},
+           {"abort=", "'abort=' is not effect_id=kind"},
+           {"=none", "'=none' is not effect_id=kind"},
+           {"abort=none,,damage=none", "'' is not effect_id=kind"},
+           {"abort=none,", "trailing ','"},
+           {"abort=explode", "abort: unknown effect kind 'explode'"},
+           {"abort=none,abort=delay", "'abort' named twice"}}) {
+    TrainConfig c;
+    c.effect_kinds = text;
+    std::string error;
+    EXPECT_FALSE(c.is_valid(&error)) << text;
+    EXPECT_NE(error.find(expected), std::string::npos) << text << ": " << error;
+  }
+  TrainConfig c;
+  set_assignment(&c, "effect_kinds=delay=none,abort=none");
+  EXPECT_EQ(c.effect_kinds, "delay=none,abort=none");
+  std::string error;
+  EXPECT_TRUE(c.is_valid(&error)) << error;
 }
 
 }  // namespace

@@ -4,6 +4,10 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <functional>
+#include <ostream>
+#include <tuple>
+#include <vector>
 
 namespace fmea::policy {
 namespace {
@@ -120,6 +124,220 @@ INSTANTIATE_TEST_SUITE_P(
         DualCase{0.3, -1.0, 1.0, 0.2, 0.05, CpoCase::kRecoverable},
         // Infeasible and no feasible point within the region: recovery.
         DualCase{1.0, 0.0, 1.0, 0.0, 0.5, CpoCase::kInfeasible}));
+
+// A categorical policy logits = W x + b on a fixed batch, its old policy, sampled actions and
+// advantages: everything cpo_line_search needs, with the surrogates as in the trainer.
+class LineSearchProblem {
+ public:
+  static constexpr int kActions = 5;
+
+  LineSearchProblem(int inputs, int batch, std::uint64_t seed) {
+    torch::manual_seed(seed);
+    lin_ = torch::nn::Linear(inputs, kActions);
+    lin_->to(torch::kFloat64);
+    x_ = torch::randn({batch, inputs}, torch::kFloat64);
+    old_logits_ = lin_->forward(x_).detach();
+    actions_ = torch::multinomial(torch::softmax(old_logits_, -1), 1);
+    old_lp_ = torch::log_softmax(old_logits_, -1).gather(1, actions_).squeeze(1);
+    adv_ = torch::randn({batch}, torch::kFloat64);
+    cost_adv_ = torch::randn({batch}, torch::kFloat64);
+    mask_ = torch::ones({batch}, torch::kFloat64);
+  }
+  std::vector<torch::Tensor> params() const { return {lin_->weight, lin_->bias}; }
+  std::vector<torch::Tensor> snapshot() const {
+    return {lin_->weight.detach().clone(), lin_->bias.detach().clone()};
+  }
+  bool bit_identical(const std::vector<torch::Tensor>& snap) const {
+    return torch::equal(lin_->weight, snap[0]) && torch::equal(lin_->bias, snap[1]);
+  }
+  // Reward surrogate, cost surrogate, KL; differentiable unless wrapped in NoGradGuard.
+  std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> surrogates() {
+    const auto logits = lin_->forward(x_);
+    const auto ratio =
+        (torch::log_softmax(logits, -1).gather(1, actions_).squeeze(1) - old_lp_).exp();
+    return {(ratio * adv_).mean(), (ratio * cost_adv_).mean(),
+            categorical_kl(old_logits_, logits, mask_)};
+  }
+  Surrogates evaluate() {
+    torch::NoGradGuard no_grad;
+    const auto [r, c, kl] = surrogates();
+    return {r.item<double>(), c.item<double>(), kl.item<double>()};
+  }
+  std::function<Surrogates()> evaluator() {
+    return [this] { return evaluate(); };
+  }
+  // Surrogates at theta0 + step, parameters given back afterwards.
+  Surrogates evaluate_at(const torch::Tensor& step) {
+    const auto start = flatten_parameters(params());
+    assign_flat_parameters(params(), start + step);
+    const Surrogates s = evaluate();
+    assign_flat_parameters(params(), start);
+    return s;
+  }
+  // Flat gradients of the reward and cost surrogates, and H^-1 of both by conjugate gradient.
+  struct Directions {
+    torch::Tensor g, b, v, w;
+  };
+  Directions directions(double damping) {
+    const auto [reward, cost, kl] = surrogates();
+    Directions d;
+    d.g = -flat_gradient(reward, params()).detach();
+    d.b = flat_gradient(cost, params()).detach();
+    const auto kl_grad = flat_gradient(kl, params(), /*create_graph=*/true);
+    auto fvp = [&](const torch::Tensor& v) {
+      return fisher_vector_product(kl_grad, params(), v, damping);
+    };
+    d.v = conjugate_gradient(fvp, d.g, 20);
+    d.w = conjugate_gradient(fvp, d.b, 20);
+    return d;
+  }
+
+ private:
+  torch::nn::Linear lin_{nullptr};
+  torch::Tensor x_, old_logits_, actions_, old_lp_, adv_, cost_adv_, mask_;
+};
+
+struct ProblemShape {
+  int inputs, batch;
+  std::uint64_t seed;
+};
+void PrintTo(const ProblemShape& p, std::ostream* os) {
+  *os << p.inputs << " inputs, batch " << p.batch << ", seed " << p.seed;
+}
+
+class CpoLineSearchTest : public ::testing::TestWithParam<ProblemShape> {};
+
+TEST_P(CpoLineSearchTest, RestoresTheOldParametersWhenNoStepFitsTheTrustRegion) {
+  const auto [inputs, batch, seed] = GetParam();
+  LineSearchProblem p(inputs, batch, seed);
+  const auto before = p.evaluate();
+  const auto snap = p.snapshot();
+  const auto step = 1e3 * torch::randn({flatten_parameters(p.params()).numel()}, torch::kFloat64);
+  const double delta = 0.01, fraction = 0.5;
+  const int steps = 4;
+  // Even the smallest candidate leaves the trust region.
+  ASSERT_GT(p.evaluate_at(std::pow(fraction, steps - 1) * step).kl, delta);
+  const auto result = cpo_line_search(p.params(), step, CpoCase::kUnconstrained, -1.0, before,
+                                      delta, steps, fraction, p.evaluator());
+  EXPECT_FALSE(result.accepted);
+  EXPECT_EQ(result.tries, steps);
+  EXPECT_EQ(result.fraction, 0.0);
+  EXPECT_TRUE(p.bit_identical(snap));
+  EXPECT_EQ(result.at.reward, before.reward);
+  EXPECT_EQ(p.evaluate().reward, before.reward);
+}
+
+TEST_P(CpoLineSearchTest, RestoresTheOldParametersWhenEveryStepRaisesTheCost) {
+  const auto [inputs, batch, seed] = GetParam();
+  LineSearchProblem p(inputs, batch, seed);
+  const auto before = p.evaluate();
+  const auto snap = p.snapshot();
+  const auto d = p.directions(0.1);
+  // Infeasible (c > 0): a candidate must not raise the cost surrogate. Step up the cost gradient,
+  // small enough that every candidate is well inside the trust region.
+  const double delta = 0.01, c = 0.05;
+  auto step = d.w;
+  for (int i = 0; i < 60 && p.evaluate_at(step).kl > delta / 4; ++i) step = step * 0.5;
+  ASSERT_LE(p.evaluate_at(step).kl, delta / 4);
+  ASSERT_GT(p.evaluate_at(step).cost, before.cost);
+  ASSERT_GT(p.evaluate_at(std::pow(0.5, 9) * step).cost, before.cost);
+  const auto result =
+      cpo_line_search(p.params(), step, CpoCase::kRecoverable, c, before, delta, 10, 0.5,
+                      p.evaluator());
+  EXPECT_FALSE(result.accepted);
+  EXPECT_EQ(result.tries, 10);
+  EXPECT_TRUE(p.bit_identical(snap));
+}
+
+TEST_P(CpoLineSearchTest, RestoresTheOldParametersWhenEveryStepLowersTheReward) {
+  const auto [inputs, batch, seed] = GetParam();
+  LineSearchProblem p(inputs, batch, seed);
+  const auto before = p.evaluate();
+  const auto snap = p.snapshot();
+  const auto d = p.directions(0.1);
+  // Feasible with all the cost slack one wants, but the step goes down the reward: rejected.
+  auto step = d.v;  // v = H^-1 g, g the gradient of minus the reward surrogate: reward falls
+  for (int i = 0; i < 60 && p.evaluate_at(step).kl > 0.0025; ++i) step = step * 0.5;
+  ASSERT_LT(p.evaluate_at(step).reward, before.reward);
+  const auto result = cpo_line_search(p.params(), step, CpoCase::kWholeRegionFeasible, -100.0,
+                                      before, 0.01, 10, 0.5, p.evaluator());
+  EXPECT_FALSE(result.accepted);
+  EXPECT_TRUE(p.bit_identical(snap));
+  // The same step while recovering (no improvement asked, cost slack 100) is accepted at once.
+  const auto recovery = cpo_line_search(p.params(), step, CpoCase::kInfeasible, -100.0, before,
+                                        0.01, 10, 0.5, p.evaluator());
+  EXPECT_TRUE(recovery.accepted);
+  EXPECT_EQ(recovery.fraction, 1.0);
+  EXPECT_FALSE(p.bit_identical(snap));
+}
+
+TEST_P(CpoLineSearchTest, AcceptsTheCpoStepInsideTheTrustRegion) {
+  const auto [inputs, batch, seed] = GetParam();
+  LineSearchProblem p(inputs, batch, seed);
+  const auto before = p.evaluate();
+  const auto snap = p.snapshot();
+  const auto d = p.directions(0.1);
+  const double delta = 0.01;
+  for (double c : {-0.5, -0.01, 0.01}) {
+    const double q = d.g.dot(d.v).item<double>(), r = d.g.dot(d.w).item<double>(),
+                 s = d.b.dot(d.w).item<double>();
+    const auto dual = solve_cpo_dual(q, r, s, c, delta, false);
+    const auto step = cpo_step(dual, d.v, d.w, s, delta);
+    const auto result = cpo_line_search(p.params(), step, dual.which, c, before, delta, 10, 0.5,
+                                        p.evaluator());
+    ASSERT_TRUE(result.accepted) << "c = " << c << ", case " << to_string(dual.which);
+    EXPECT_FALSE(p.bit_identical(snap));
+    // What is left in place is the candidate that was accepted, and it meets every condition.
+    const auto now = p.evaluate();
+    EXPECT_EQ(now.kl, result.at.kl);
+    EXPECT_LE(now.kl, delta);
+    EXPECT_GT(now.kl, 0.0);
+    EXPECT_LE(now.cost - before.cost, std::max(-c, 0.0));
+    if (dual.which != CpoCase::kRecoverable && dual.which != CpoCase::kInfeasible) {
+      EXPECT_GT(now.reward, before.reward);
+    }
+    // The first candidate that passed: the one twice as long (if tried) did not.
+    EXPECT_EQ(result.fraction, std::pow(0.5, result.tries - 1));
+    assign_flat_parameters(p.params(), flatten_parameters(snap));
+    ASSERT_TRUE(p.bit_identical(snap));
+  }
+}
+
+TEST_P(CpoLineSearchTest, KeepsTheFirstCandidateInsideTheTrustRegion) {
+  const auto [inputs, batch, seed] = GetParam();
+  LineSearchProblem p(inputs, batch, seed);
+  const auto before = p.evaluate();
+  const auto snap = p.snapshot();
+  const auto d = p.directions(0.1);
+  // Sixteen times the TRPO step: the first candidates are far outside the region.
+  const double delta = 0.01, q = d.g.dot(d.v).item<double>();
+  const auto step = -16.0 * std::sqrt(2.0 * delta / q) * d.v;
+  const auto result = cpo_line_search(p.params(), step, CpoCase::kUnconstrained, -1.0, before,
+                                      delta, 10, 0.5, p.evaluator());
+  ASSERT_TRUE(result.accepted);
+  EXPECT_GT(result.tries, 1);
+  EXPECT_EQ(result.fraction, std::pow(0.5, result.tries - 1));
+  EXPECT_LE(result.at.kl, delta);
+  // The candidate before it (twice as long) failed a condition.
+  assign_flat_parameters(p.params(), flatten_parameters(snap));
+  const auto longer = p.evaluate_at(2.0 * result.fraction * step);
+  EXPECT_TRUE(longer.kl > delta || !(longer.reward > before.reward)) << "skipped a candidate";
+}
+
+TEST(CpoLineSearch, AZeroStepIsNotAnAcceptance) {
+  LineSearchProblem p(3, 16, 7);
+  const auto snap = p.snapshot();
+  const auto zero = torch::zeros({flatten_parameters(p.params()).numel()}, torch::kFloat64);
+  const auto result = cpo_line_search(p.params(), zero, CpoCase::kInfeasible, 1.0, p.evaluate(),
+                                      0.01, 10, 0.5, p.evaluator());
+  EXPECT_FALSE(result.accepted);
+  EXPECT_EQ(result.tries, 0);
+  EXPECT_TRUE(p.bit_identical(snap));
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, CpoLineSearchTest,
+                         ::testing::Values(ProblemShape{3, 16, 1}, ProblemShape{8, 64, 2},
+                                           ProblemShape{20, 256, 3}));
 
 }  // namespace
 }  // namespace fmea::policy

@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -51,6 +52,11 @@ struct TrainConfig {
   int r_obs = 4;              // local view (2 r_obs + 1)^2
   int r_com = 5;              // teammates within this distance appear in the features
   std::string map_file = "";  // a map-set JSON (docs/formats.md) instead of generated maps
+  // What effects of world_graph do to an agent, as "effect_id=kind,effect_id=kind" with kind one
+  // of none, delay, coverage_loss, damage, abort (docs/env.md); effects not named keep the kind
+  // their id gives. "delay=none,coverage_loss=none,damage=none,abort=none" makes hazards harmless
+  // to the dynamics while they still cost their true risk w_k and still report events.
+  std::string effect_kinds = "";
 
   // --- rollout
   int num_envs = 16;       // worlds stepped together
@@ -108,6 +114,11 @@ struct TrainConfig {
   // False with *error naming the field, its value and what is expected.
   bool is_valid(std::string* error) const;
 };
+
+// The (effect id, kind) pairs of TrainConfig::effect_kinds, in order. Throws
+// std::invalid_argument naming the entry that is not "id=kind" with a known kind, or an id named
+// twice. Whether the ids are effects of world_graph is checked when the world is built.
+std::vector<std::pair<std::string, std::string>> parse_effect_kinds(const std::string& text);
 
 // The methods accepted by `apply_method` / --method.
 const std::vector<std::string>& method_names();

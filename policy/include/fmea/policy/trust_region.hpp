@@ -71,4 +71,33 @@ CpoDual solve_cpo_dual(double q, double r, double s, double c, double delta,
 torch::Tensor cpo_step(const CpoDual& dual, const torch::Tensor& v, const torch::Tensor& w,
                        double s, double delta);
 
+// The surrogates of a policy at the parameters currently held: the reward surrogate (to be
+// increased), the cost surrogate, and the KL from the policy that collected the data.
+struct Surrogates {
+  double reward = 0.0;
+  double cost = 0.0;
+  double kl = 0.0;
+};
+
+struct LineSearchResult {
+  bool accepted = false;
+  double fraction = 0.0;  // of the full step that was kept (0 when rejected)
+  int tries = 0;          // candidate steps evaluated
+  Surrogates at;          // at the parameters left in place (the old ones when rejected)
+};
+
+// CPO's backtracking line search. Tries theta0 + f * step for f = 1, fraction, fraction^2, ...
+// (at most `steps` tries) and keeps the first candidate with
+//   KL <= delta,
+//   reward surrogate > before.reward, in the cases that step toward improvement (kUnconstrained,
+//     kWholeRegionFeasible, kMostlyFeasible; not when recovering),
+//   cost surrogate - before.cost <= max(-c, 0)    (c = J_c - limit),
+// with a finite KL. Otherwise `params` are given back bit for bit. `evaluate` computes the
+// surrogates at the values currently in `params`; `before` are its values at theta0. A zero step
+// is never an acceptance (nothing is tried).
+LineSearchResult cpo_line_search(const std::vector<torch::Tensor>& params,
+                                 const torch::Tensor& step, CpoCase which, double c,
+                                 const Surrogates& before, double delta, int steps,
+                                 double fraction, const std::function<Surrogates()>& evaluate);
+
 }  // namespace fmea::policy
