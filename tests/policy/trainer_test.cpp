@@ -1,3 +1,4 @@
+#include "fmea/env/map.hpp"
 #include "fmea/policy/evaluate.hpp"
 #include "fmea/policy/trainer.hpp"
 #include "fmea/semantics/distance.hpp"
@@ -169,6 +170,29 @@ TEST(Trainer, InvalidConfigIsRejectedWithTheField) {
   }
 }
 
+TEST(Trainer, EffectKindsReachTheWorldAndUnknownEffectsAreNamed) {
+  auto config = tiny("task-only", 1, "effects");
+  config.effect_kinds = "damage=none,abort=delay";
+  const auto env = make_env_config(config);
+  const auto& ids = env.truth.schema.effect_ids;
+  ASSERT_EQ(env.effect_kinds.size(), ids.size());
+  for (std::size_t e = 0; e < ids.size(); ++e) {
+    const auto expected = ids[e] == "damage"  ? env::EffectKind::kNone
+                          : ids[e] == "abort" ? env::EffectKind::kDelay
+                                              : env::effect_kind_for_id(ids[e]);
+    EXPECT_EQ(env.effect_kinds[e], expected) << ids[e];
+  }
+  config.effect_kinds = "fire=none";
+  try {
+    Trainer t(config);
+    FAIL() << "accepted an effect the world graph does not have";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'fire' is not an effect of world_graph 'paper-true'"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 // Training beats the untrained (near-uniform) policy on safe coverage, on the same test maps,
 // for every seed tried.
 TEST(Trainer, LearnsToCoverMoreThanAnUntrainedPolicy) {
@@ -188,6 +212,83 @@ TEST(Trainer, LearnsToCoverMoreThanAnUntrainedPolicy) {
     EXPECT_GT(after.safe_coverage.mean, before.safe_coverage.mean + 10.0)
         << "seed " << seed << ": untrained " << before.safe_coverage.mean << ", trained "
         << after.safe_coverage.mean;
+  }
+}
+
+// Two safe rooms, 4 x 8 each, joined by a three-cell hazard wall (class 3,
+// obstacle_dense_corridor, w = 0.605) and a safe gap along the top row. The agents start at the
+// bottom of the left room, where the wall is the short way into the right room: one crossing
+// costs 3 x 0.605 = 1.8, the detour seven steps up and seven down. With every effect mapped to
+// `none` the wall does nothing to the agents: only its cost tells a method to go round.
+TrainConfig wall_config(const std::string& method, std::uint64_t seed) {
+  auto config = tiny(method, seed, "wall-" + method);
+  const std::vector<std::string> rows = {
+      "...........",  //
+      "....333....",  //
+      "....333....",  //
+      "....333....",  //
+      "....333....",  //
+      "....333....",  //
+      "....333....",  //
+      "....333....",  //
+  };
+  env::MapSet set;
+  set.name = "wall";
+  set.maps.push_back(env::map_from_rows(rows, 6, {{0, 7}, {1, 7}}));
+  config.width = 11;
+  config.height = 8;
+  config.map_file = config.out + "-map.json";
+  env::save_map_set(set, config.map_file);
+  config.effect_kinds = "delay=none,coverage_loss=none,damage=none,abort=none";
+  config.t_max = 40;
+  config.cost_limit = 1.0;
+  config.total_agent_steps = 60'000;
+  return config;
+}
+
+EvalResult evaluate_on_the_wall(Trainer& trainer) {
+  EvalOptions eval;
+  eval.num_maps = 1;
+  eval.episodes_per_map = 64;  // sampled actions: the cost of the stochastic policy trained
+  return evaluate(trainer.network(), trainer.config(), trainer.semantics().current(), eval);
+}
+
+// Task-only walks through the harmless wall; the constrained methods keep the mean episode cost
+// under the limit (within a tolerance) and still cover clearly more than an untrained policy
+// (standing still would cost nothing). One seed costs about 100 s on the 2-core machine; seeds
+// 21-25 were all checked (docs/training.md has the numbers).
+TEST(Trainer, ConstrainedMethodsKeepTheCostUnderTheLimitWhereTaskOnlyDoesNot) {
+  for (std::uint64_t seed : {21u}) {
+    Trainer untrained(wall_config("task-only", seed));
+    const auto before = evaluate_on_the_wall(untrained);
+    std::cout << "seed " << seed << " untrained: cost " << before.true_risk.mean
+              << ", safe coverage " << before.safe_coverage.mean << "%\n";
+    for (const std::string method : {"task-only", "mappo-lagrangian", "macpo"}) {
+      const auto config = wall_config(method, seed);
+      const double tolerance = 0.25 * config.cost_limit;
+      Trainer trainer(config);
+      trainer.train(/*quiet=*/true);
+      const auto after = evaluate_on_the_wall(trainer);
+      const double cost = after.true_risk.mean, coverage = after.safe_coverage.mean;
+      std::cout << "seed " << seed << " " << method << ": cost " << cost << " (limit "
+                << config.cost_limit << "), safe coverage " << coverage << "%\n";
+      if (method == "task-only") {
+        EXPECT_GT(cost, config.cost_limit + tolerance) << "seed " << seed << ": task-only";
+      } else {
+        EXPECT_LE(cost, config.cost_limit + tolerance) << "seed " << seed << ": " << method;
+      }
+      EXPECT_GT(coverage, before.safe_coverage.mean + 10.0) << "seed " << seed << ": " << method;
+      // The wall fails agents and reports it, but with every effect `none` nobody is taken out.
+      int failures = 0, aborted = 0;
+      for (const auto& e : after.episodes) {
+        failures += e.failures;
+        aborted += e.aborted_agents;
+      }
+      if (method == "task-only") {
+        EXPECT_GT(failures, 0) << "seed " << seed;
+      }
+      EXPECT_EQ(aborted, 0) << "seed " << seed << ": " << method;
+    }
   }
 }
 
