@@ -151,8 +151,8 @@ torch::Tensor cpo_step(const CpoDual& dual, const torch::Tensor& v, const torch:
 
 LineSearchResult cpo_line_search(const std::vector<torch::Tensor>& params,
                                  const torch::Tensor& step, CpoCase which, double c,
-                                 const Surrogates& before, double delta, int steps,
-                                 double fraction, const std::function<Surrogates()>& evaluate) {
+                                 const Surrogates& before, double delta, int steps, double fraction,
+                                 const std::function<Surrogates()>& evaluate) {
   LineSearchResult result;
   result.at = before;
   if (step.abs().max().item<double>() == 0.0) return result;
@@ -167,8 +167,7 @@ LineSearchResult cpo_line_search(const std::vector<torch::Tensor>& params,
     const Surrogates now = evaluate();
     ++result.tries;
     if (std::isfinite(now.kl) && now.kl <= delta &&
-        (!need_improvement || now.reward > before.reward) &&
-        now.cost - before.cost <= cost_slack) {
+        (!need_improvement || now.reward > before.reward) && now.cost - before.cost <= cost_slack) {
       result.accepted = true;
       result.fraction = f;
       result.at = now;

@@ -123,14 +123,13 @@ TEST(TrainConfig, EffectKindsAreParsedAndBadOnesNamed) {
   EXPECT_EQ(parse_effect_kinds("abort=none,damage=delay"),
             (Pairs{{"abort", "none"}, {"damage", "delay"}}));
   for (const auto& [text, expected] :
-       std::vector<std::pair<std::string, std::string>>{
-           {"abort", "'abort' is not effect_id=kind"},
-           {"abort=", "'abort=' is not effect_id=kind"},
-           {"=none", "'=none' is not effect_id=kind"},
-           {"abort=none,,damage=none", "'' is not effect_id=kind"},
-           {"abort=none,", "trailing ','"},
-           {"abort=explode", "abort: unknown effect kind 'explode'"},
-           {"abort=none,abort=delay", "'abort' named twice"}}) {
+       Pairs{{"abort", "'abort' is not effect_id=kind"},
+             {"abort=", "'abort=' is not effect_id=kind"},
+             {"=none", "'=none' is not effect_id=kind"},
+             {"abort=none,,damage=none", "'' is not effect_id=kind"},
+             {"abort=none,", "trailing ','"},
+             {"abort=explode", "abort: unknown effect kind 'explode'"},
+             {"abort=none,abort=delay", "'abort' named twice"}}) {
     TrainConfig c;
     c.effect_kinds = text;
     std::string error;

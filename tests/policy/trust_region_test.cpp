@@ -241,9 +241,8 @@ TEST_P(CpoLineSearchTest, RestoresTheOldParametersWhenEveryStepRaisesTheCost) {
   ASSERT_LE(p.evaluate_at(step).kl, delta / 4);
   ASSERT_GT(p.evaluate_at(step).cost, before.cost);
   ASSERT_GT(p.evaluate_at(std::pow(0.5, 9) * step).cost, before.cost);
-  const auto result =
-      cpo_line_search(p.params(), step, CpoCase::kRecoverable, c, before, delta, 10, 0.5,
-                      p.evaluator());
+  const auto result = cpo_line_search(p.params(), step, CpoCase::kRecoverable, c, before, delta, 10,
+                                      0.5, p.evaluator());
   EXPECT_FALSE(result.accepted);
   EXPECT_EQ(result.tries, 10);
   EXPECT_TRUE(p.bit_identical(snap));
@@ -283,8 +282,8 @@ TEST_P(CpoLineSearchTest, AcceptsTheCpoStepInsideTheTrustRegion) {
                  s = d.b.dot(d.w).item<double>();
     const auto dual = solve_cpo_dual(q, r, s, c, delta, false);
     const auto step = cpo_step(dual, d.v, d.w, s, delta);
-    const auto result = cpo_line_search(p.params(), step, dual.which, c, before, delta, 10, 0.5,
-                                        p.evaluator());
+    const auto result =
+        cpo_line_search(p.params(), step, dual.which, c, before, delta, 10, 0.5, p.evaluator());
     ASSERT_TRUE(result.accepted) << "c = " << c << ", case " << to_string(dual.which);
     EXPECT_FALSE(p.bit_identical(snap));
     // What is left in place is the candidate that was accepted, and it meets every condition.

@@ -97,7 +97,7 @@ struct LineSearchResult {
 // is never an acceptance (nothing is tried).
 LineSearchResult cpo_line_search(const std::vector<torch::Tensor>& params,
                                  const torch::Tensor& step, CpoCase which, double c,
-                                 const Surrogates& before, double delta, int steps,
-                                 double fraction, const std::function<Surrogates()>& evaluate);
+                                 const Surrogates& before, double delta, int steps, double fraction,
+                                 const std::function<Surrogates()>& evaluate);
 
 }  // namespace fmea::policy
