@@ -93,17 +93,24 @@ void plot_series(const std::vector<Series>& series, const PlotOptions& opt,
   cairo_set_source_rgb(cr, 1, 1, 1);
   cairo_paint(cr);
 
-  const double left = 80, right = 190, top = 50, bottom = 60;
+  cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, 12);
+  cairo_set_line_width(cr, 1);
+  cairo_text_extents_t ext_t;
+  // The legend's column is as wide as its longest name.
+  double legend = 0;
+  for (const auto& s : series) {
+    cairo_text_extents(cr, s.name.c_str(), &ext_t);
+    legend = std::max(legend, ext_t.x_advance);
+  }
+  const double left = 80, top = 50, bottom = 60;
+  const double right = std::min(std::max(190.0, legend + 66), opt.width - left - 200.0);
   const double pw = opt.width - left - right, ph = opt.height - top - bottom;
   auto px = [&](double x) { return left + (x - x0) / (x1 - x0) * pw; };
   auto py = [&](double y) { return top + ph - (y - y0) / (y1 - y0) * ph; };
 
-  cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-  cairo_set_font_size(cr, 12);
-  cairo_set_line_width(cr, 1);
   // Grid and ticks.
   const double xs = tick_step(x1 - x0, 6), ys = tick_step(y1 - y0, 6);
-  cairo_text_extents_t ext_t;
   for (double v = std::ceil(x0 / xs) * xs; v <= x1 + 1e-9; v += xs) {
     cairo_set_source_rgb(cr, 0.9, 0.9, 0.9);
     cairo_move_to(cr, px(v), top);

@@ -39,11 +39,16 @@ nlohmann::json read_json(const std::string& path) {
   }
 }
 
-// The first field where the run on disk differs from the plan's, "" when none does.
+// The first field where the run on disk differs from the plan's, "" when none does. A field
+// missing on disk (a run trained before the field existed) had its default value.
 std::string config_difference(const nlohmann::json& disk, const nlohmann::json& plan) {
+  const nlohmann::json defaults = policy::config_to_json(policy::TrainConfig());
   for (auto it = plan.begin(); it != plan.end(); ++it) {
     if (ignored_field(it.key())) continue;
-    if (!disk.contains(it.key())) return it.key() + " (missing on disk)";
+    if (!disk.contains(it.key())) {
+      if (defaults.contains(it.key()) && defaults[it.key()] == it.value()) continue;
+      return it.key() + " (missing on disk, " + it.value().dump() + " planned)";
+    }
     if (disk[it.key()] != it.value()) {
       return it.key() + ": " + disk[it.key()].dump() + " on disk, " + it.value().dump() +
              " planned";
