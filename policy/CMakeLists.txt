@@ -3,6 +3,8 @@
 fmea_library(policy
   SOURCES
     src/config.cpp
+    src/data_parallel.cpp
+    src/distributed.cpp
     src/networks.cpp
     src/ppo.cpp
     src/semantics_state.cpp

@@ -2,6 +2,7 @@
 // `fmeanet train ...`; the front end hands these commands to this binary, so that the commands
 // that need no networks never load LibTorch.
 #include "fmea/experiments/demo.hpp"
+#include "fmea/policy/distributed.hpp"
 #include "fmea/policy/evaluate.hpp"
 #include "fmea/policy/trainer.hpp"
 #include "fmea/semantics/json_io.hpp"
@@ -28,6 +29,10 @@ struct TrainArgs {
   std::optional<std::int64_t> steps;
   std::string out;
   std::string resume;
+  // Data parallel; unset: RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT from the environment.
+  std::optional<int> rank, world_size, master_port;
+  std::optional<std::string> master_addr;
+  std::optional<double> dist_timeout;
 };
 
 struct EvalArgs {
@@ -47,20 +52,45 @@ policy::TrainConfig build_config(const TrainArgs& a) {
   return c;
 }
 
+policy::DistributedOptions distributed_options(const TrainArgs& a) {
+  auto o = policy::distributed_options_from_environment();
+  if (a.rank) o.rank = *a.rank;
+  if (a.world_size) o.world_size = *a.world_size;
+  if (a.master_addr) o.master_addr = *a.master_addr;
+  if (a.master_port) o.master_port = *a.master_port;
+  if (a.dist_timeout) o.timeout_seconds = *a.dist_timeout;
+  return o;
+}
+
 void run_train(const TrainArgs& a) {
+  const auto dist = distributed_options(a);
+  const auto comm = policy::connect(dist);
+  const bool lead = comm->rank() == 0;
+  if (comm->size() > 1 && lead) {
+    std::cerr << "data parallel: " << comm->size() << " processes (" << dist.describe()
+              << ")\n";
+  }
   std::unique_ptr<policy::Trainer> trainer;
   if (!a.resume.empty()) {
-    trainer = policy::Trainer::resume(a.resume);
-    std::cerr << "resuming " << trainer->config().method << " from " << a.resume
-              << " at iteration " << trainer->iteration() << "\n";
+    trainer = policy::Trainer::resume(a.resume, comm);
+    if (lead) {
+      std::cerr << "resuming " << trainer->config().method << " from " << a.resume
+                << " at iteration " << trainer->iteration() << "\n";
+    }
   } else {
     const auto config = build_config(a);
-    trainer = std::make_unique<policy::Trainer>(config);
-    std::filesystem::create_directories(config.out);
-    semantics::write_file_atomic(config.out + "/config.json",
-                                 policy::config_to_json(config).dump(2) + "\n");
+    trainer = std::make_unique<policy::Trainer>(config, comm);
+    if (lead) {
+      std::filesystem::create_directories(config.out);
+      semantics::write_file_atomic(config.out + "/config.json",
+                                   policy::config_to_json(config).dump(2) + "\n");
+    }
   }
   const auto& c = trainer->config();
+  if (!lead) {
+    trainer->train(/*quiet=*/true);
+    return;
+  }
   std::cerr << "training " << c.method << " seed " << c.seed << " for " << c.total_agent_steps
             << " agent-steps on " << c.width << "x" << c.height << ", N=" << c.num_agents << ", "
             << c.density << " density; world " << c.world_graph << ", prior " << c.prior_graph
@@ -115,6 +145,15 @@ int main(int argc, char** argv) {
   train->add_option("--out", train_args->out, "output folder (logs, checkpoint)");
   train->add_option("--resume", train_args->resume, "continue from a checkpoint folder")
       ->check(CLI::ExistingDirectory);
+  train->add_option("--rank", train_args->rank, "data parallel: this process (default $RANK, 0)");
+  train->add_option("--world-size", train_args->world_size,
+                    "data parallel: processes in the job (default $WORLD_SIZE, 1)");
+  train->add_option("--master-addr", train_args->master_addr,
+                    "data parallel: host of rank 0's rendezvous (default $MASTER_ADDR, 127.0.0.1)");
+  train->add_option("--master-port", train_args->master_port,
+                    "data parallel: its port (default $MASTER_PORT, 29500)");
+  train->add_option("--dist-timeout", train_args->dist_timeout,
+                    "data parallel: seconds before a missing or dead peer is an error (300)");
   train->callback([train_args] { run_train(*train_args); });
 
   auto eval_args = std::make_shared<EvalArgs>();

@@ -45,8 +45,14 @@ struct VecEnv::Impl {
     return internal::splitmix64(seed ^ internal::splitmix64(static_cast<std::uint64_t>(episode)));
   }
 
+  // The global id of the c-th episode this VecEnv starts (shards: vec_env.hpp).
+  std::int64_t episode_id(std::int64_t c) const {
+    const std::int64_t shards = options.num_shards, s = options.shard;
+    return c < b ? s * b + c : shards * b + (c - b) * shards + s;
+  }
+
   void start_episode(int e) {
-    const std::int64_t id = next_episode++;
+    const std::int64_t id = episode_id(next_episode++);
     core(e).reset(episode_seed(id), static_cast<int>(id % shared->maps->size()), id);
   }
 
@@ -296,6 +302,11 @@ VecEnv::VecEnv(EnvConfig config, int num_envs, std::uint64_t seed, VecEnvOptions
   if (num_envs < 1) {
     throw std::invalid_argument("VecEnv: num_envs = " + std::to_string(num_envs) +
                                 ", expected >= 1");
+  }
+  if (options.num_shards < 1 || options.shard < 0 || options.shard >= options.num_shards) {
+    throw std::invalid_argument("VecEnv: shard " + std::to_string(options.shard) + " of " +
+                                std::to_string(options.num_shards) +
+                                ", expected 0 <= shard < num_shards");
   }
   impl_->build(std::make_shared<const Shared>(std::move(config)), num_envs, seed, options);
   reset();

@@ -70,6 +70,11 @@ void ValueNormalizer::update(const float* x, const float* mask, std::int64_t n) 
   for (std::int64_t i = 0; i < n; ++i) {
     if (mask[i] > 0.0f) m2 += (x[i] - mean) * (x[i] - mean);
   }
+  merge(count, mean, m2);
+}
+
+void ValueNormalizer::merge(double count, double mean, double m2) {
+  if (count == 0.0) return;
   const double total = count_ + count;
   const double delta = mean - mean_;
   mean_ += delta * count / total;

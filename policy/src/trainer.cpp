@@ -2,6 +2,7 @@
 
 #include "fmea/semantics/json_io.hpp"
 #include "acting.hpp"
+#include "data_parallel.hpp"
 
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
@@ -49,6 +50,7 @@ struct Trainer::Rollout {
   std::vector<float> all_log_probs;  // [T, K, A]: the behaviour policy, for MACPO's KL
   std::vector<std::int64_t> action, labels;
   std::vector<float> advantages, returns, cost_advantages, cost_returns;
+  internal::RolloutEvents events;  // data parallel only
 
   void allocate(int steps, int streams, int obs_size, int feature_size) {
     T = steps;
@@ -78,7 +80,7 @@ const std::vector<std::string>& iteration_log_columns() {
       "charts/lagrange_multiplier", "losses/trust_region_accepted", "charts/episode_length",
       "calibration/kl_to_prior", "calibration/max_change",
       "calibration/truth_max_error", "calibration/events", "time/env", "time/inference",
-      "time/update", "time/calibration", "charts/agent_steps_per_second"};
+      "time/update", "time/calibration", "time/comm", "charts/agent_steps_per_second"};
   return columns;
 }
 
@@ -91,7 +93,7 @@ std::vector<double> iteration_log_values(const IterationLog& l) {
           l.episode_length, l.calibration_kl,
           l.calibration_max_change, l.calibration_truth_max_error,
           static_cast<double>(l.calibration_events), l.time_env, l.time_inference, l.time_update,
-          l.time_calibration, l.agent_steps_per_second};
+          l.time_calibration, l.time_comm, l.agent_steps_per_second};
 }
 
 env::EnvConfig make_env_config(const TrainConfig& c) {
@@ -113,13 +115,25 @@ env::EnvConfig make_env_config(const TrainConfig& c) {
   return e;
 }
 
-Trainer::Trainer(TrainConfig config) : config_(std::move(config)), rng_(config_.seed) {
+Trainer::Trainer(TrainConfig config, std::shared_ptr<Communicator> comm)
+    : config_(std::move(config)),
+      comm_(comm ? std::move(comm) : local_communicator()),
+      rng_(config_.seed) {
   std::string error;
   if (!config_.is_valid(&error)) throw std::invalid_argument("invalid training config: " + error);
+  if (comm_->size() > 1 && config_.method == "macpo") {
+    throw std::invalid_argument("method macpo runs in one process only (its trust-region step is "
+                                "not data parallel); got world size " +
+                                std::to_string(comm_->size()));
+  }
   torch::set_num_threads(config_.threads);
   torch::manual_seed(config_.seed);
   env_config_ = make_env_config(config_);
-  envs_ = std::make_unique<env::VecEnv>(env_config_, config_.num_envs, config_.seed * 7919 + 17);
+  env::VecEnvOptions env_options;
+  env_options.shard = comm_->rank();
+  env_options.num_shards = comm_->size();
+  envs_ = std::make_unique<env::VecEnv>(env_config_, config_.num_envs, config_.seed * 7919 + 17,
+                                        env_options);
 
   const semantics::Tables prior =
       semantics::tables_from_graph(semantics::load_graph_or_preset(config_.prior_graph));
@@ -150,6 +164,8 @@ Trainer::Trainer(TrainConfig config) : config_(std::move(config)), rng_(config_.
   }
   net_ = ActorCritic(shape_);
   net_->fmea->set_tables(semantics_.current(), config_.severity_weights);
+  // Every rank starts from rank 0's network (equal already, from the same seed; this makes it so).
+  comm_->broadcast(net_->parameters());
 
   std::vector<torch::Tensor> actor_params, critic_params;
   const bool trust_region = config_.method == "macpo";
@@ -220,7 +236,11 @@ void Trainer::collect(IterationLog* log) {
     const auto risk_t = out.risk.contiguous();
     const float* lp = log_probs.data_ptr<float>();
     const float* rk = risk_t.data_ptr<float>();
+    // One generator word per agent: draw every rank's and use this rank's, so the generator
+    // stays in lockstep and rank r's agents get the draws one process would give them.
+    rng_.discard(static_cast<unsigned long long>(comm_->rank()) * K);
     internal::choose_actions(log_probs, rng_, false, actions.data());
+    rng_.discard(static_cast<unsigned long long>(comm_->size() - 1 - comm_->rank()) * K);
     std::memcpy(&r.all_log_probs[off * env::kNumActions], lp,
                 sizeof(float) * K * env::kNumActions);
     for (int k = 0; k < K; ++k) {
@@ -287,7 +307,11 @@ void Trainer::collect(IterationLog* log) {
     }
 
     start = Clock::now();
-    semantics_.observe(envs_->events());
+    if (comm_->size() == 1) {
+      semantics_.observe(envs_->events());
+    } else if (semantics_.calibrating()) {
+      r.events.add_step(envs_->events());
+    }
     log->time_calibration += seconds_since(start);
     for (const auto& ep : envs_->finished_episodes()) {
       ++episodes;
@@ -316,6 +340,14 @@ void Trainer::collect(IterationLog* log) {
     r.value[i] = to_value(value_norm_, r.norm_value[i]);
     r.cost_value[i] = to_value(cost_norm_, r.norm_cost_value[i]);
   }
+  if (comm_->size() > 1) {
+    std::vector<double> sums = {static_cast<double>(episodes), ret, cov, viol, risk, length,
+                                module_risk_sum, live};
+    comm_->allreduce_sum(&sums);
+    episodes = static_cast<int>(sums[0]);
+    ret = sums[1], cov = sums[2], viol = sums[3], risk = sums[4], length = sums[5];
+    module_risk_sum = sums[6], live = sums[7];
+  }
   log->episodes = episodes;
   if (episodes > 0) {
     log->episodic_return = ret / episodes;
@@ -328,7 +360,14 @@ void Trainer::collect(IterationLog* log) {
   log->module_risk = live > 0 ? module_risk_sum / live : 0.0;
   log->time_env = t_env;
   log->time_inference = t_inf;
-  agent_steps_ += static_cast<std::int64_t>(r.T) * K;
+  agent_steps_ += static_cast<std::int64_t>(r.T) * K * comm_->size();
+}
+
+void Trainer::observe_gathered_events() {
+  Rollout& r = *rollout_;
+  if (comm_->size() == 1 || !semantics_.calibrating()) return;
+  semantics_.observe(internal::gather_events(*comm_, r.events));
+  r.events.clear();
 }
 
 void Trainer::update(IterationLog* log) {
@@ -351,9 +390,15 @@ void Trainer::update(IterationLog* log) {
                 r.cost_advantages.data(), r.cost_returns.data());
   }
   const auto tk = static_cast<std::int64_t>(T) * K;
-  if (config_.value_normalization) {
+  if (config_.value_normalization && comm_->size() == 1) {
     value_norm_.update(r.returns.data(), r.alive.data(), tk);
     if (cost_critic) cost_norm_.update(r.cost_returns.data(), r.alive.data(), tk);
+  } else if (config_.value_normalization) {
+    internal::update_normalizer_global(*comm_, &value_norm_, r.returns.data(), r.alive.data(), tk);
+    if (cost_critic) {
+      internal::update_normalizer_global(*comm_, &cost_norm_, r.cost_returns.data(),
+                                         r.alive.data(), tk);
+    }
   }
   std::vector<float> target(tk), cost_target(tk);
   for (std::int64_t i = 0; i < tk; ++i) {
@@ -380,7 +425,11 @@ void Trainer::update(IterationLog* log) {
   auto advantage = adv_all.clone();
   if (config_.method == "mappo-lagrangian") advantage = advantage - lagrange_ * cadv_all;
   if (config_.normalize_advantages) {
-    advantage = normalize_masked(advantage.view({-1}), alive_all.reshape({-1})).view({S, N});
+    const auto flat = advantage.view({-1});
+    const auto mask = alive_all.reshape({-1});
+    advantage = (comm_->size() == 1 ? normalize_masked(flat, mask)
+                                    : internal::normalize_masked_global(*comm_, flat, mask))
+                    .view({S, N});
   }
 
   const bool macpo = config_.method == "macpo";
@@ -389,7 +438,9 @@ void Trainer::update(IterationLog* log) {
     update_macpo_actors(log, advantage, cost_adv);
   }
 
-  const int steps_per_batch = std::max(1, config_.minibatch / N);
+  // `minibatch` is global: each of the W ranks takes its share of the world steps.
+  const int W = comm_->size();
+  const int steps_per_batch = std::max(1, config_.minibatch / N / W);
   double pl = 0, vl = 0, ent = 0, cl = 0, acc = 0, kl = 0, cf = 0, cvl = 0;
   int batches = 0;
   const int targets = shape_.num_targets;
@@ -399,6 +450,23 @@ void Trainer::update(IterationLog* log) {
     std::vector<std::int64_t> order(S);
     std::iota(order.begin(), order.end(), 0);
     std::shuffle(order.begin(), order.end(), rng_);
+    // Data parallel: rank r's losses are means over its live samples; weighted by
+    // W * live_r / live_all, their average gradient is the gradient over the union.
+    std::vector<double> live_in_batch;
+    if (W > 1) {
+      for (int start = 0; start < S; start += steps_per_batch) {
+        double live = 0.0;
+        for (int i = start; i < std::min(S, start + steps_per_batch); ++i) {
+          for (int a = 0; a < N; ++a) live += r.alive[static_cast<std::size_t>(order[i]) * N + a];
+        }
+        live_in_batch.push_back(live);
+      }
+      const auto mine = live_in_batch;
+      comm_->allreduce_sum(&live_in_batch);
+      for (std::size_t b = 0; b < mine.size(); ++b) {
+        live_in_batch[b] = live_in_batch[b] > 0.0 ? W * mine[b] / live_in_batch[b] : 0.0;
+      }
+    }
     for (int start = 0; start < S; start += steps_per_batch) {
       const int m = std::min(steps_per_batch, S - start);
       auto idx = torch::from_blob(order.data() + start, {m}, torch::kInt64);
@@ -439,23 +507,38 @@ void Trainer::update(IterationLog* log) {
         cv_loss = clipped_value_loss(cvalue, old_cv, cret, mask, config_.value_clip);
         loss = loss + config_.value_coef * cv_loss;
       }
+      const double weight =
+          W > 1 ? live_in_batch[static_cast<std::size_t>(start / steps_per_batch)] : 1.0;
+      if (W > 1) loss = loss * weight;
       optimizer_->zero_grad();
       loss.backward();
+      if (W > 1) internal::average_gradients(*comm_, net_->parameters());
       torch::nn::utils::clip_grad_norm_(net_->parameters(), config_.max_grad_norm);
       optimizer_->step();
 
       torch::NoGradGuard no_grad;
-      pl += terms.loss.item<double>();
-      vl += v_loss.item<double>();
-      ent += ent_mean.item<double>();
-      cl += cause_loss.item<double>();
-      kl += terms.approx_kl.item<double>();
-      cf += terms.clip_fraction.item<double>();
-      if (cost_critic) cvl += cv_loss.item<double>();
+      // weight = 1 in one process (exact); data parallel: the mean over the ranks is the mean
+      // over the union.
+      pl += weight * terms.loss.item<double>();
+      vl += weight * v_loss.item<double>();
+      ent += weight * ent_mean.item<double>();
+      cl += weight * cause_loss.item<double>();
+      kl += weight * terms.approx_kl.item<double>();
+      cf += weight * terms.clip_fraction.item<double>();
+      if (cost_critic) cvl += weight * cv_loss.item<double>();
       const auto pred = out.cause_logits.argmax(-1);
-      acc += masked_mean((pred == labels).to(torch::kFloat32).mean(1), mask).item<double>();
+      acc += weight *
+             masked_mean((pred == labels).to(torch::kFloat32).mean(1), mask).item<double>();
       ++batches;
     }
+  }
+  if (W > 1) {
+    // Every rank ran the same number of minibatches: the mean of the ranks' means.
+    std::vector<double> sums = {pl, vl, ent, cl, acc, kl, cf, cvl};
+    comm_->allreduce_sum(&sums);
+    for (double& v : sums) v /= W;
+    pl = sums[0], vl = sums[1], ent = sums[2], cl = sums[3], acc = sums[4], kl = sums[5],
+    cf = sums[6], cvl = sums[7];
   }
   if (batches > 0) {
     log->policy_loss = pl / batches;
@@ -585,6 +668,7 @@ void Trainer::update_macpo_actors(IterationLog* log, const torch::Tensor& reward
 
 IterationLog Trainer::iterate() {
   const auto start = Clock::now();
+  const double comm_before = comm_->seconds_in_collectives();
   IterationLog log;
   net_->train();
   collect(&log);
@@ -598,6 +682,7 @@ IterationLog Trainer::iterate() {
   update(&log);
   log.time_update = seconds_since(t);
   t = Clock::now();
+  observe_gathered_events();
   const CalibrationStep calib = semantics_.update();
   if (calib.changed) net_->fmea->set_tables(semantics_.current(), config_.severity_weights);
   log.time_calibration += seconds_since(t);
@@ -609,9 +694,10 @@ IterationLog Trainer::iterate() {
   log.iteration = iteration_;
   log.agent_steps = agent_steps_;
   log.env_steps = agent_steps_ / config_.num_agents;
+  log.time_comm = comm_->seconds_in_collectives() - comm_before;
   const double elapsed = seconds_since(start);
   log.agent_steps_per_second =
-      elapsed > 0 ? static_cast<double>(rollout_->T) * rollout_->K / elapsed : 0.0;
+      elapsed > 0 ? static_cast<double>(rollout_->T) * rollout_->K * comm_->size() / elapsed : 0.0;
   return log;
 }
 
@@ -642,7 +728,8 @@ IterationLog Trainer::train(bool quiet) {
   IterationLog last;
   while (agent_steps_ < config_.total_agent_steps) {
     last = iterate();
-    write_log(last);
+    const bool lead = comm_->rank() == 0;
+    if (lead) write_log(last);
     if (!std::isfinite(last.policy_loss) || !std::isfinite(last.value_loss) ||
         !std::isfinite(last.cause_loss) || !std::isfinite(last.cost_value_loss) ||
         !std::isfinite(lagrange_) || !std::isfinite(last.calibration_kl)) {
@@ -666,7 +753,7 @@ IterationLog Trainer::train(bool quiet) {
     if (config_.checkpoint_every > 0 && iteration_ % config_.checkpoint_every == 0) {
       save_checkpoint(config_.out + "/checkpoint");
     }
-    if (!quiet && (iteration_ % config_.log_every == 0)) {
+    if (!quiet && lead && (iteration_ % config_.log_every == 0)) {
       const double elapsed = seconds_since(start);
       const double rate = elapsed > 0 ? (agent_steps_ - start_steps) / elapsed : 0.0;
       const double eta = rate > 0 ? (config_.total_agent_steps - agent_steps_) / rate : -1;
@@ -750,10 +837,20 @@ std::string rng_state(const std::mt19937_64& rng) {
   return o.str();
 }
 
+// The worlds of rank R in a checkpoint (rank 0's keep the one-process name).
+std::string env_state_file(int rank) {
+  return rank == 0 ? "env.bin" : "env.rank" + std::to_string(rank) + ".bin";
+}
+
 }  // namespace
 
 void Trainer::save_checkpoint(const std::string& dir) const {
   namespace fs = std::filesystem;
+  // Everything but the worlds is identical on every rank; the worlds come to rank 0.
+  const std::vector<std::string> env_states = comm_->size() == 1
+                                                  ? std::vector<std::string>{envs_->save_state()}
+                                                  : comm_->allgather(envs_->save_state());
+  if (comm_->rank() != 0) return;
   const fs::path target(dir);
   const fs::path tmp = target.string() + ".tmp";
   const fs::path old = target.string() + ".old";
@@ -766,7 +863,10 @@ void Trainer::save_checkpoint(const std::string& dir) const {
   semantics::save_graph(semantics::graph_from_tables(semantics_.current()),
                         (tmp / "semantics.json").string());
   semantics_.save_buffer((tmp / "calibration_buffer.jsonl").string());
-  semantics::write_file_atomic((tmp / "env.bin").string(), envs_->save_state());
+  for (std::size_t r = 0; r < env_states.size(); ++r) {
+    semantics::write_file_atomic((tmp / env_state_file(static_cast<int>(r))).string(),
+                                 env_states[r]);
+  }
   nlohmann::json state = {
       {"iteration", iteration_},
       {"agent_steps", agent_steps_},
@@ -774,6 +874,7 @@ void Trainer::save_checkpoint(const std::string& dir) const {
       {"value_norm", {value_norm_.count(), value_norm_.mean(), value_norm_.m2()}},
       {"cost_norm", {cost_norm_.count(), cost_norm_.mean(), cost_norm_.m2()}},
       {"lagrange", lagrange_},
+      {"world_size", comm_->size()},
   };
   write_json_atomic((tmp / "state.json").string(), state);
   // Switch folders last, so a crash leaves either the old or the new checkpoint whole.
@@ -783,7 +884,8 @@ void Trainer::save_checkpoint(const std::string& dir) const {
   fs::remove_all(old, ec);
 }
 
-std::unique_ptr<Trainer> Trainer::resume(const std::string& dir) {
+std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
+                                         std::shared_ptr<Communicator> comm) {
   namespace fs = std::filesystem;
   for (const char* f : {"model.pt", "optimizer.pt", "config.json", "state.json", "semantics.json",
                         "env.bin", "calibration_buffer.jsonl"}) {
@@ -792,14 +894,21 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir) {
     }
   }
   TrainConfig config = load_config_file(dir + "/config.json");
-  auto trainer = std::make_unique<Trainer>(config);
+  auto trainer = std::make_unique<Trainer>(config, std::move(comm));
+  const auto state = nlohmann::json::parse(semantics::read_file(dir + "/state.json"));
+  const int world_size = state.value("world_size", 1);
+  if (world_size != trainer->comm_->size()) {
+    throw std::runtime_error(dir + ": checkpoint of a run with " + std::to_string(world_size) +
+                             " processes; resume it with as many (this run has " +
+                             std::to_string(trainer->comm_->size()) + ")");
+  }
   torch::load(trainer->net_, dir + "/model.pt");
   torch::load(*trainer->optimizer_, dir + "/optimizer.pt");
   trainer->semantics_.set_current(
       semantics::tables_from_graph(semantics::load_graph(dir + "/semantics.json")));
   trainer->semantics_.load_buffer(dir + "/calibration_buffer.jsonl");
-  trainer->envs_->load_state(semantics::read_file(dir + "/env.bin"));
-  const auto state = nlohmann::json::parse(semantics::read_file(dir + "/state.json"));
+  trainer->envs_->load_state(
+      semantics::read_file(dir + "/" + env_state_file(trainer->comm_->rank())));
   trainer->iteration_ = state.at("iteration").get<int>();
   trainer->agent_steps_ = state.at("agent_steps").get<std::int64_t>();
   std::istringstream(state.at("rng").get<std::string>()) >> trainer->rng_;
@@ -809,7 +918,8 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir) {
   trainer->cost_norm_.set_state(cn[0].get<double>(), cn[1].get<double>(), cn[2].get<double>());
   trainer->lagrange_ = state.at("lagrange").get<double>();
   trainer->net_->fmea->set_tables(trainer->semantics_.current(), config.severity_weights);
-  trainer->trim_logs();
+  trainer->comm_->broadcast(trainer->net_->parameters());
+  if (trainer->comm_->rank() == 0) trainer->trim_logs();
   return trainer;
 }
 

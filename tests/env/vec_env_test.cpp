@@ -8,6 +8,8 @@
 
 #include "alloc_counter.hpp"
 
+#include <set>
+
 namespace fmea::env {
 namespace {
 
@@ -272,6 +274,55 @@ TEST(VecEnv, RejectsBadInput) {
     EXPECT_THAT(e.what(), HasSubstr("9 actions, expected num_envs x num_agents = 10"));
   }
   EXPECT_THROW(v.world(2), std::out_of_range);
+}
+
+// Two shards of B envs start the episodes one VecEnv of 2B envs starts (same seeds, maps, first
+// observations, and with the same actions the same steps), then take disjoint ids.
+TEST(VecEnv, ShardsStartTheEpisodesOfOneLargerVecEnvThenDisjointOnes) {
+  const EnvConfig c = busy_config();
+  const int b = 2, n = c.num_agents;
+  VecEnv whole(c, 2 * b, 11);
+  std::vector<VecEnv> shards;
+  for (int s = 0; s < 2; ++s) {
+    shards.emplace_back(c, b, 11, VecEnvOptions{.shard = s, .num_shards = 2});
+  }
+  const std::size_t os = whole.layout().observation_size();
+  RandomPolicy policy(3);
+  std::vector<int> actions(static_cast<std::size_t>(2 * b * n));
+  std::set<std::int64_t> ids[2];
+  bool any_ended = false;  // until then every step of the shards is the whole one's
+  int compared = 0;
+  for (int t = 0; t < 3 * c.t_max; ++t) {
+    if (!any_ended) {
+      const std::size_t per_shard = static_cast<std::size_t>(b) * n * os;
+      for (int s = 0; s < 2; ++s) {
+        EXPECT_EQ(rows(whole.observations(), s * per_shard, per_shard),
+                  rows(shards[s].observations(), 0, per_shard))
+            << "shard " << s << ", step " << t;
+      }
+      ++compared;
+    }
+    policy.act(actions);
+    whole.step(actions);
+    any_ended = any_ended || !whole.finished_episodes().empty();
+    for (int s = 0; s < 2; ++s) {
+      const auto first = static_cast<std::size_t>(s * b * n);
+      shards[s].step(std::span<const int>(actions).subspan(first, static_cast<std::size_t>(b * n)));
+      for (const auto& ep : shards[s].finished_episodes()) {
+        ids[s].insert(ep.episode);
+        if (ep.episode < 2 * b) {
+          EXPECT_EQ(ep.seed, whole.episode_seed(ep.episode));
+        }
+      }
+    }
+  }
+  EXPECT_GT(compared, 5);
+  EXPECT_EQ(ids[0].count(0), 1u);
+  EXPECT_EQ(ids[1].count(b), 1u);
+  ASSERT_GT(ids[0].size(), static_cast<std::size_t>(b));
+  for (auto id : ids[0]) EXPECT_EQ(ids[1].count(id), 0u) << "episode " << id << " on both shards";
+  EXPECT_THROW(VecEnv(c, b, 11, VecEnvOptions{.shard = 2, .num_shards = 2}),
+               std::invalid_argument);
 }
 
 }  // namespace

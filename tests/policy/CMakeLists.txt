@@ -1,4 +1,13 @@
+# One rank of a multi-process run; distributed_test.cpp starts two of them from the folder of
+# policy_tests.
+add_executable(distributed_worker distributed_worker.cpp)
+target_link_libraries(distributed_worker PRIVATE fmea::policy)
+target_precompile_headers(distributed_worker PRIVATE <torch/torch.h>)
+fmea_warnings(distributed_worker)
+
 fmea_test(policy_tests WHOLE
   SOURCES config_test.cpp ppo_test.cpp networks_test.cpp trust_region_test.cpp trainer_test.cpp
+          distributed_test.cpp
   LIBS fmea::policy)
-target_precompile_headers(policy_tests PRIVATE <torch/torch.h>)
+# Also makes policy_tests depend on distributed_worker.
+target_precompile_headers(policy_tests REUSE_FROM distributed_worker)

@@ -25,6 +25,12 @@
 // Episodes get global ids 0, 1, 2, ... in the order they start (reset() starts envs 0..B-1, then
 // ends are processed in env order); episode e plays map e mod |maps| with every draw seeded from
 // (seed, e). Same config and seed, same actions: same rollout, bit for bit.
+//
+// Shards (data-parallel training, VecEnvOptions::shard s of S): the c-th episode this VecEnv
+// starts gets the id  s*B + c  for c < B (so its envs start exactly the episodes envs
+// s*B .. s*B+B-1 of one VecEnv of S*B envs start), and  S*B + (c-B)*S + s  afterwards: every
+// shard's later ids are disjoint from every other shard's (no episode is played twice), but no
+// longer those the single VecEnv would give. One shard (the default) is the numbering above.
 #pragma once
 
 #include "fmea/env/world.hpp"
@@ -45,6 +51,10 @@ struct VecEnvOptions {
   bool state = true;
   // Copy the last observation/features/state of finished episodes to the final_* buffers.
   bool final_observations = true;
+  // This VecEnv is shard `shard` of `num_shards` equal ones (episode ids above). Not part of
+  // save_state(): the caller restores a state into the shard that saved it.
+  int shard = 0;
+  int num_shards = 1;
 };
 
 class VecEnv {

@@ -44,6 +44,8 @@ torch::Tensor normalize_masked(const torch::Tensor& x, const torch::Tensor& mask
 class ValueNormalizer {
  public:
   void update(const float* x, const float* mask, std::int64_t n);
+  // Merges a batch given by its count, mean and sum of squared deviations (Chan's formula).
+  void merge(double count, double mean, double m2);
   float normalize(float x) const { return (x - static_cast<float>(mean_)) / std_(); }
   float denormalize(float x) const { return x * std_() + static_cast<float>(mean_); }
   double mean() const { return mean_; }

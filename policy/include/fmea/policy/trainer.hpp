@@ -11,10 +11,21 @@
 //   log        one CSV and one JSONL row per iteration; a progress line with rate and ETA
 // Methods (task-only, scalar-penalty, static-fmea, fmea-net, ablations) differ only in
 // TrainConfig switches.
+//
+// Data parallel (a Communicator of size W > 1, distributed.hpp): every rank steps its own
+// num_envs worlds, the shard of rank r of a VecEnv of W * num_envs worlds (vec_env.hpp); the
+// action generator runs in lockstep on all ranks (each rank draws every rank's uniforms and uses
+// its own), so minibatch permutations agree; advantage and value-normalizer statistics, episode
+// metrics and losses are reduced over the ranks; `minibatch` is the global minibatch (each rank
+// takes minibatch / W of it) and its gradient, averaged over the ranks every minibatch, is the
+// one-process gradient of the union; fmea-net calibrates on every rank's events, so the tables
+// stay identical. Only rank 0 writes logs and checkpoints. MACPO's trust-region step is
+// one-process only. docs/training.md lists what equals a one-process run exactly.
 #pragma once
 
 #include "fmea/env/vec_env.hpp"
 #include "fmea/policy/config.hpp"
+#include "fmea/policy/distributed.hpp"
 #include "fmea/policy/networks.hpp"
 #include "fmea/policy/ppo.hpp"
 #include "fmea/policy/semantics_state.hpp"
@@ -55,7 +66,8 @@ struct IterationLog {
   double calibration_truth_max_error = 0.0; // largest |current - world truth| of any entry
   int calibration_events = 0;          // events in the buffer
   double time_env = 0.0, time_inference = 0.0, time_update = 0.0, time_calibration = 0.0;
-  double agent_steps_per_second = 0.0;
+  double time_comm = 0.0;              // in collectives (0 in one process); part of the others
+  double agent_steps_per_second = 0.0; // all ranks' agent steps
 };
 
 // Column names of IterationLog, in the CSV order (losses/approx_kl, charts/episodic_return, ...).
@@ -65,8 +77,10 @@ std::vector<double> iteration_log_values(const IterationLog& log);
 class Trainer {
  public:
   // Validates the config (std::invalid_argument with the problem) and builds worlds, networks
-  // and optimizer. Does not touch the file system.
-  explicit Trainer(TrainConfig config);
+  // and optimizer. Does not touch the file system. `comm` (default: one process) makes this
+  // trainer rank comm->rank() of a data-parallel run; every rank passes the same config, and
+  // rank 0's initial parameters are broadcast.
+  explicit Trainer(TrainConfig config, std::shared_ptr<Communicator> comm = nullptr);
   ~Trainer();
 
   // Runs iterations until total_agent_steps, writing logs and checkpoints under config.out and a
@@ -76,12 +90,16 @@ class Trainer {
   IterationLog iterate();
 
   // Writes DIR/{model.pt, optimizer.pt, state.json, config.json, semantics.json, env.bin}
-  // atomically (each file through a temporary, the folder switched last).
+  // atomically (each file through a temporary, the folder switched last). Data parallel: every
+  // rank calls it; rank 0 writes, with the other ranks' worlds in env.rank<R>.bin.
   void save_checkpoint(const std::string& dir) const;
-  // A trainer that continues exactly where the checkpoint stopped.
-  static std::unique_ptr<Trainer> resume(const std::string& dir);
+  // A trainer that continues exactly where the checkpoint stopped; data parallel: with the world
+  // size that saved it (every rank reads `dir`).
+  static std::unique_ptr<Trainer> resume(const std::string& dir,
+                                         std::shared_ptr<Communicator> comm = nullptr);
 
   const TrainConfig& config() const { return config_; }
+  Communicator& communicator() const { return *comm_; }
   ActorCritic& network() { return net_; }
   const SemanticsState& semantics() const { return semantics_; }
   std::int64_t agent_steps() const { return agent_steps_; }
@@ -107,7 +125,11 @@ class Trainer {
   // Drops log rows of iterations after the current one (used on resume).
   void trim_logs() const;
 
+  // Data parallel: the worlds' diagnostic events of this rollout, gathered before calibration.
+  void observe_gathered_events();
+
   TrainConfig config_;
+  std::shared_ptr<Communicator> comm_;
   env::EnvConfig env_config_;
   std::unique_ptr<env::VecEnv> envs_;
   NetworkShape shape_;
