@@ -242,6 +242,28 @@ TEST(Distributed, RanksStayBitIdenticalOverSeveralUpdates) {
   EXPECT_NE(a["w_cm"].get<std::vector<double>>(), flat(reference.semantics().prior().w_cm));
 }
 
+// A two-process run checkpointed after 2 iterations and resumed (each rank its own worlds from
+// the one checkpoint folder) ends where the uninterrupted run ends, bit for bit.
+TEST(Distributed, ResumeOfATwoProcessRunContinuesExactly) {
+  const auto straight = run_job(tiny("fmea-net", 4, "straight"), 2, 3);
+  const auto config = tiny("fmea-net", 4, "resumed");
+  const auto resumed = run_job(config, 2, 3, "--checkpoint-after=2");
+  ASSERT_EQ(straight.ranks.size(), 2u) << straight.stderr_text[0] << straight.stderr_text[1];
+  ASSERT_EQ(resumed.ranks.size(), 2u) << resumed.stderr_text[0] << resumed.stderr_text[1];
+  EXPECT_TRUE(std::filesystem::exists(config.out + "/out.checkpoint/env.rank1.bin"));
+  for (int r = 0; r < 2; ++r) {
+    EXPECT_EQ(resumed.ranks[r].report["hash"], straight.ranks[r].report["hash"]) << "rank " << r;
+    EXPECT_EQ(resumed.ranks[r].report["w_cm"], straight.ranks[r].report["w_cm"]) << "rank " << r;
+  }
+  // One process cannot resume it.
+  try {
+    Trainer::resume(config.out + "/out.checkpoint");
+    ADD_FAILURE() << "resumed a two-process checkpoint in one process";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("2 processes"), std::string::npos) << e.what();
+  }
+}
+
 // Two ranks with B/2 worlds each and one rank with B worlds, same seed, see the same worlds
 // (rank r's are worlds r*B/2 .. of the one-process run) and the same action draws. With one epoch
 // of one full-batch minibatch the update does not depend on the minibatch shuffle, so after one
