@@ -1,38 +1,42 @@
 #!/bin/sh
-# Data-parallel throughput on this machine: the default setting (20x20, N = 5, fmea-net,
-# 16 worlds x 128 steps, 5 epochs of minibatch 1024) in 1 process and in 2 processes x 8 worlds
-# (the same global batch), one LibTorch thread per process. Prints the medians over the
-# iterations after the first of charts/agent_steps_per_second (all processes) and time/comm, and
-# the scaling efficiency rate(2) / (2 rate(1)).
+# Data-parallel throughput on this machine: build/bench/data_parallel_bench in 1 process and in
+# 2 processes on 127.0.0.1 (the same 16 worlds in all, one LibTorch thread per process), then
+# the scaling efficiency rate(2) / (2 rate(1)), and CPU seconds per iteration (which other load on
+# the machine does not change). Runs each REPEATS times (medians over the repetitions).
 #
-#   bench/data_parallel.sh [BUILD_DIR] [ITERATIONS]      (defaults: build, 6)
+#   bench/data_parallel.sh [BUILD_DIR] [REPEATS]      (defaults: build, 3)
 set -eu
 build=${1:-build}
-iterations=${2:-6}
-learn="$build/cli/fmeanet-learn"
+repeats=${2:-3}
+bench="$build/bench/data_parallel_bench"
+args="--benchmark_repetitions=$repeats --benchmark_report_aggregates_only=true"
 out=$(mktemp -d)
-steps=$((iterations * 16 * 128 * 5))
-common="--method fmea-net --steps $steps --set threads=1 --set checkpoint_every=0"
-
-median() {  # column name, csv file: median over rows 2.. (the first iteration warms up)
-  awk -F, -v name="$1" 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == name) c = i; next }
-                       NR > 2 { print $c }' "$2" | sort -g |
-    awk '{ v[NR] = $1 } END { if (NR % 2) print v[(NR + 1) / 2]; else print (v[NR / 2] + v[NR / 2 + 1]) / 2 }'
-}
-
-echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), load $(cut -d' ' -f1-3 /proc/loadavg)"
-"$learn" train $common --set num_envs=16 --out "$out/one" 2>/dev/null >/dev/null
+env -u RANK -u WORLD_SIZE "$bench" $args --benchmark_out="$out/one.json" \
+  --benchmark_out_format=json
 port=$(( 20000 + $$ % 20000 ))
-for r in 0 1; do
+for r in 1 0; do
   RANK=$r WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=$port \
-    "$learn" train $common --set num_envs=8 --out "$out/two" 2>/dev/null >/dev/null &
+    "$bench" $args --benchmark_out="$out/two.$r.json" --benchmark_out_format=json &
 done
 wait
-one=$(median charts/agent_steps_per_second "$out/one/train.csv")
-two=$(median charts/agent_steps_per_second "$out/two/train.csv")
-comm=$(median time/comm "$out/two/train.csv")
-update=$(median time/update "$out/two/train.csv")
-echo "1 process  x 16 worlds: $one agent-steps/s (median of $((iterations - 1)) iterations)"
-echo "2 processes x 8 worlds: $two agent-steps/s; time/comm $comm s per iteration (time/update $update s)"
-awk -v a="$one" -v b="$two" 'BEGIN { printf "speed-up %.2f, scaling efficiency %.0f%%\n", b / a, 50 * b / a }'
+python3 - "$out/one.json" "$out/two.0.json" <<'PY'
+import json, sys
+def median(path, name, key):
+    for b in json.load(open(path))["benchmarks"]:
+        if b["run_name"].startswith(name) and b.get("aggregate_name") == "median":
+            return b[key]
+one = median(sys.argv[1], "BM_TrainIteration", "agent_steps/s")
+two = median(sys.argv[2], "BM_TrainIteration", "agent_steps/s")
+comm = median(sys.argv[2], "BM_TrainIteration", "comm_s")
+print(f"1 process : {one:.0f} agent-steps/s")
+lat = median(sys.argv[2], "BM_AllreduceGradients", "real_time")
+print(f"2 processes: {two:.0f} agent-steps/s, time/comm {comm:.3f} s per iteration, "
+      f"gradient allreduce {lat:.0f} us")
+print(f"speed-up {two / one:.2f}, scaling efficiency {50 * two / one:.0f}%")
+# CPU seconds per iteration (each process's own): unaffected by other load on the machine.
+cpu1 = median(sys.argv[1], "BM_TrainIteration", "cpu_time")
+cpu2 = median(sys.argv[2], "BM_TrainIteration", "cpu_time")
+print(f"CPU s per iteration: 1 process {cpu1:.2f}, each of 2 processes {cpu2:.2f} "
+      f"(work efficiency {100 * cpu1 / (2 * cpu2):.0f}%)")
+PY
 rm -rf "$out"

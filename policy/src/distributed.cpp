@@ -31,6 +31,12 @@ class LocalCommunicator final : public Communicator {
   double seconds_in_collectives() const override { return 0.0; }
 };
 
+std::string seconds_text(double s) {
+  std::ostringstream o;
+  o << s;
+  return o.str();
+}
+
 bool is_loopback(const std::string& addr) {
   return addr == "localhost" || addr.rfind("127.", 0) == 0 || addr == "::1";
 }
@@ -74,7 +80,7 @@ class GlooCommunicator final : public Communicator {
       }
     } catch (const std::exception& e) {
       throw std::runtime_error(o.describe() + ": rendezvous failed within " +
-                               std::to_string(o.timeout_seconds) + " s (" +
+                               seconds_text(o.timeout_seconds) + " s (" +
                                (o.rank == 0 ? "not every rank joined the store"
                                             : "could not reach the store; is rank 0 running "
                                               "and MASTER_ADDR/MASTER_PORT right?") +
@@ -95,7 +101,7 @@ class GlooCommunicator final : public Communicator {
       group_ = c10::make_intrusive<c10d::ProcessGroupGloo>(store, o.rank, o.world_size, pg_options);
     } catch (const std::exception& e) {
       throw std::runtime_error(o.describe() + ": could not connect to every peer within " +
-                               std::to_string(o.timeout_seconds) + " s: " + first_line(e.what()));
+                               seconds_text(o.timeout_seconds) + " s: " + first_line(e.what()));
     }
     store_ = store;
   }
@@ -173,7 +179,7 @@ class GlooCommunicator final : public Communicator {
     } catch (const std::exception& e) {
       throw std::runtime_error(
           options_.describe() + ": " + what + " failed (a peer died, or did not answer within " +
-          std::to_string(options_.timeout_seconds) + " s): " + first_line(e.what()));
+          seconds_text(options_.timeout_seconds) + " s): " + first_line(e.what()));
     }
     seconds_ += std::chrono::duration<double>(Clock::now() - t0).count();
   }
