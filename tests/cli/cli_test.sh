@@ -51,6 +51,17 @@ if [[ -x "$1/cli/fmeanet-learn" ]]; then
   check eval-report 0 '"suite": "PM"' -- cat "$work/pm.json"
   check train-bad-set 1 "did you mean 'gamma'" -- "$bin" train --set gamm=0.9 --out "$work/r2"
   check train-bad-method 1 "unknown method 'fmea'" -- "$bin" train --method fmea --out "$work/r3"
+  # Two processes on 127.0.0.1, rendezvous from the environment as torchrun sets it; rank 1 in the
+  # background, rank 0 checked.
+  port=$(( 20000 + $$ % 20000 ))
+  RANK=1 WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=$port "$bin" train --steps 200 \
+    --out "$work/dp" "${tiny[@]}" >/dev/null 2>&1 &
+  check train-2-processes 0 "done: 256 agent-steps" -- env RANK=0 WORLD_SIZE=2 \
+    MASTER_ADDR=127.0.0.1 MASTER_PORT=$port "$bin" train --steps 200 --out "$work/dp" "${tiny[@]}"
+  wait
+  check train-2-processes-checkpoint 0 "" -- test -f "$work/dp/checkpoint/env.rank1.bin"
+  check train-no-rank-0 1 "rank 1 of 2 \(store 127.0.0.1:$port\): rendezvous failed" -- "$bin" \
+    train --rank 1 --world-size 2 --master-port $port --dist-timeout 1 --out "$work/dp2"
 fi
 echo "$passed passed, $failed failed"
 [[ $failed -eq 0 ]]
