@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 extern char** environ;
 
@@ -188,6 +189,53 @@ TEST(Distributed, OneProcessIsTheLocalCommunicator) {
   comm->allreduce_sum(&v);
   EXPECT_EQ(v, (std::vector<double>{1.5, -2.0}));
   EXPECT_EQ(comm->allgather("abc"), std::vector<std::string>{"abc"});
+}
+
+// Two ranks in two threads of this process, meeting through a FileStore.
+TEST(Distributed, CollectivesGiveTheDocumentedResults) {
+  const std::string file = ::testing::TempDir() + "/fmeanet-dist-filestore";
+  std::filesystem::remove(file);
+  std::vector<double> sums[2];
+  std::vector<std::string> gathered[2];
+  torch::Tensor broadcast[2], mean[2];
+  std::string errors[2];
+  auto rank_main = [&](int r) {
+    try {
+      DistributedOptions o;
+      o.rank = r;
+      o.world_size = 2;
+      o.file_store = file;
+      o.timeout_seconds = 20;
+      const auto comm = connect(o);
+      sums[r] = {1.0 + r, 10.0 * r};
+      comm->allreduce_sum(&sums[r]);
+      // Lengths differ, one is empty.
+      gathered[r] = comm->allgather(r == 0 ? std::string("") : std::string("rank one\0x", 10));
+      broadcast[r] = torch::full({3}, static_cast<float>(r + 1));
+      auto second = torch::full({2, 2}, static_cast<float>(10 * (r + 1)));
+      comm->broadcast({broadcast[r], second});
+      broadcast[r] = torch::cat({broadcast[r], second.view({-1})});
+      mean[r] = torch::arange(4, torch::kFloat32) * (r + 1);
+      comm->allreduce_mean({mean[r]});
+      comm->barrier();
+      EXPECT_GE(comm->seconds_in_collectives(), 0.0);
+    } catch (const std::exception& e) {
+      errors[r] = e.what();
+    }
+  };
+  std::thread t0(rank_main, 0), t1(rank_main, 1);
+  t0.join();
+  t1.join();
+  ASSERT_EQ(errors[0] + errors[1], "");
+  for (int r = 0; r < 2; ++r) {
+    EXPECT_EQ(sums[r], (std::vector<double>{3.0, 10.0})) << "rank " << r;
+    ASSERT_EQ(gathered[r].size(), 2u);
+    EXPECT_EQ(gathered[r][0], "");
+    EXPECT_EQ(gathered[r][1], std::string("rank one\0x", 10));
+    EXPECT_TRUE(torch::equal(broadcast[r], torch::tensor({1.f, 1.f, 1.f, 10.f, 10.f, 10.f, 10.f})))
+        << broadcast[r];
+    EXPECT_TRUE(torch::allclose(mean[r], torch::tensor({0.f, 1.5f, 3.f, 4.5f}))) << mean[r];
+  }
 }
 
 TEST(Distributed, AnUnreachableStoreIsAnErrorNamingAddressPortAndRankNotAHang) {
