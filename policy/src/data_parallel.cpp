@@ -113,6 +113,27 @@ void update_normalizer_global(Communicator& comm, ValueNormalizer* normalizer, c
   normalizer->merge(sums[0], mean, m2[0]);
 }
 
+void check_same_config(Communicator& comm, const nlohmann::json& config) {
+  auto comparable = [](nlohmann::json j) {
+    j.erase("out");
+    j.erase("threads");
+    return j;
+  };
+  const auto all = comm.allgather(comparable(config).dump());
+  const auto lead = nlohmann::json::parse(all[0]);
+  for (std::size_t r = 1; r < all.size(); ++r) {
+    const auto other = nlohmann::json::parse(all[r]);
+    for (const auto& [key, value] : lead.items()) {
+      if (!other.contains(key) || other[key] != value) {
+        throw std::invalid_argument("data parallel: rank " + std::to_string(r) +
+                                    " has another config than rank 0: " + key + " is " +
+                                    (other.contains(key) ? other[key].dump() : "absent") +
+                                    " there, " + value.dump() + " on rank 0");
+      }
+    }
+  }
+}
+
 void average_gradients(Communicator& comm, const std::vector<torch::Tensor>& parameters) {
   std::vector<torch::Tensor> grads;
   for (const auto& p : parameters) {

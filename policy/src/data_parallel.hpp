@@ -7,6 +7,7 @@
 #include "fmea/semantics/events.hpp"
 
 #include <torch/types.h>
+#include <nlohmann/json.hpp>
 
 #include <cstddef>
 #include <cstdint>
@@ -44,6 +45,10 @@ torch::Tensor normalize_masked_global(Communicator& comm, const torch::Tensor& x
 // then the same merge), so every rank's normalizer stays identical.
 void update_normalizer_global(Communicator& comm, ValueNormalizer* normalizer, const float* x,
                               const float* mask, std::int64_t n);
+
+// Throws std::invalid_argument unless every rank's config (JSON) equals rank 0's, except `out`
+// and `threads`, which may differ per host; names the first key that differs and both values.
+void check_same_config(Communicator& comm, const nlohmann::json& config);
 
 // Replaces the defined gradients of `parameters` by their mean over the ranks (one message).
 // Which gradients are defined must be the same on every rank (the same graph).

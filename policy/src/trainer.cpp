@@ -121,6 +121,7 @@ Trainer::Trainer(TrainConfig config, std::shared_ptr<Communicator> comm)
       rng_(config_.seed) {
   std::string error;
   if (!config_.is_valid(&error)) throw std::invalid_argument("invalid training config: " + error);
+  if (comm_->size() > 1) internal::check_same_config(*comm_, config_to_json(config_));
   if (comm_->size() > 1 && config_.method == "macpo") {
     throw std::invalid_argument("method macpo runs in one process only (its trust-region step is "
                                 "not data parallel); got world size " +

@@ -238,6 +238,33 @@ TEST(Distributed, CollectivesGiveTheDocumentedResults) {
   }
 }
 
+TEST(Distributed, RanksWithDifferentConfigsAreRejectedWithTheKey) {
+  const std::string file = ::testing::TempDir() + "/fmeanet-dist-config-filestore";
+  std::filesystem::remove(file);
+  std::string errors[2];
+  auto rank_main = [&](int r) {
+    try {
+      DistributedOptions o;
+      o.rank = r;
+      o.world_size = 2;
+      o.file_store = file;
+      o.timeout_seconds = 20;
+      auto config = tiny("fmea-net", 2 + r, "config-" + std::to_string(r));
+      Trainer trainer(config, connect(o));
+    } catch (const std::invalid_argument& e) {
+      errors[r] = e.what();
+    }
+  };
+  std::thread t0(rank_main, 0), t1(rank_main, 1);
+  t0.join();
+  t1.join();
+  for (int r = 0; r < 2; ++r) {
+    EXPECT_NE(errors[r].find("rank 1 has another config than rank 0: num_envs is 3 there, 2"),
+              std::string::npos)
+        << "rank " << r << ": " << errors[r];
+  }
+}
+
 TEST(Distributed, AnUnreachableStoreIsAnErrorNamingAddressPortAndRankNotAHang) {
   DistributedOptions o;
   o.world_size = 2;
