@@ -293,28 +293,39 @@ TEST(Distributed, APeerThatDiesIsAnErrorNotAHang) {
       << job.stderr_text[0];
 }
 
-// After several updates of several minibatches (calibration on), both ranks hold bit-identical
-// parameters and tables, and log the same reduced metrics.
+// After several updates of several minibatches, both ranks hold bit-identical parameters and
+// tables and log the same reduced metrics: fmea-net (calibration on every rank) and
+// mappo-lagrangian (cost critic, cost normalizer, multiplier from the reduced episode cost).
 TEST(Distributed, RanksStayBitIdenticalOverSeveralUpdates) {
-  const auto config = tiny("fmea-net", 4, "identical");
-  const auto job = run_job(config, 2, 3);
-  ASSERT_EQ(job.ranks.size(), 2u) << job.stderr_text[0] << job.stderr_text[1];
-  const auto& a = job.ranks[0].report;
-  const auto& b = job.ranks[1].report;
-  EXPECT_EQ(a["hash"], b["hash"]);
-  EXPECT_EQ(a["w_cm"], b["w_cm"]);
-  EXPECT_EQ(a["w_me"], b["w_me"]);
-  EXPECT_EQ(a["agent_steps"].get<std::int64_t>(), 3 * 2 * 4 * 32 * 2);
-  const auto& columns = iteration_log_columns();
-  for (std::size_t i = 0; i < columns.size(); ++i) {
-    if (columns[i].rfind("time/", 0) == 0 || columns[i] == "charts/agent_steps_per_second") {
-      continue;
+  for (const std::string method : {"fmea-net", "mappo-lagrangian"}) {
+    SCOPED_TRACE(method);
+    const auto config = tiny(method, 4, "identical-" + method);
+    const auto job = run_job(config, 2, 3);
+    ASSERT_EQ(job.ranks.size(), 2u) << job.stderr_text[0] << job.stderr_text[1];
+    const auto& a = job.ranks[0].report;
+    const auto& b = job.ranks[1].report;
+    EXPECT_EQ(a["hash"], b["hash"]);
+    EXPECT_EQ(a["w_cm"], b["w_cm"]);
+    EXPECT_EQ(a["w_me"], b["w_me"]);
+    EXPECT_EQ(a["agent_steps"].get<std::int64_t>(), 3 * 2 * 4 * 32 * 2);
+    const auto& columns = iteration_log_columns();
+    for (std::size_t i = 0; i < columns.size(); ++i) {
+      if (columns[i].rfind("time/", 0) == 0 || columns[i] == "charts/agent_steps_per_second") {
+        continue;
+      }
+      EXPECT_EQ(a["log"][i], b["log"][i]) << columns[i];
     }
-    EXPECT_EQ(a["log"][i], b["log"][i]) << columns[i];
+    Trainer reference(config);
+    if (method == "fmea-net") {
+      // Calibration ran on both ranks' events: the tables left the prior.
+      EXPECT_NE(a["w_cm"].get<std::vector<double>>(), flat(reference.semantics().prior().w_cm));
+    } else {
+      const auto i = static_cast<std::size_t>(
+          std::find(columns.begin(), columns.end(), "charts/lagrange_multiplier") -
+          columns.begin());
+      EXPECT_GT(a["log"][i].get<double>(), 0.0) << "the multiplier never moved";
+    }
   }
-  // Calibration ran on both ranks' events: the tables left the prior.
-  Trainer reference(config);
-  EXPECT_NE(a["w_cm"].get<std::vector<double>>(), flat(reference.semantics().prior().w_cm));
 }
 
 // A two-process run checkpointed after 2 iterations and resumed (each rank its own worlds from
@@ -366,6 +377,13 @@ TEST(Distributed, TwoRanksWithHalfTheWorldsGiveTheOneProcessUpdate) {
     moved = std::max(moved, (params[i] - before[i]).abs().max().item<double>());
     diff = std::max(diff, (params[i] - got[i]).abs().max().item<double>());
   }
+  auto text = [](double x) {
+    std::ostringstream o;
+    o << x;
+    return o.str();
+  };
+  RecordProperty("max_parameter_change", text(moved));
+  RecordProperty("max_parameter_difference", text(diff));
   EXPECT_GT(moved, 1e-4) << "the update did not move the network";
   EXPECT_LT(diff, 1e-5) << "largest parameter difference, update size " << moved;
   EXPECT_EQ(job.ranks[0].report["w_cm"].get<std::vector<double>>(),
