@@ -147,6 +147,36 @@ TEST(ReproduceRun, RefusesAFolderTrainedWithOtherSettings) {
   }
 }
 
+// RANK/WORLD_SIZE shares: run i and its evaluations belong to rank i mod W; the shares cover
+// the plan exactly once.
+TEST(ReproduceRun, RanksTakeDisjointSharesOfThePlan) {
+  ReproduceOptions o;
+  o.tables = {"II"};
+  o.seeds = 3;
+  o.dry_run = true;
+  std::vector<std::string> lines;
+  int total = 0;
+  for (int rank = 0; rank < 2; ++rank) {
+    o.out = temp_dir("share" + std::to_string(rank));
+    o.rank = rank;
+    o.world_size = 2;
+    ASSERT_EQ(run_reproduce(o), 0);
+    std::ifstream log(o.out + "/reproduce.log");
+    std::string line;
+    int jobs = -1;
+    while (std::getline(log, line)) {
+      const std::string key = "rank " + std::to_string(rank) + "/2: ";
+      const auto at = line.find(key);
+      if (at != std::string::npos) jobs = std::stoi(line.substr(at + key.size()));
+    }
+    ASSERT_GE(jobs, 0) << "no share line in " << o.out << "/reproduce.log";
+    total += jobs;
+  }
+  const Plan plan = make_plan(o);
+  EXPECT_EQ(total, static_cast<int>(plan.train.size() + plan.eval.size()));  // 15 + 15
+  EXPECT_EQ(total, 30);
+}
+
 TEST(ReproduceTables, MeanAndSampleStdOverSeedsBesideThePaper) {
   ReproduceOptions o;
   o.tables = {"II"};
