@@ -92,7 +92,9 @@ std::vector<JobOutcome> run_jobs(const std::vector<Job>& jobs, int slots,
   const auto start = Clock::now();
   auto last_report = start;
   int finished = 0, failed = 0, skipped = 0;
-  double work_seconds = 0.0;  // summed durations of the finished jobs
+  // Summed durations and counts of the succeeded jobs, per kind, for the ETA.
+  std::map<std::string, std::pair<double, int>> work;
+  double work_seconds = 0.0;
 
   auto report = [&] {
     std::ostringstream o;
@@ -105,8 +107,18 @@ std::vector<JobOutcome> run_jobs(const std::vector<Job>& jobs, int slots,
     const double elapsed = since(start);
     if (succeeded > 0) {
       const double per_minute = 60.0 * succeeded / std::max(elapsed, 1e-9);
-      const double left = total - finished;
-      const double eta = left * (work_seconds / succeeded) / std::max(slots, 1);
+      double left = 0.0;  // estimated seconds of work not done yet
+      for (std::size_t i = 0; i < jobs.size(); ++i) {
+        if (outcome[i].state != JobState::kPending && outcome[i].state != JobState::kRunning) {
+          continue;
+        }
+        const auto w = work.find(jobs[i].kind);
+        double mean = w != work.end() ? w->second.first / w->second.second
+                                      : work_seconds / succeeded;
+        if (outcome[i].state == JobState::kRunning) mean = std::max(0.0, mean - since(started[i]));
+        left += mean;
+      }
+      const double eta = left / std::max(slots, 1);
       o << std::fixed << std::setprecision(1) << "; " << per_minute << " jobs/min, elapsed "
         << duration_text(elapsed) << ", ETA " << duration_text(eta);
     }
@@ -176,6 +188,8 @@ std::vector<JobOutcome> run_jobs(const std::vector<Job>& jobs, int slots,
     if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
       o.state = JobState::kSucceeded;
       work_seconds += o.seconds;
+      work[jobs[i].kind].first += o.seconds;
+      ++work[jobs[i].kind].second;
       changed = true;
     } else {
       o.state = JobState::kFailed;

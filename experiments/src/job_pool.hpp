@@ -16,6 +16,7 @@ struct Job {
   std::vector<std::string> argv;  // argv[0] is the program's path
   std::string log;                // stdout and stderr of the job
   std::vector<int> deps;          // indices of jobs that must succeed first
+  std::string kind;               // jobs of one kind take similar times (for the ETA)
 };
 
 enum class JobState { kPending, kRunning, kSucceeded, kFailed, kSkipped };

@@ -303,7 +303,7 @@ int run_reproduce(const ReproduceOptions& options) {
       deps.push_back(static_cast<int>(jobs.size()));
       jobs.push_back({"train " + t.dir.substr(options.out.size() + 1),
                       train_argv(options.learn_exe, t, status, threads), t.dir + "/train.log",
-                      {}});
+                      {}, "train"});
     }
     for (const EvalJob* e : evals_of[i]) {
       if (deps.empty() && eval_done(*e)) {
@@ -312,7 +312,7 @@ int run_reproduce(const ReproduceOptions& options) {
       }
       jobs.push_back({"eval " + e->path.substr(options.out.size() + 1),
                       eval_argv(options.learn_exe, t, *e),
-                      e->path.substr(0, e->path.size() - 5) + ".log", deps});
+                      e->path.substr(0, e->path.size() - 5) + ".log", deps, "eval"});
     }
   }
   say("[reproduce] rank " + std::to_string(options.rank) + "/" +

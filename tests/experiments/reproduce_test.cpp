@@ -224,10 +224,10 @@ TEST(JobPool, RunsInOrderSkipsDependentsOfFailuresAndCleansTheEnvironment) {
   const std::string dir = temp_dir("pool");
   ::setenv("RANK", "3", 1);
   std::vector<internal::Job> jobs = {
-      {"ok", {"/bin/sh", "-c", "echo hello"}, dir + "/ok.log", {}},
-      {"fails", {"/bin/sh", "-c", "exit 3"}, dir + "/fails.log", {}},
-      {"after-fail", {"/bin/sh", "-c", "touch " + dir + "/ran"}, dir + "/after.log", {1}},
-      {"no-rank", {"/bin/sh", "-c", "test -z \"$RANK\""}, dir + "/env.log", {0}},
+      {"ok", {"/bin/sh", "-c", "echo hello"}, dir + "/ok.log", {}, "a"},
+      {"fails", {"/bin/sh", "-c", "exit 3"}, dir + "/fails.log", {}, "a"},
+      {"after-fail", {"/bin/sh", "-c", "touch " + dir + "/ran"}, dir + "/after.log", {1}, "b"},
+      {"no-rank", {"/bin/sh", "-c", "test -z \"$RANK\""}, dir + "/env.log", {0}, "b"},
   };
   std::vector<std::string> lines;
   const auto out = internal::run_jobs(jobs, 2, {"RANK"},
