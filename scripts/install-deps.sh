@@ -1,7 +1,18 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages fmeanet builds against. Idempotent: packages already installed are
 # skipped, so a second run costs a few dpkg queries. Set FMEA_SKIP_DEPS=1 to skip entirely.
+# Optional extras, never installed by `make test` or `make demo`:
+#   --bench (or FMEA_BENCH_DEPS=1)  also python3-torch, for bench/compare_pytorch.py
 set -euo pipefail
+
+bench=0
+[[ "${FMEA_BENCH_DEPS:-0}" == "1" ]] && bench=1
+for arg in "$@"; do
+  case "$arg" in
+    --bench) bench=1 ;;
+    *) echo "install-deps: unknown option '$arg' (known: --bench)" >&2; exit 2 ;;
+  esac
+done
 
 if [[ "${FMEA_SKIP_DEPS:-0}" == "1" ]]; then
   echo "install-deps: FMEA_SKIP_DEPS=1, skipping"
@@ -16,6 +27,7 @@ packages=(
   libcairo2-dev
   libtorch-dev libopenblas0-openmp libgloo-dev
 )
+if [[ $bench -eq 1 ]]; then packages+=(python3-torch); fi
 
 missing=()
 for p in "${packages[@]}"; do
