@@ -10,6 +10,11 @@ clip and Adam groups. Each measurement is a fresh process (the C++ program, or t
 background load hits both alike. The PyTorch process gets the glibc malloc thresholds the C++
 program sets with mallopt (--python-malloc default measures without them).
 
+BLAS: a program linking fmea::policy also links Ceres, whose ATLAS libf77blas.so.3 is loaded
+before libblas.so.3, so LibTorch's sgemm_ binds to ATLAS there, while in python3 it binds to
+libblas.so.3 (OpenBLAS when libopenblas0-openmp is the alternative). --cpp-preload
+/usr/lib/x86_64-linux-gnu/openblas-openmp/libblas.so.3 runs the C++ side with OpenBLAS too.
+
     /usr/bin/python3 bench/compare_pytorch.py [--cpp build/bench/update_bench] [--threads 1,2]
         [--repeats 5] [--json build/compare_pytorch.json]
 
@@ -230,6 +235,7 @@ def main():
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--python-malloc", choices=["matched", "default"], default="matched",
                    help="matched: the C++ program's mallopt thresholds via GLIBC_TUNABLES")
+    p.add_argument("--cpp-preload", default="", help="LD_PRELOAD for the C++ program only")
     p.add_argument("--json", default="build/compare_pytorch.json", help="result file")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--threads-worker", type=int, dest="worker_threads", help=argparse.SUPPRESS)
@@ -244,6 +250,9 @@ def main():
     env = dict(os.environ)
     if args.python_malloc == "matched":
         env["GLIBC_TUNABLES"] = MALLOC_TUNABLES
+    cpp_env = None
+    if args.cpp_preload:
+        cpp_env = dict(os.environ, LD_PRELOAD=args.cpp_preload)
     threads = [int(t) for t in args.threads.split(",")]
     runs = []
     for t in threads:
@@ -252,7 +261,7 @@ def main():
                    "--seed", str(args.seed)]
             py = [sys.executable, os.path.abspath(__file__), "--worker", "--threads-worker", str(t),
                   "--updates", str(args.updates), "--seed", str(args.seed)]
-            order = [("cpp", cpp, None), ("pytorch", py, env)]
+            order = [("cpp", cpp, cpp_env), ("pytorch", py, env)]
             if r % 2:
                 order.reverse()
             for name, cmd, e in order:
@@ -290,7 +299,8 @@ def main():
     print(f"load average at the end: {loadavg[0]:.2f} {loadavg[1]:.2f} {loadavg[2]:.2f} "
           f"on {os.cpu_count()} cores")
     result = dict(machine=runs[0].get("machine", platform.node()), cpus=os.cpu_count(),
-                  loadavg_end=loadavg, python_malloc=args.python_malloc, repeats=args.repeats,
+                  loadavg_end=loadavg, python_malloc=args.python_malloc,
+                  cpp_preload=args.cpp_preload, repeats=args.repeats,
                   updates=args.updates, summary=summary, runs=runs)
     os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
     with open(args.json, "w") as f:
