@@ -221,11 +221,9 @@ Plan make_plan(const ReproduceOptions& options) {
 
   std::map<std::string, int> train_index;
   std::map<std::string, int> eval_index;
-  auto add_train = [&](policy::TrainConfig c, int seed) {
-    c.seed = static_cast<std::uint64_t>(seed);
-    if (!internal::uses_prior(c)) c.prior_graph = "paper-misspecified";
-    const std::string dir = internal::run_dir(options.out, c);
-    c.out = dir;
+  auto add_train = [&](const policy::TrainConfig& group, int seed) {
+    const policy::TrainConfig c = internal::planned_run(group, seed, options.out);
+    const std::string& dir = c.out;
     std::string why;
     if (!c.is_valid(&why)) throw std::invalid_argument("run " + dir + ": " + why);
     const auto [it, fresh] = train_index.emplace(dir, static_cast<int>(plan.train.size()));

@@ -77,11 +77,8 @@ CellResult read_cell(const internal::Group& group, const ReproduceOptions& o) {
   std::vector<double> g, v, r;
   CellResult c;
   for (int seed = 1; seed <= o.seeds; ++seed) {
-    auto config = group.train;
-    config.seed = static_cast<std::uint64_t>(seed);
-    if (!internal::uses_prior(config)) config.prior_graph = "paper-misspecified";
-    const std::string path =
-        internal::run_dir(o.out, config) + "/" + internal::eval_file(group.eval);
+    const std::string path = internal::planned_run(group.train, seed, o.out).out + "/" +
+                             internal::eval_file(group.eval);
     ++c.expected;
     std::ifstream in(path);
     if (!in) continue;
@@ -186,9 +183,9 @@ Written write_calibration_table(const std::string& id, const ReproduceOptions& o
   const Tables truth = semantics::tables_from_graph(semantics::load_preset("paper-true"));
   std::vector<Tables> runs;
   for (int seed = 1; seed <= o.seeds; ++seed) {
-    auto c = internal::calibration_run(preset, o);
-    c.seed = static_cast<std::uint64_t>(seed);
-    const std::string path = internal::run_dir(o.out, c) + "/checkpoint/semantics.json";
+    const std::string path =
+        internal::planned_run(internal::calibration_run(preset, o), seed, o.out).out +
+        "/checkpoint/semantics.json";
     if (fs::exists(path)) runs.push_back(semantics::tables_from_graph(semantics::load_graph(path)));
   }
   const auto& rows = cm ? truth.schema.cause_ids : truth.schema.mode_ids;
@@ -268,10 +265,8 @@ std::vector<std::string> write_figures(const Plan& plan, const ReproduceOptions&
   for (const auto& row : spec.rows) {
     std::vector<std::string> csvs;
     for (int seed = 1; seed <= o.seeds; ++seed) {
-      auto c = row.groups.front().train;
-      c.seed = static_cast<std::uint64_t>(seed);
-      if (!internal::uses_prior(c)) c.prior_graph = "paper-misspecified";
-      const std::string path = internal::run_dir(o.out, c) + "/train.csv";
+      const std::string path =
+          internal::planned_run(row.groups.front().train, seed, o.out).out + "/train.csv";
       if (fs::exists(path)) csvs.push_back(path);
     }
     if (!csvs.empty()) {

@@ -191,6 +191,14 @@ TableSpec table_ix(const ReproducePreset& p, const ReproduceOptions& o) {
   return t;
 }
 
+// OUT/runs/<W>x<H>-n<N>-<density>/<prior>/<method>/seed<k>
+std::string run_dir(const std::string& out, const policy::TrainConfig& c) {
+  const std::string world = std::to_string(c.width) + "x" + std::to_string(c.height) + "-n" +
+                            std::to_string(c.num_agents) + "-" + c.density;
+  const std::string prior = uses_prior(c) ? prior_tag(c.prior_graph) : "any-prior";
+  return out + "/runs/" + world + "/" + prior + "/" + c.method + "/seed" + std::to_string(c.seed);
+}
+
 }  // namespace
 
 policy::TrainConfig base_config(const std::string& method, const ReproducePreset& preset,
@@ -215,11 +223,12 @@ std::string prior_tag(const std::string& prior) {
   return std::filesystem::path(prior).stem().string();
 }
 
-std::string run_dir(const std::string& out, const policy::TrainConfig& c) {
-  const std::string world = std::to_string(c.width) + "x" + std::to_string(c.height) + "-n" +
-                            std::to_string(c.num_agents) + "-" + c.density;
-  const std::string prior = uses_prior(c) ? prior_tag(c.prior_graph) : "any-prior";
-  return out + "/runs/" + world + "/" + prior + "/" + c.method + "/seed" + std::to_string(c.seed);
+
+policy::TrainConfig planned_run(policy::TrainConfig c, int seed, const std::string& out) {
+  c.seed = static_cast<std::uint64_t>(seed);
+  if (!uses_prior(c)) c.prior_graph = "paper-misspecified";
+  c.out = run_dir(out, c);
+  return c;
 }
 
 std::string eval_file(const policy::EvalOptions& e) {

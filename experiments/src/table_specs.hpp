@@ -57,8 +57,11 @@ policy::TrainConfig base_config(const std::string& method, const ReproducePreset
 // Methods that never read the prior (trained once for all priors).
 bool uses_prior(const policy::TrainConfig& config);
 
-// OUT/runs/<W>x<H>-n<N>-<density>/<prior>/<method>/seed<k>
-std::string run_dir(const std::string& out, const policy::TrainConfig& config);
+// The run the plan trains for `config` and `seed`: that seed, the prior set to one fixed value
+// for methods that never read it (so that one run serves every prior), and `out` its folder
+// OUT/runs/<W>x<H>-n<N>-<density>/<prior or any-prior>/<method>/seed<k>. The planner and every
+// reader of a run's files go through this.
+policy::TrainConfig planned_run(policy::TrainConfig config, int seed, const std::string& out);
 // eval-<suite>[-split<k>][-<prior>].json
 std::string eval_file(const policy::EvalOptions& options);
 // "true", "mis", a corruption's name, or the file's stem.

@@ -271,10 +271,9 @@ TEST(ReproduceTiny, EveryTableEndToEndAndCalibrationCorrectsThePrior) {
 
   // Calibration, read from the checkpoint itself (not from the table writer).
   const Plan plan = make_plan(o);
-  auto c = internal::calibration_run(plan.preset, o);
-  c.seed = 1;
+  const auto run = internal::planned_run(internal::calibration_run(plan.preset, o), 1, o.out);
   const auto calibrated = semantics::tables_from_graph(
-      semantics::load_graph(internal::run_dir(o.out, c) + "/checkpoint/semantics.json"));
+      semantics::load_graph(run.out + "/checkpoint/semantics.json"));
   const auto prior = semantics::tables_from_graph(semantics::load_preset("paper-misspecified"));
   const auto truth = semantics::tables_from_graph(semantics::load_preset("paper-true"));
   int wrong = 0;

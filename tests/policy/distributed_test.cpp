@@ -1,5 +1,6 @@
 #include "fmea/policy/distributed.hpp"
 #include "fmea/policy/trainer.hpp"
+#include "tiny_world.hpp"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -38,28 +39,27 @@ int free_port() {
   return ntohs(addr.sin_port);
 }
 
-// The tiny world of trainer_test.cpp: 10x10, two agents, 5x5 views, 80-step episodes.
+// tiny_world with `num_envs` worlds, 2 epochs, width 32, seed 5, in its own folder.
 TrainConfig tiny(const std::string& method, int num_envs, const std::string& name) {
-  TrainConfig c;
-  apply_method(&c, method);
+  TrainConfig c = tiny_world(method);
   c.seed = 5;
-  c.width = 10;
-  c.height = 10;
-  c.num_agents = 2;
-  c.r_obs = 2;
-  c.r_com = 3;
-  c.t_max = 80;
   c.num_envs = num_envs;
-  c.rollout_steps = 32;
-  c.minibatch = 128;
   c.epochs = 2;
   c.hidden = 32;
-  c.threads = 1;
-  c.checkpoint_every = 0;
   c.out = ::testing::TempDir() + "/fmeanet-dist-" + name;
   std::filesystem::remove_all(c.out);
   std::filesystem::create_directories(c.out);
   return c;
+}
+
+// Rank r of a two-rank world that meets through a FileStore (the threads of one test).
+DistributedOptions file_store_rank(const std::string& file, int r) {
+  DistributedOptions o;
+  o.rank = r;
+  o.world_size = 2;
+  o.file_store = file;
+  o.timeout_seconds = 20;
+  return o;
 }
 
 struct RankResult {
@@ -201,11 +201,7 @@ TEST(Distributed, CollectivesGiveTheDocumentedResults) {
   std::string errors[2];
   auto rank_main = [&](int r) {
     try {
-      DistributedOptions o;
-      o.rank = r;
-      o.world_size = 2;
-      o.file_store = file;
-      o.timeout_seconds = 20;
+      const DistributedOptions o = file_store_rank(file, r);
       const auto comm = connect(o);
       sums[r] = {1.0 + r, 10.0 * r};
       comm->allreduce_sum(&sums[r]);
@@ -244,11 +240,7 @@ TEST(Distributed, RanksWithDifferentConfigsAreRejectedWithTheKey) {
   std::string errors[2];
   auto rank_main = [&](int r) {
     try {
-      DistributedOptions o;
-      o.rank = r;
-      o.world_size = 2;
-      o.file_store = file;
-      o.timeout_seconds = 20;
+      const DistributedOptions o = file_store_rank(file, r);
       auto config = tiny("fmea-net", 2 + r, "config-" + std::to_string(r));
       Trainer trainer(config, connect(o));
     } catch (const std::invalid_argument& e) {

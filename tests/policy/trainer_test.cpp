@@ -4,6 +4,7 @@
 #include "fmea/semantics/distance.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
+#include "tiny_world.hpp"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -15,26 +16,15 @@
 namespace fmea::policy {
 namespace {
 
-// A world small enough to train in seconds: 10x10, two agents, 5x5 views, 80-step episodes.
+// tiny_world with 8 worlds, seeded, in its own folder.
 TrainConfig tiny(const std::string& method, std::uint64_t seed, const std::string& name) {
-  TrainConfig c;
-  apply_method(&c, method);
+  TrainConfig c = tiny_world(method);
   c.seed = seed;
-  c.width = 10;
-  c.height = 10;
-  c.num_agents = 2;
-  c.r_obs = 2;
-  c.r_com = 3;
-  c.t_max = 80;
   c.num_envs = 8;
-  c.rollout_steps = 32;
   // More and larger steps than the paper's defaults, so that 60k agent-steps visibly learn.
   c.actor_lr = 1e-3;
-  c.minibatch = 128;
   c.epochs = 4;
   c.hidden = 64;
-  c.threads = 1;
-  c.checkpoint_every = 0;
   c.total_agent_steps = 1'000'000;
   c.out = ::testing::TempDir() + "/fmeanet-" + name + "-" + std::to_string(seed);
   std::filesystem::remove_all(c.out);
