@@ -1,6 +1,7 @@
 // Training throughput of the default setting (20x20, N = 5, medium density, fmea-net) on this
 // machine, and the cost of its parts: batched inference for all agents of all worlds, and one
 // forward + backward + Adam step of a minibatch. Counters are agent-steps/s or samples/s.
+#include "fmea/policy/flat_adam.hpp"
 #include "fmea/policy/networks.hpp"
 #include "fmea/policy/trainer.hpp"
 
@@ -61,6 +62,44 @@ void BM_UpdateMinibatch(benchmark::State& state) {
       static_cast<double>(state.iterations()) * b, benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_UpdateMinibatch)->Args({1020, 1})->Args({1020, 2})->UseRealTime();
+
+// The optimizer's part of one minibatch (zero the gradients, clip their joint norm to 0.5, one
+// Adam step in two groups) for the default network, after a backward that left fresh gradients:
+// range(0) = 0 torch::optim::Adam per parameter with clip_grad_norm_ (the trainer before
+// FlatAdam), 1 FlatAdam (the trainer now).
+void BM_OptimizerStep(benchmark::State& state) {
+  torch::set_num_threads(2);
+  ActorCritic net(default_shape());
+  std::vector<torch::Tensor> actor, critic;
+  for (const auto& p : net->named_parameters()) {
+    (p.key().rfind("critic", 0) == 0 ? critic : actor).push_back(p.value());
+  }
+  const bool flat = state.range(0) == 1;
+  std::vector<torch::optim::OptimizerParamGroup> groups;
+  groups.emplace_back(actor, std::make_unique<torch::optim::AdamOptions>(3e-4));
+  groups.emplace_back(critic, std::make_unique<torch::optim::AdamOptions>(1e-3));
+  torch::optim::Adam per_parameter(std::move(groups));
+  FlatAdam flat_adam({{actor, 3e-4}, {critic, 1e-3}});
+  const auto params = net->parameters();
+  std::vector<torch::Tensor> grads;
+  for (const auto& p : params) grads.push_back(torch::randn_like(p));
+  for (auto _ : state) {
+    state.PauseTiming();
+    for (std::size_t i = 0; i < params.size(); ++i) params[i].mutable_grad() = grads[i].clone();
+    state.ResumeTiming();
+    if (flat) {
+      flat_adam.gather_gradients();
+      flat_adam.clip_gathered_norm(0.5);
+      flat_adam.step();
+      flat_adam.zero_grad();
+    } else {
+      torch::nn::utils::clip_grad_norm_(params, 0.5);
+      per_parameter.step();
+      per_parameter.zero_grad();
+    }
+  }
+}
+BENCHMARK(BM_OptimizerStep)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 // One whole iteration of the default trainer (16 worlds x 128 steps x 5 agents = 10,240
 // agent-steps): collect, GAE, 5 epochs of minibatches, online calibration.

@@ -4,7 +4,8 @@
 // Trainer::update is private and reads the rollout that collect() filled, so it cannot take an
 // external batch; this program repeats its loss and minibatch loop with the public pieces the
 // trainer uses (ActorCritic::act/value, clipped_policy_loss, clipped_value_loss, masked_mean,
-// normalize_masked), its Adam parameter groups (critic lr on `critic*`, actor lr elsewhere) and
+// normalize_masked, log_softmax_last, FlatAdam), its layout (views channels-last), its Adam
+// parameter groups (critic lr on `critic*`, actor lr elsewhere) and
 // its defaults (method fmea-net: 5 epochs, minibatch 1024 = 204 world steps x 5 agents, clip 0.2,
 // value clip 0.2, value coef 0.5, entropy coef 0.01, cause coef 1, grad-norm 0.5). GAE and value
 // normalization are plain C++ loops outside LibTorch and are not timed.
@@ -12,6 +13,7 @@
 //   update_bench [--threads N] [--updates K] [--seed S] [--json PATH]
 // prints the parameter count and, per timed update, seconds and samples/s (samples = batch rows).
 #include "fmea/policy/config.hpp"
+#include "fmea/policy/flat_adam.hpp"
 #include "fmea/policy/networks.hpp"
 #include "fmea/policy/ppo.hpp"
 #include "fmea/semantics/json_io.hpp"
@@ -48,7 +50,12 @@ Batch make_batch(std::uint64_t seed) {
   torch::manual_seed(seed);
   const int S = kWorlds * kSteps;
   Batch b;
-  b.view = torch::bernoulli(torch::full({S, kAgents * kChannels * kView * kView}, 0.2));
+  // The same views as compare_pytorch.py's, kept channels-last as Trainer::update keeps them.
+  b.view = torch::bernoulli(torch::full({S, kAgents * kChannels * kView * kView}, 0.2))
+               .view({S * kAgents, kChannels, kView, kView})
+               .permute({0, 2, 3, 1})
+               .contiguous()
+               .view({S, -1});
   b.feats = torch::rand({S, kAgents * kFeatures});
   b.action = torch::randint(0, 5, {S, kAgents}, torch::kInt64);
   b.old_log_prob = std::log(0.2) + 0.05 * torch::randn({S, kAgents});
@@ -62,7 +69,7 @@ Batch make_batch(std::uint64_t seed) {
 
 struct Update {
   ActorCritic net{nullptr};
-  std::unique_ptr<torch::optim::Adam> optimizer;
+  std::unique_ptr<FlatAdam> optimizer;
   TrainConfig config;
   std::mt19937_64 rng;
 };
@@ -82,12 +89,8 @@ Update make_update(std::uint64_t seed) {
   for (const auto& p : u.net->named_parameters()) {
     (p.key().rfind("critic", 0) == 0 ? critic_params : actor_params).push_back(p.value());
   }
-  std::vector<torch::optim::OptimizerParamGroup> groups;
-  groups.emplace_back(actor_params, std::make_unique<torch::optim::AdamOptions>(u.config.actor_lr));
-  groups.emplace_back(critic_params,
-                      std::make_unique<torch::optim::AdamOptions>(u.config.critic_lr));
-  u.optimizer = std::make_unique<torch::optim::Adam>(std::move(groups),
-                                                     torch::optim::AdamOptions(u.config.actor_lr));
+  u.optimizer = std::make_unique<FlatAdam>(std::vector<FlatAdam::Group>{
+      {actor_params, u.config.actor_lr}, {critic_params, u.config.critic_lr}});
   u.rng.seed(seed);
   return u;
 }
@@ -98,7 +101,9 @@ double step(Update& u, const Batch& b, const torch::Tensor& advantage, const tor
   const auto& c = u.config;
   const auto m = idx.size(0);
   const auto n = m * kAgents;
-  const auto view = b.view.index_select(0, idx).view({n, kChannels, kView, kView});
+  // Channels-last rows, as Trainer::update keeps them (one transposing copy per update).
+  const auto view = b.view.index_select(0, idx).view({n, kView, kView, kChannels}).permute(
+      {0, 3, 1, 2});
   const auto feats = b.feats.index_select(0, idx).view({n, kFeatures});
   const auto act = b.action.index_select(0, idx).view({n});
   const auto old_lp = b.old_log_prob.index_select(0, idx).view({n});
@@ -109,24 +114,21 @@ double step(Update& u, const Batch& b, const torch::Tensor& advantage, const tor
   const auto labels = b.labels.index_select(0, idx).view({n, kTargets});
 
   auto out = u.net->act(view, feats);
-  const auto logp_all = torch::log_softmax(out.action_logits, -1);
+  const auto logp_all = log_softmax_last(out.action_logits);
   const auto new_lp = logp_all.gather(1, act.unsqueeze(1)).squeeze(1);
   const auto entropy = -(logp_all.exp() * logp_all).sum(1);
   const auto terms = clipped_policy_loss(new_lp, old_lp, adv, mask, c.clip);
   const auto value = u.net->value(out.features, mask, kAgents);
   const auto v_loss = clipped_value_loss(value, old_v, ret, mask, c.value_clip);
-  const auto ce = torch::nn::functional::cross_entropy(
-                      out.cause_logits.reshape({-1, kClasses}), labels.reshape({-1}),
-                      torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone))
-                      .view({n, kTargets})
-                      .mean(1);
+  const auto ce = -out.cause_log_probs.gather(2, labels.unsqueeze(2)).squeeze(2).mean(1);
   const auto cause_loss = masked_mean(ce, mask);
   const auto ent_mean = masked_mean(entropy, mask);
   const auto loss = c.value_coef * v_loss + c.cause_loss_coef * cause_loss + terms.loss -
                     c.entropy_coef * ent_mean;
   u.optimizer->zero_grad();
   loss.backward();
-  torch::nn::utils::clip_grad_norm_(u.net->parameters(), c.max_grad_norm);
+  u.optimizer->gather_gradients();
+  u.optimizer->clip_gathered_norm(c.max_grad_norm);
   u.optimizer->step();
 
   torch::NoGradGuard no_grad;

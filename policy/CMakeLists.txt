@@ -14,6 +14,7 @@ fmea_library(policy
     src/config.cpp
     src/data_parallel.cpp
     src/distributed.cpp
+    src/flat_adam.cpp
     src/networks.cpp
     src/ppo.cpp
     src/semantics_state.cpp

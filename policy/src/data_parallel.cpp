@@ -134,12 +134,4 @@ void check_same_config(Communicator& comm, const nlohmann::json& config) {
   }
 }
 
-void average_gradients(Communicator& comm, const std::vector<torch::Tensor>& parameters) {
-  std::vector<torch::Tensor> grads;
-  for (const auto& p : parameters) {
-    if (p.grad().defined()) grads.push_back(p.grad());
-  }
-  comm.allreduce_mean(grads);
-}
-
 }  // namespace fmea::policy::internal

@@ -50,8 +50,4 @@ void update_normalizer_global(Communicator& comm, ValueNormalizer* normalizer, c
 // and `threads`, which may differ per host; names the first key that differs and both values.
 void check_same_config(Communicator& comm, const nlohmann::json& config);
 
-// Replaces the defined gradients of `parameters` by their mean over the ranks (one message).
-// Which gradients are defined must be the same on every rank (the same graph).
-void average_gradients(Communicator& comm, const std::vector<torch::Tensor>& parameters);
-
 }  // namespace fmea::policy::internal

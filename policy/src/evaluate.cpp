@@ -118,7 +118,7 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
           internal::wrap(envs.observations().data(),
                          {K, layout.channels, layout.view, layout.view}),
           internal::wrap(envs.features().data(), {K, layout.features}));
-      const auto log_probs = torch::log_softmax(out.action_logits, -1).contiguous();
+      const auto log_probs = log_softmax_last(out.action_logits).contiguous();
       internal::choose_actions(log_probs, rng, options.greedy, actions.data());
     }
     envs.step(actions);

@@ -1,6 +1,7 @@
 #include "fmea/policy/networks.hpp"
 
 #include <torch/nn/functional/activation.h>
+#include <torch/nn/functional/linear.h>
 #include <torch/nn/modules/activation.h>
 #include <torch/nn/modules/linear.h>
 
@@ -33,6 +34,27 @@ torch::Tensor to_tensor(const semantics::Matrix& m) {
 }
 
 }  // namespace
+
+namespace {
+
+// The softmax `f` over the last dimension of x, reduced as dimension 0 of a transposed copy when
+// that dimension is short (see networks.hpp).
+template <typename F>
+torch::Tensor over_last(const torch::Tensor& x, F f) {
+  const auto d = x.size(-1);
+  if (d >= 16 || x.dim() < 2) return f(x, -1);
+  return f(x.reshape({-1, d}).t().contiguous(), 0).t().view(x.sizes());
+}
+
+}  // namespace
+
+torch::Tensor log_softmax_last(const torch::Tensor& x) {
+  return over_last(x, [](const torch::Tensor& t, int64_t dim) { return torch::log_softmax(t, dim); });
+}
+
+torch::Tensor softmax_last(const torch::Tensor& x) {
+  return over_last(x, [](const torch::Tensor& t, int64_t dim) { return torch::softmax(t, dim); });
+}
 
 int NetworkShape::context_size() const {
   if (!use_context) return 0;
@@ -78,6 +100,7 @@ ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
   const int side = after_pool - 2 + 2 * pad;
   assert(side >= 1 && "view too small for the encoder");
   encoder_out_ = 128;
+  conv2_is_linear_ = pad == 0 && side == 1;
   encoder = register_module(
       "encoder",
       nn::Sequential(nn::Conv2d(nn::Conv2dOptions(s.view_channels, 32, 3).padding(pad)),
@@ -128,13 +151,39 @@ std::vector<torch::Tensor> ActorCriticImpl::actor_parameters(int head) const {
   return actors_[head]->parameters();
 }
 
+// The same function as `encoder->forward(view)` (the modules and parameters are those of the
+// Sequential, so checkpoints are unchanged), computed the way that is fast on a CPU
+// (bench/train_bench; docs/training.md):
+//  - the convolutions run on channels-last tensors, which oneDNN takes without reordering
+//    (the first convolution's forward + backward about 2x faster at minibatch 1020);
+//  - ReLU after the max-pool instead of before: max(relu(a), relu(b)) = relu(max(a, b)), so the
+//    values are identical and the ReLU touches a quarter of the elements (gradients differ only
+//    where two pooled inputs tie at a positive value);
+//  - with valid convolutions and a 3x3 pooled map, the second convolution has a 1x1 output and
+//    is the linear map of its flattened weights on the flattened map: one GEMM, no im2col.
+torch::Tensor ActorCriticImpl::encode(const torch::Tensor& view) {
+  auto& conv1 = *encoder->ptr<nn::Conv2dImpl>(0);
+  auto& conv2 = *encoder->ptr<nn::Conv2dImpl>(3);
+  auto& fc = *encoder->ptr<nn::LinearImpl>(6);
+  auto h = conv1.forward(view.contiguous(torch::MemoryFormat::ChannelsLast));
+  h = torch::relu(torch::max_pool2d(h, 2));
+  if (conv2_is_linear_) {
+    h = torch::relu(torch::nn::functional::linear(
+        h.flatten(1), conv2.weight.view({conv2.weight.size(0), -1}), conv2.bias));
+  } else {
+    h = torch::relu(conv2.forward(h)).flatten(1);
+  }
+  return torch::relu(fc.forward(h));
+}
+
 PolicyOutput ActorCriticImpl::act(const torch::Tensor& view, const torch::Tensor& agent) {
   PolicyOutput out;
-  const auto z = encoder->forward(view);
+  const auto z = encode(view);
   const auto x = torch::cat({z, agent}, 1);
   const auto b = x.size(0);
   out.cause_logits = cause_head->forward(x).view({b, shape_.num_targets, shape_.num_causes + 1});
-  auto probs = torch::softmax(out.cause_logits, -1);
+  out.cause_log_probs = log_softmax_last(out.cause_logits);
+  auto probs = out.cause_log_probs.exp();
   if (!shape_.context_grad) probs = probs.detach();
   torch::Tensor context;
   if (shape_.use_tables) {
@@ -160,11 +209,20 @@ torch::Tensor ActorCriticImpl::value(const torch::Tensor& features, const torch:
   const auto f = features.view({w, num_agents, -1});
   const auto a = alive.view({w, num_agents, 1}).to(torch::kFloat32);
   const auto pooled = (f * a).sum(1) / a.sum(1).clamp_min(1.0);
-  const auto in =
-      torch::cat({f, pooled.unsqueeze(1).expand({w, num_agents, f.size(2)})}, 2).view({n, -1});
   auto& head = cost ? cost_critic : critic;
   assert(head && "cost critic requested but not built (NetworkShape::cost_critic)");
-  return head->forward(in).view({n});
+  // The first layer on [x_i, mean_j x_j] is W_own x_i + W_pool mean_j x_j + b: the pooled half
+  // once per world instead of once per agent, and no concatenated copy. Same parameters and
+  // function as head->forward(cat(f, expanded pooled)).
+  auto& first = *head->ptr<nn::LinearImpl>(0);
+  const auto width = f.size(2);
+  const auto own = torch::nn::functional::linear(f.view({n, width}),
+                                                 first.weight.narrow(1, 0, width), first.bias);
+  const auto shared =
+      torch::nn::functional::linear(pooled, first.weight.narrow(1, width, width));
+  auto h = (own.view({w, num_agents, -1}) + shared.unsqueeze(1)).view({n, -1});
+  for (auto layer = head->begin() + 1; layer != head->end(); ++layer) h = layer->forward(h);
+  return h.view({n});
 }
 
 }  // namespace fmea::policy

@@ -189,12 +189,9 @@ Trainer::Trainer(TrainConfig config, std::shared_ptr<Communicator> comm)
     if (trust_region && p.key().rfind("actor", 0) == 0) continue;
     (critic ? critic_params : actor_params).push_back(p.value());
   }
-  std::vector<torch::optim::OptimizerParamGroup> groups;
-  groups.emplace_back(actor_params, std::make_unique<torch::optim::AdamOptions>(config_.actor_lr));
-  groups.emplace_back(critic_params,
-                      std::make_unique<torch::optim::AdamOptions>(config_.critic_lr));
-  optimizer_ = std::make_unique<torch::optim::Adam>(std::move(groups),
-                                                    torch::optim::AdamOptions(config_.actor_lr));
+  optimizer_ = std::make_unique<FlatAdam>(
+      std::vector<FlatAdam::Group>{{actor_params, config_.actor_lr},
+                                   {critic_params, config_.critic_lr}});
   lagrange_ = config_.lagrange_init;
   rollout_ = std::make_unique<Rollout>();
   rollout_->allocate(config_.rollout_steps, config_.num_envs * config_.num_agents,
@@ -246,7 +243,7 @@ void Trainer::collect(IterationLog* log) {
     PolicyOutput out;
     evaluate_values(&r.view[off * obs], &r.features[off * F], &r.alive[off],
                     &r.norm_value[off], cost_critic ? &r.norm_cost_value[off] : nullptr, &out);
-    const auto log_probs = torch::log_softmax(out.action_logits, -1).contiguous();
+    const auto log_probs = log_softmax_last(out.action_logits).contiguous();
     const auto risk_t = out.risk.contiguous();
     const float* lp = log_probs.data_ptr<float>();
     const float* rk = risk_t.data_ptr<float>();
@@ -422,7 +419,13 @@ void Trainer::update(IterationLog* log) {
 
   // Rows grouped by world step: (t * B + b) holds the N agents of world b at step t.
   const int S = T * B;
-  const auto view_all = wrap(r.view.data(), {S, N * obs});
+  // The views once in the encoder's channels-last layout ([row, y, x, channel]) rather than a
+  // transposing copy per minibatch in every epoch.
+  const int C = layout.channels, V = layout.view;
+  const auto view_all = wrap(r.view.data(), {S * N, C, V, V})
+                            .permute({0, 2, 3, 1})
+                            .contiguous()
+                            .view({S, N * obs});
   const auto feat_all = wrap(r.features.data(), {S, N * F});
   const auto act_all = wrap(r.action.data(), {S, N});
   const auto lp_all = wrap(r.log_prob.data(), {S, N});
@@ -458,7 +461,6 @@ void Trainer::update(IterationLog* log) {
   double pl = 0, vl = 0, ent = 0, cl = 0, acc = 0, kl = 0, cf = 0, cvl = 0;
   int batches = 0;
   const int targets = shape_.num_targets;
-  const int classes = shape_.num_causes + 1;
   torch::Tensor idx_perm;
   for (int epoch = 0; epoch < config_.epochs; ++epoch) {
     std::vector<std::int64_t> order(S);
@@ -484,8 +486,8 @@ void Trainer::update(IterationLog* log) {
     for (int start = 0; start < S; start += steps_per_batch) {
       const int m = std::min(steps_per_batch, S - start);
       auto idx = torch::from_blob(order.data() + start, {m}, torch::kInt64);
-      const auto view = view_all.index_select(0, idx).view(
-          {m * N, layout.channels, layout.view, layout.view});
+      const auto view =
+          view_all.index_select(0, idx).view({m * N, V, V, C}).permute({0, 3, 1, 2});
       const auto feats = feat_all.index_select(0, idx).view({m * N, F});
       const auto act = act_all.index_select(0, idx).view({m * N});
       const auto old_lp = lp_all.index_select(0, idx).view({m * N});
@@ -497,17 +499,15 @@ void Trainer::update(IterationLog* log) {
       if (targets == 1) labels = labels.narrow(1, static_cast<int>(env::Action::kStay), 1);
 
       auto out = net_->act(view, feats);
-      const auto logp_all = torch::log_softmax(out.action_logits, -1);
+      const auto logp_all = log_softmax_last(out.action_logits);
       const auto new_lp = logp_all.gather(1, act.unsqueeze(1)).squeeze(1);
       const auto entropy = -(logp_all.exp() * logp_all).sum(1);
       const auto terms = clipped_policy_loss(new_lp, old_lp, adv, mask, config_.clip);
       const auto value = net_->value(out.features, mask, N);
       const auto v_loss = clipped_value_loss(value, old_v, ret, mask, config_.value_clip);
-      const auto ce = torch::nn::functional::cross_entropy(
-                          out.cause_logits.reshape({-1, classes}), labels.reshape({-1}),
-                          torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone))
-                          .view({m * N, targets})
-                          .mean(1);
+      // Cross-entropy of the cause head on the labels of its targets: -log p(label).
+      const auto ce =
+          -out.cause_log_probs.gather(2, labels.unsqueeze(2)).squeeze(2).mean(1);
       const auto cause_loss = masked_mean(ce, mask);
       const auto ent_mean = masked_mean(entropy, mask);
       // MACPO's actors moved in the trust-region step; here only encoder, cause head, critics.
@@ -526,8 +526,9 @@ void Trainer::update(IterationLog* log) {
       if (W > 1) loss = loss * weight;
       optimizer_->zero_grad();
       loss.backward();
-      if (W > 1) internal::average_gradients(*comm_, net_->parameters());
-      torch::nn::utils::clip_grad_norm_(net_->parameters(), config_.max_grad_norm);
+      const auto& grads = optimizer_->gather_gradients();
+      if (W > 1) comm_->allreduce_mean(grads);
+      optimizer_->clip_gathered_norm(config_.max_grad_norm);
       optimizer_->step();
 
       torch::NoGradGuard no_grad;
@@ -629,7 +630,7 @@ void Trainer::update_macpo_actors(IterationLog* log, const torch::Tensor& reward
       if (!grad) guard.emplace();
       const auto logits = net_->head_logits(agent, f);
       const auto ratio =
-          (torch::log_softmax(logits, -1).gather(1, act).squeeze(1) - old_act_lp).exp();
+          (log_softmax_last(logits).gather(1, act).squeeze(1) - old_act_lp).exp();
       return std::make_tuple(masked_mean(compound * ratio * adv_r, mask),
                              masked_mean(compound * ratio * adv_c, mask),
                              categorical_kl(old_logits, logits, mask), ratio);
@@ -859,7 +860,7 @@ void Trainer::save_checkpoint(const std::string& dir) const {
   fs::remove_all(tmp, ec);
   fs::create_directories(tmp);
   torch::save(net_, (tmp / "model.pt").string());
-  torch::save(*optimizer_, (tmp / "optimizer.pt").string());
+  optimizer_->save((tmp / "optimizer.pt").string());
   write_json_atomic((tmp / "config.json").string(), config_to_json(config_));
   semantics::save_graph(semantics::graph_from_tables(semantics_.current()),
                         (tmp / "semantics.json").string());
@@ -904,7 +905,7 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
                              std::to_string(trainer->comm_->size()) + ")");
   }
   torch::load(trainer->net_, dir + "/model.pt");
-  torch::load(*trainer->optimizer_, dir + "/optimizer.pt");
+  trainer->optimizer_->load(dir + "/optimizer.pt");
   trainer->semantics_.set_current(
       semantics::tables_from_graph(semantics::load_graph(dir + "/semantics.json")));
   trainer->semantics_.load_buffer(dir + "/calibration_buffer.jsonl");

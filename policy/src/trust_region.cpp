@@ -1,5 +1,7 @@
 #include "fmea/policy/trust_region.hpp"
 
+#include "fmea/policy/networks.hpp"
+
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -35,8 +37,8 @@ torch::Tensor conjugate_gradient(const std::function<torch::Tensor(const torch::
 
 torch::Tensor categorical_kl(const torch::Tensor& old_logits, const torch::Tensor& new_logits,
                              const torch::Tensor& mask) {
-  const auto old_lp = torch::log_softmax(old_logits.detach(), -1);
-  const auto new_lp = torch::log_softmax(new_logits, -1);
+  const auto old_lp = log_softmax_last(old_logits.detach());
+  const auto new_lp = log_softmax_last(new_logits);
   const auto kl = (old_lp.exp() * (old_lp - new_lp)).sum(-1);
   return (kl * mask).sum() / mask.sum().clamp_min(1.0);
 }

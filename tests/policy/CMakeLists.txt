@@ -6,7 +6,8 @@ target_precompile_headers(distributed_worker PRIVATE <torch/torch.h>)
 fmea_warnings(distributed_worker)
 
 fmea_test(policy_tests WHOLE
-  SOURCES config_test.cpp ppo_test.cpp networks_test.cpp trust_region_test.cpp trainer_test.cpp
+  SOURCES config_test.cpp ppo_test.cpp networks_test.cpp flat_adam_test.cpp trust_region_test.cpp
+          trainer_test.cpp
           distributed_test.cpp
   LIBS fmea::policy)
 # Also makes policy_tests depend on distributed_worker.

@@ -48,6 +48,91 @@ TEST(FmeaLayer, PropagatesLikeTheSemanticsLibrary) {
   EXPECT_TRUE(torch::allclose(layer->severity, torch::ones({4})));
 }
 
+// The child Sequential `name` of the network (the modules whose function encode() and value()
+// compute in their own way).
+torch::nn::Sequential child(ActorCritic& net, const std::string& name) {
+  return torch::nn::Sequential(
+      std::dynamic_pointer_cast<torch::nn::SequentialImpl>(net->named_children()[name]));
+}
+
+// max |a - b| / max(1, max |b|)
+double relative_error(const torch::Tensor& a, const torch::Tensor& b) {
+  return ((a - b).abs().max() / b.abs().max().clamp_min(1.0)).item<double>();
+}
+
+// encode() against the encoder Sequential run as declared: values and the gradients of every
+// encoder parameter, for the paper's 9x9 view (second convolution computed as a linear map) and
+// a 5x5 view (padded convolutions, the general path). NCHW and channels-last inputs alike.
+TEST(ActorCritic, EncodeComputesTheEncoderSequential) {
+  for (int view : {9, 5}) {
+    torch::manual_seed(view);
+    NetworkShape s = paper_shape(true, 5);
+    s.view_size = view;
+    ActorCritic net(s);
+    auto encoder = child(net, "encoder");
+    // Continuous inputs: the two orders of ReLU and max-pool differ only in the gradient where
+    // two pooled values tie above 0, which has probability 0 here.
+    const auto x = torch::randn({37, 9, view, view});
+    const auto g = torch::randn({37, 128});
+    auto grads = [&](const torch::Tensor& z) {
+      net->zero_grad();
+      (z * g).sum().backward();
+      std::vector<torch::Tensor> out;
+      for (const auto& p : encoder->parameters()) out.push_back(p.grad().clone());
+      return out;
+    };
+    const auto z_ref = encoder->forward(x);
+    const auto g_ref = grads(z_ref);
+    for (const auto& input : {x, x.contiguous(torch::MemoryFormat::ChannelsLast)}) {
+      const auto z = net->encode(input);
+      EXPECT_LT(relative_error(z, z_ref), 1e-5) << "view " << view;
+      const auto g_new = grads(z);
+      ASSERT_EQ(g_new.size(), g_ref.size());
+      for (std::size_t i = 0; i < g_ref.size(); ++i) {
+        EXPECT_LT(relative_error(g_new[i], g_ref[i]), 1e-4) << "view " << view << " param " << i;
+      }
+    }
+  }
+}
+
+// value() splits the critic's first layer into the agent's half and the pooled half; against the
+// critic Sequential on the concatenated [x_i, mean of live x_j] input, values and gradients.
+TEST(ActorCritic, ValueComputesTheCriticOnTheConcatenatedInput) {
+  torch::manual_seed(3);
+  ActorCritic net(paper_shape(true, 5));
+  auto critic = child(net, "critic");
+  const int w = 4, n = 3;
+  const auto f_size = net->act(torch::zeros({1, 9, 9, 9}), torch::zeros({1, 12})).features.size(1);
+  const auto features = torch::randn({w * n, f_size}, torch::requires_grad());
+  const auto alive = torch::tensor({1, 1, 0, 1, 1, 1, 0, 0, 0, 1, 0, 1}, torch::kFloat32);
+  const auto f = features.view({w, n, -1});
+  const auto a = alive.view({w, n, 1});
+  const auto pooled = (f * a).sum(1) / a.sum(1).clamp_min(1.0);
+  const auto in = torch::cat({f, pooled.unsqueeze(1).expand({w, n, f_size})}, 2).view({w * n, -1});
+  const auto v_ref = critic->forward(in).view({w * n});
+  const auto gx_ref = torch::autograd::grad({v_ref.sum()}, {features})[0];
+  const auto v = net->value(features, alive, n);
+  const auto gx = torch::autograd::grad({v.sum()}, {features})[0];
+  EXPECT_LT(relative_error(v, v_ref), 1e-5);
+  EXPECT_LT(relative_error(gx, gx_ref), 1e-5);
+}
+
+TEST(SoftmaxLast, EqualsTorchSoftmaxOverTheLastDimension) {
+  torch::manual_seed(5);
+  for (const auto& sizes : std::vector<std::vector<int64_t>>{{64, 5}, {8, 5, 7}, {6, 40}, {7}}) {
+    const auto x = torch::randn(sizes, torch::requires_grad());
+    const auto g = torch::randn(sizes);
+    const auto ref = torch::log_softmax(x, -1);
+    const auto got = log_softmax_last(x);
+    ASSERT_EQ(got.sizes(), ref.sizes());
+    EXPECT_LT(relative_error(got, ref), 1e-6);
+    EXPECT_LT(relative_error(softmax_last(x), torch::softmax(x, -1)), 1e-6);
+    const auto g_ref = torch::autograd::grad({(ref * g).sum()}, {x})[0];
+    const auto g_got = torch::autograd::grad({(got * g).sum()}, {x})[0];
+    EXPECT_LT(relative_error(g_got, g_ref), 1e-6);
+  }
+}
+
 TEST(ActorCritic, ShapesForEveryConfiguration) {
   for (bool tables : {true, false}) {
     for (int targets : {5, 1}) {

@@ -55,6 +55,13 @@ struct NetworkShape {
   int context_size() const;
 };
 
+// log_softmax / softmax over the last dimension. LibTorch 1.13's CPU kernel reduces a short last
+// dimension (5 actions, 7 cause classes) about 5x slower than a leading one (measured on this
+// machine), so a last dimension under 16 is reduced as dimension 0 of a transposed copy; the
+// result has the input's shape (with transposed strides). Same values up to rounding.
+torch::Tensor log_softmax_last(const torch::Tensor& x);
+torch::Tensor softmax_last(const torch::Tensor& x);
+
 struct FmeaOutput {
   torch::Tensor cause_probs;  // [B, T, |C| + 1]
   torch::Tensor mode_belief;  // [B, T, |M|]
@@ -79,6 +86,7 @@ TORCH_MODULE(FmeaLayer);
 struct PolicyOutput {
   torch::Tensor action_logits;  // [B, A]
   torch::Tensor cause_logits;   // [B, T, |C| + 1]
+  torch::Tensor cause_log_probs;// [B, T, |C| + 1]: log_softmax of cause_logits (with gradient)
   FmeaOutput fmea;              // empty tensors when use_tables is false
   torch::Tensor risk;           // [B, T]: rho (tables) or P(hazard) (no tables)
   torch::Tensor features;       // [B, F]: [x, g] as the critics see it
@@ -101,6 +109,10 @@ class ActorCriticImpl : public torch::nn::Module {
   // Parameters of actor head `head` (all actor parameters when there is one head).
   std::vector<torch::Tensor> actor_parameters(int head) const;
 
+  // z [B, 128] of view [B, C, V, V]: the function of the `encoder` Sequential (its modules and
+  // parameters), computed in a faster way (networks.cpp).
+  torch::Tensor encode(const torch::Tensor& view);
+
   FmeaLayer fmea{nullptr};
   const NetworkShape& shape() const { return shape_; }
 
@@ -112,6 +124,7 @@ class ActorCriticImpl : public torch::nn::Module {
   torch::nn::Sequential critic{nullptr};
   torch::nn::Sequential cost_critic{nullptr};
   int encoder_out_ = 0;
+  bool conv2_is_linear_ = false;  // valid convolutions with a 1x1 output (the 9x9 view)
 };
 TORCH_MODULE(ActorCritic);
 

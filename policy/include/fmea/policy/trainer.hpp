@@ -26,6 +26,7 @@
 #include "fmea/env/vec_env.hpp"
 #include "fmea/policy/config.hpp"
 #include "fmea/policy/distributed.hpp"
+#include "fmea/policy/flat_adam.hpp"
 #include "fmea/policy/networks.hpp"
 #include "fmea/policy/ppo.hpp"
 #include "fmea/policy/semantics_state.hpp"
@@ -134,7 +135,7 @@ class Trainer {
   std::unique_ptr<env::VecEnv> envs_;
   NetworkShape shape_;
   ActorCritic net_{nullptr};
-  std::unique_ptr<torch::optim::Adam> optimizer_;
+  std::unique_ptr<FlatAdam> optimizer_;
   SemanticsState semantics_;
   ValueNormalizer value_norm_;
   ValueNormalizer cost_norm_;
