@@ -74,10 +74,34 @@ void run_train(const TrainArgs& a) {
   }
   std::unique_ptr<policy::Trainer> trainer;
   if (!a.resume.empty()) {
+    // A resumed run continues as its checkpoint's config.json says; only its total may change.
+    for (const auto& [given, flag] :
+         {std::pair{!a.method.empty(), "--method"}, {!a.config_file.empty(), "--config"},
+          {!a.sets.empty(), "--set"}, {a.seed.has_value(), "--seed"}, {!a.out.empty(), "--out"}}) {
+      if (given) {
+        throw std::invalid_argument(std::string(flag) +
+                                    " cannot be combined with --resume: the run continues as "
+                                    "configured in " + a.resume +
+                                    "/config.json (--steps may change its total)");
+      }
+    }
     trainer = policy::Trainer::resume(a.resume, comm);
+    if (a.steps) trainer->set_total_agent_steps(*a.steps);
     if (lead) {
       std::cerr << "resuming " << trainer->config().method << " from " << a.resume
                 << " at iteration " << trainer->iteration() << "\n";
+    }
+    if (trainer->agent_steps() >= trainer->config().total_agent_steps) {
+      if (lead) {
+        std::cout << "nothing to do: " << a.resume << " already has " << trainer->agent_steps()
+                  << " agent-steps of the run's " << trainer->config().total_agent_steps
+                  << " (--steps N trains it further)\n";
+      }
+      return;
+    }
+    if (lead && a.steps) {
+      semantics::write_file_atomic(trainer->config().out + "/config.json",
+                                   policy::config_to_json(trainer->config()).dump(2) + "\n");
     }
   } else {
     const auto config = build_config(a);

@@ -101,6 +101,7 @@ ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
   assert(side >= 1 && "view too small for the encoder");
   encoder_out_ = 128;
   conv2_is_linear_ = pad == 0 && side == 1;
+  used_input_ = pad == 0 ? 2 * after_pool + 2 : s.view_size;
   encoder = register_module(
       "encoder",
       nn::Sequential(nn::Conv2d(nn::Conv2dOptions(s.view_channels, 32, 3).padding(pad)),
@@ -156,6 +157,8 @@ std::vector<torch::Tensor> ActorCriticImpl::actor_parameters(int head) const {
 // (bench/train_bench; docs/training.md):
 //  - the convolutions run on channels-last tensors, which oneDNN takes without reordering
 //    (the first convolution's forward + backward about 2x faster at minibatch 1020);
+//  - with valid convolutions, the first one skips the input rows and columns whose outputs the
+//    max-pool would drop (9x9 view: an 8x8 input, 6x6 instead of 7x7 outputs, 27% less work);
 //  - ReLU after the max-pool instead of before: max(relu(a), relu(b)) = relu(max(a, b)), so the
 //    values are identical and the ReLU touches a quarter of the elements (gradients differ only
 //    where two pooled inputs tie at a positive value);
@@ -165,7 +168,11 @@ torch::Tensor ActorCriticImpl::encode(const torch::Tensor& view) {
   auto& conv1 = *encoder->ptr<nn::Conv2dImpl>(0);
   auto& conv2 = *encoder->ptr<nn::Conv2dImpl>(3);
   auto& fc = *encoder->ptr<nn::LinearImpl>(6);
-  auto h = conv1.forward(view.contiguous(torch::MemoryFormat::ChannelsLast));
+  auto x = view.contiguous(torch::MemoryFormat::ChannelsLast);
+  // The max-pool (floor) drops the first convolution's last row and column when its output side
+  // is odd (9x9 view: 7x7); the input rows and columns that feed only those are not convolved.
+  if (used_input_ < x.size(2)) x = x.narrow(2, 0, used_input_).narrow(3, 0, used_input_);
+  auto h = conv1.forward(x);
   h = torch::relu(torch::max_pool2d(h, 2));
   if (conv2_is_linear_) {
     h = torch::relu(torch::nn::functional::linear(

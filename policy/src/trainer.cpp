@@ -724,6 +724,13 @@ void Trainer::write_log(const IterationLog& log) const {
   std::ofstream(config_.out + "/train.jsonl", std::ios::app) << j.dump() << "\n";
 }
 
+void Trainer::set_total_agent_steps(std::int64_t total) {
+  if (total <= 0) {
+    throw std::invalid_argument("total agent-steps must be > 0, got " + std::to_string(total));
+  }
+  config_.total_agent_steps = total;
+}
+
 IterationLog Trainer::train(bool quiet) {
   const auto start = Clock::now();
   const std::int64_t start_steps = agent_steps_;

@@ -61,7 +61,12 @@ if [[ -x "$1/cli/fmeanet-learn" ]]; then
     check "resume-$m" 0 "resuming $m" -- "$bin" train --resume "$out/checkpoint"
     check "eval-$m" 0 "suite ID" -- "$bin" eval --checkpoint "$out/checkpoint" --suite ID --maps 2 --out "$work/$m-id.json"
   done
-  check resume 0 "resuming fmea-net" -- "$bin" train --resume "$run/checkpoint"
+  check resume 0 "nothing to do: .* already has 256 agent-steps of the run's 200" -- "$bin" train --resume "$run/checkpoint"
+  check resume-conflict 1 "--set cannot be combined with --resume" -- "$bin" train --resume "$run/checkpoint" --set gamma=0.9
+  check resume-further 0 "done: 512 agent-steps" -- "$bin" train --resume "$run/checkpoint" --steps 500
+  check resume-further-config 0 '"total_agent_steps": 500' -- cat "$run/checkpoint/config.json"
+  # Header and one row per iteration of 4 worlds x 16 steps x 2 agents = 128 agent-steps.
+  check resume-further-log 0 "" -- test "$(wc -l <"$run/train.csv")" -eq 5
   check eval 0 "suite PM" -- "$bin" eval --checkpoint "$run/checkpoint" --suite PM --maps 2 --out "$work/pm.json"
   check eval-report 0 '"suite": "PM"' -- cat "$work/pm.json"
   check train-bad-set 1 "did you mean 'gamma'" -- "$bin" train --set gamm=0.9 --out "$work/r2"

@@ -125,6 +125,7 @@ class ActorCriticImpl : public torch::nn::Module {
   torch::nn::Sequential cost_critic{nullptr};
   int encoder_out_ = 0;
   bool conv2_is_linear_ = false;  // valid convolutions with a 1x1 output (the 9x9 view)
+  int used_input_ = 0;            // input side that reaches the pooled map
 };
 TORCH_MODULE(ActorCritic);
 

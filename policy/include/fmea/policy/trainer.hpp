@@ -100,6 +100,10 @@ class Trainer {
                                          std::shared_ptr<Communicator> comm = nullptr);
 
   const TrainConfig& config() const { return config_; }
+  // Changes the run's total (e.g. to train a resumed run further; throws unless > 0). Only
+  // train()'s loop and progress line read it, so a run extended from A to B agent-steps trains
+  // like one configured for B from the start.
+  void set_total_agent_steps(std::int64_t total);
   Communicator& communicator() const { return *comm_; }
   ActorCritic& network() { return net_; }
   const SemanticsState& semantics() const { return semantics_; }
