@@ -47,6 +47,16 @@ def worker(args):
     from torch import nn
     import torch.nn.functional as F
 
+    SAME_FORM = args.pytorch_form == "same"
+
+    def log_softmax_last(x):
+        # networks.cpp's log_softmax_last: a short last dimension reduced as dimension 0 of a
+        # transposed copy (the same values; faster in LibTorch 1.13's CPU kernels).
+        if not SAME_FORM or x.shape[-1] >= 16:
+            return torch.log_softmax(x, -1)
+        d = x.shape[-1]
+        return torch.log_softmax(x.reshape(-1, d).t().contiguous(), 0).t().view(x.shape)
+
     def mlp(width, hidden, layers, out):
         mods = []
         for _ in range(layers):
@@ -79,12 +89,26 @@ def worker(args):
                 self.actor[-1].weight.mul_(0.01)
                 self.actor[-1].bias.zero_()
 
+        def encode(self, view):
+            if not SAME_FORM:
+                return self.encoder(view)
+            # networks.cpp's ActorCriticImpl::encode: the same function, channels-last, the
+            # input the floor max-pool would drop not convolved, ReLU after the pool, the 1x1
+            # second convolution as one GEMM.
+            c1, c2, fc = self.encoder[0], self.encoder[3], self.encoder[6]
+            used = 2 * ((VIEW - 2) // 2) + 2
+            x = view.contiguous(memory_format=torch.channels_last)[:, :, :used, :used]
+            h = torch.relu(F.max_pool2d(c1(x), 2))
+            h = torch.relu(F.linear(h.flatten(1), c2.weight.view(c2.weight.shape[0], -1), c2.bias))
+            return torch.relu(fc(h))
+
         def act(self, view, agent):
-            z = self.encoder(view)
+            z = self.encode(view)
             x = torch.cat([z, agent], 1)
             b = x.shape[0]
             cause_logits = self.cause_head(x).view(b, TARGETS, CLASSES)
-            probs = torch.softmax(cause_logits, -1).detach()  # context_grad = false
+            cause_log_probs = log_softmax_last(cause_logits)
+            probs = cause_log_probs.exp().detach()  # context_grad = false
             p_c = probs.narrow(-1, 1, CLASSES - 1)
             mode = torch.matmul(p_c, self.w_cm)
             effect = torch.matmul(mode, self.w_me)
@@ -92,7 +116,7 @@ def worker(args):
             confidence = probs.max(-1)[0]
             context = torch.cat([mode, effect, risk.unsqueeze(-1), confidence.unsqueeze(-1)], -1)
             features = torch.cat([x, context.view(b, -1)], 1)
-            return self.actor(features), cause_logits, features
+            return self.actor(features), cause_logits, cause_log_probs, features
 
         def value(self, features, alive, num_agents):
             n = features.shape[0]
@@ -100,6 +124,14 @@ def worker(args):
             f = features.view(w, num_agents, -1)
             a = alive.view(w, num_agents, 1).float()
             pooled = (f * a).sum(1) / a.sum(1).clamp_min(1.0)
+            if SAME_FORM:  # networks.cpp: the first layer's pooled half once per world
+                first, width = self.critic[0], f.shape[2]
+                own = F.linear(f.reshape(n, width), first.weight[:, :width], first.bias)
+                shared = F.linear(pooled, first.weight[:, width:])
+                h = (own.view(w, num_agents, -1) + shared.unsqueeze(1)).view(n, -1)
+                for layer in list(self.critic)[1:]:
+                    h = layer(h)
+                return h.view(n)
             x = torch.cat([f, pooled.unsqueeze(1).expand(w, num_agents, f.shape[2])], 2)
             return self.critic(x.view(n, -1)).view(n)
 
@@ -139,6 +171,8 @@ def worker(args):
         old_value=0.1 * torch.randn(S, AGENTS),
         alive=torch.bernoulli(torch.full((S, AGENTS), 0.95)),
         labels=torch.randint(0, CLASSES, (S, AGENTS * TARGETS), dtype=torch.int64))
+    batch["view_nhwc"] = (batch["view"].view(S * AGENTS, CHANNELS, VIEW, VIEW)
+                          .permute(0, 2, 3, 1).contiguous().view(S, -1))
     net = ActorCritic()
     # Row-stochastic tables and severities: values do not change the cost, only their shape.
     with torch.no_grad():
@@ -154,7 +188,11 @@ def worker(args):
 
     def step(advantage, idx):
         n = idx.shape[0] * AGENTS
-        view = batch["view"].index_select(0, idx).view(n, CHANNELS, VIEW, VIEW)
+        if SAME_FORM:  # kept channels-last, as Trainer::update keeps them
+            view = batch["view_nhwc"].index_select(0, idx).view(n, VIEW, VIEW, CHANNELS).permute(
+                0, 3, 1, 2)
+        else:
+            view = batch["view"].index_select(0, idx).view(n, CHANNELS, VIEW, VIEW)
         feats = batch["feats"].index_select(0, idx).view(n, FEATURES)
         act = batch["action"].index_select(0, idx).view(n)
         old_lp = batch["old_log_prob"].index_select(0, idx).view(n)
@@ -164,15 +202,18 @@ def worker(args):
         mask = batch["alive"].index_select(0, idx).view(n)
         labels = batch["labels"].index_select(0, idx).view(n, TARGETS)
 
-        action_logits, cause_logits, features = net.act(view, feats)
-        logp_all = torch.log_softmax(action_logits, -1)
+        action_logits, cause_logits, cause_log_probs, features = net.act(view, feats)
+        logp_all = log_softmax_last(action_logits)
         new_lp = logp_all.gather(1, act.unsqueeze(1)).squeeze(1)
         entropy = -(logp_all.exp() * logp_all).sum(1)
         p_loss, approx_kl, clip_fraction = clipped_policy_loss(new_lp, old_lp, adv, mask, CLIP)
         value = net.value(features, mask, AGENTS)
         v_loss = clipped_value_loss(value, old_v, ret, mask, VALUE_CLIP)
-        ce = F.cross_entropy(cause_logits.reshape(-1, CLASSES), labels.reshape(-1),
-                             reduction="none").view(n, TARGETS).mean(1)
+        if SAME_FORM:
+            ce = -cause_log_probs.gather(2, labels.unsqueeze(2)).squeeze(2).mean(1)
+        else:
+            ce = F.cross_entropy(cause_logits.reshape(-1, CLASSES), labels.reshape(-1),
+                                 reduction="none").view(n, TARGETS).mean(1)
         cause_loss = masked_mean(ce, mask)
         ent_mean = masked_mean(entropy, mask)
         loss = VALUE_COEF * v_loss + CAUSE_COEF * cause_loss + p_loss - ENTROPY_COEF * ent_mean
@@ -237,6 +278,11 @@ def main():
                    help="matched: the C++ program's mallopt thresholds via GLIBC_TUNABLES")
     p.add_argument("--cpp-preload", default="", help="LD_PRELOAD for the C++ program only")
     p.add_argument("--json", default="build/compare_pytorch.json", help="result file")
+    p.add_argument("--pytorch-form", choices=["plain", "same"], default="plain",
+                   help="plain: the update as one writes it in PyTorch (nn.Sequential encoder, "
+                        "F.cross_entropy, ...); same: the C++ trainer's formulation of the same "
+                        "function (channels-last encoder, split critic layer, transposed "
+                        "softmax); both use torch.optim.Adam")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--threads-worker", type=int, dest="worker_threads", help=argparse.SUPPRESS)
     args = p.parse_args()
@@ -260,7 +306,8 @@ def main():
             cpp = [args.cpp, "--threads", str(t), "--updates", str(args.updates),
                    "--seed", str(args.seed)]
             py = [sys.executable, os.path.abspath(__file__), "--worker", "--threads-worker", str(t),
-                  "--updates", str(args.updates), "--seed", str(args.seed)]
+                  "--updates", str(args.updates), "--seed", str(args.seed),
+                  "--pytorch-form", args.pytorch_form]
             order = [("cpp", cpp, cpp_env), ("pytorch", py, env)]
             if r % 2:
                 order.reverse()
@@ -300,7 +347,8 @@ def main():
           f"on {os.cpu_count()} cores")
     result = dict(machine=runs[0].get("machine", platform.node()), cpus=os.cpu_count(),
                   loadavg_end=loadavg, python_malloc=args.python_malloc,
-                  cpp_preload=args.cpp_preload, repeats=args.repeats,
+                  cpp_preload=args.cpp_preload, pytorch_form=args.pytorch_form,
+                  repeats=args.repeats,
                   updates=args.updates, summary=summary, runs=runs)
     os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
     with open(args.json, "w") as f:

@@ -80,6 +80,7 @@ const std::vector<ConfigField>& config_fields() {
       {"critic_lr", &C::critic_lr}, {"epochs", &C::epochs}, {"minibatch", &C::minibatch},
       {"normalize_advantages", &C::normalize_advantages},
       {"value_normalization", &C::value_normalization}, {"hidden", &C::hidden},
+      {"actor_gru", &C::actor_gru}, {"gru_chunk", &C::gru_chunk},
       {"use_context", &C::use_context},
       {"use_tables", &C::use_tables}, {"severity_weights", &C::severity_weights},
       {"calibrate", &C::calibrate}, {"per_target_belief", &C::per_target_belief},
@@ -185,6 +186,15 @@ bool TrainConfig::is_valid(std::string* error) const {
   if (!(actor_lr > 0.0) || !(critic_lr > 0.0)) return fail("actor_lr and critic_lr must be > 0");
   if (epochs < 1 || minibatch < 1) return fail("epochs and minibatch must be >= 1");
   if (hidden < 1) return fail("hidden must be >= 1");
+  if (gru_chunk < 1) return fail("gru_chunk must be >= 1, got " + to_text(gru_chunk));
+  if (actor_gru && rollout_steps % gru_chunk != 0) {
+    return fail("actor_gru: gru_chunk (" + to_text(gru_chunk) + ") must divide rollout_steps (" +
+                to_text(rollout_steps) + ")");
+  }
+  if (actor_gru && method == "macpo") {
+    return fail("actor_gru is not available with method macpo (its per-agent trust-region step "
+                "acts on feedforward heads)");
+  }
   if (!(beta >= 0.0) || !(penalty_beta >= 0.0)) return fail("beta and penalty_beta must be >= 0");
   if (!(lambda_kl >= 0.0)) return fail("lambda_kl must be >= 0");
   if (!(calib_prior_strength >= 0.0)) return fail("calib_prior_strength must be >= 0");

@@ -115,10 +115,18 @@ ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
   fmea = register_module("fmea", FmeaLayer(s.num_causes, s.num_modes, s.num_effects));
   const int f_size = x_size + s.context_size();
   assert(s.actor_heads >= 1);
-  for (int i = 0; i < s.actor_heads; ++i) {
-    actors_.push_back(register_module(s.actor_heads == 1 ? std::string("actor")
-                                                         : "actor" + std::to_string(i),
-                                      mlp(f_size, s.hidden, 3, s.num_actions)));
+  assert(!s.actor_gru || s.actor_heads == 1);
+  if (s.actor_gru) {
+    actor_in_ = register_module(
+        "actor_in", nn::Sequential(nn::Linear(f_size, s.hidden), nn::ReLU()));
+    actor_gru_ = register_module("actor_gru", nn::GRUCell(s.hidden, s.hidden));
+    actors_.push_back(register_module("actor", mlp(s.hidden, s.hidden, 2, s.num_actions)));
+  } else {
+    for (int i = 0; i < s.actor_heads; ++i) {
+      actors_.push_back(register_module(s.actor_heads == 1 ? std::string("actor")
+                                                           : "actor" + std::to_string(i),
+                                        mlp(f_size, s.hidden, 3, s.num_actions)));
+    }
   }
   critic = register_module("critic", mlp(2 * f_size, s.hidden, 3, 1));
   if (s.cost_critic) cost_critic = register_module("cost_critic", mlp(2 * f_size, s.hidden, 3, 1));
@@ -131,7 +139,30 @@ ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
   }
 }
 
+torch::Tensor ActorCriticImpl::gru_logits(const torch::Tensor& features, torch::Tensor hidden,
+                                          const torch::Tensor& starts, torch::Tensor* hidden_out) {
+  const auto rows = features.size(0);
+  if (!hidden.defined()) hidden = torch::zeros({rows, shape_.hidden}, features.options());
+  const auto streams = hidden.size(0);
+  assert(streams > 0 && rows % streams == 0);
+  const auto steps = rows / streams;
+  const auto x = actor_in_->forward(features).view({steps, streams, -1});
+  torch::Tensor keep;
+  if (starts.defined()) keep = (1.0 - starts.to(torch::kFloat32)).view({steps, streams, 1});
+  std::vector<torch::Tensor> states;
+  states.reserve(static_cast<std::size_t>(steps));
+  auto h = hidden;
+  for (int64_t t = 0; t < steps; ++t) {
+    if (keep.defined()) h = h * keep[t];
+    h = actor_gru_->forward(x[t], h);
+    states.push_back(h);
+  }
+  *hidden_out = h;
+  return actors_[0]->forward(torch::stack(states).view({rows, -1}));
+}
+
 torch::Tensor ActorCriticImpl::actor_logits(const torch::Tensor& features) {
+  assert(!shape_.actor_gru && "the GRU actor needs its state: act(view, agent, hidden, starts)");
   const auto in = shape_.detach_actor_input ? features.detach() : features;
   if (actors_.size() == 1) return actors_[0]->forward(in);
   const auto heads = static_cast<int64_t>(actors_.size());
@@ -144,12 +175,18 @@ torch::Tensor ActorCriticImpl::actor_logits(const torch::Tensor& features) {
 
 torch::Tensor ActorCriticImpl::head_logits(int head, const torch::Tensor& features) {
   assert(head >= 0 && head < static_cast<int>(actors_.size()));
+  assert(!shape_.actor_gru && "the GRU actor needs its state: act(view, agent, hidden, starts)");
   return actors_[head]->forward(shape_.detach_actor_input ? features.detach() : features);
 }
 
 std::vector<torch::Tensor> ActorCriticImpl::actor_parameters(int head) const {
   assert(head >= 0 && head < static_cast<int>(actors_.size()));
-  return actors_[head]->parameters();
+  auto params = actors_[head]->parameters();
+  if (shape_.actor_gru) {
+    for (const auto& p : actor_in_->parameters()) params.push_back(p);
+    for (const auto& p : actor_gru_->parameters()) params.push_back(p);
+  }
+  return params;
 }
 
 // The same function as `encoder->forward(view)` (the modules and parameters are those of the
@@ -183,7 +220,8 @@ torch::Tensor ActorCriticImpl::encode(const torch::Tensor& view) {
   return torch::relu(fc.forward(h));
 }
 
-PolicyOutput ActorCriticImpl::act(const torch::Tensor& view, const torch::Tensor& agent) {
+PolicyOutput ActorCriticImpl::act(const torch::Tensor& view, const torch::Tensor& agent,
+                                  const torch::Tensor& hidden, const torch::Tensor& starts) {
   PolicyOutput out;
   const auto z = encode(view);
   const auto x = torch::cat({z, agent}, 1);
@@ -204,7 +242,9 @@ PolicyOutput ActorCriticImpl::act(const torch::Tensor& view, const torch::Tensor
     context = torch::cat({probs, std::get<0>(probs.max(-1)).unsqueeze(-1)}, -1);
   }
   out.features = shape_.use_context ? torch::cat({x, context.view({b, -1})}, 1) : x;
-  out.action_logits = actor_logits(out.features);
+  out.action_logits = shape_.actor_gru
+                          ? gru_logits(out.features, hidden, starts, &out.hidden)
+                          : actor_logits(out.features);
   return out;
 }
 

@@ -50,12 +50,17 @@ struct Trainer::Rollout {
   std::vector<float> all_log_probs;  // [T, K, A]: the behaviour policy, for MACPO's KL
   std::vector<std::int64_t> action, labels;
   std::vector<float> advantages, returns, cost_advantages, cost_returns;
+  // GRU actor: [T, K, H] the state before step t (zero where an episode began) and [T, K] 1
+  // where step t began an episode.
+  std::vector<float> actor_hidden, starts;
   internal::RolloutEvents events;  // data parallel only
 
-  void allocate(int steps, int streams, int obs_size, int feature_size) {
+  void allocate(int steps, int streams, int obs_size, int feature_size, int gru_hidden) {
     T = steps;
     K = streams;
     const auto tk = static_cast<std::size_t>(T) * K;
+    actor_hidden.assign(tk * gru_hidden, 0.0f);
+    starts.assign(gru_hidden > 0 ? tk : 0, 0.0f);
     view.assign(tk * obs_size, 0.0f);
     features.assign(tk * feature_size, 0.0f);
     for (auto* v : {&log_prob, &reward, &task_reward, &cost, &nonterminal, &alive, &risk,
@@ -172,6 +177,7 @@ Trainer::Trainer(TrainConfig config, std::shared_ptr<Communicator> comm)
   shape_.use_tables = config_.use_tables;
   shape_.context_grad = config_.context_grad;
   shape_.cost_critic = config_.method == "macpo" || config_.method == "mappo-lagrangian";
+  shape_.actor_gru = config_.actor_gru;
   if (config_.method == "macpo") {
     shape_.actor_heads = config_.num_agents;
     shape_.detach_actor_input = true;
@@ -195,7 +201,12 @@ Trainer::Trainer(TrainConfig config, std::shared_ptr<Communicator> comm)
   lagrange_ = config_.lagrange_init;
   rollout_ = std::make_unique<Rollout>();
   rollout_->allocate(config_.rollout_steps, config_.num_envs * config_.num_agents,
-                     layout.observation_size(), layout.features);
+                     layout.observation_size(), layout.features,
+                     config_.actor_gru ? config_.hidden : 0);
+  if (config_.actor_gru) {
+    actor_state_ = torch::zeros({rollout_->K, config_.hidden});
+    episode_start_.assign(static_cast<std::size_t>(rollout_->K), 1.0f);
+  }
 }
 
 Trainer::~Trainer() = default;
@@ -216,11 +227,16 @@ void Trainer::collect(IterationLog* log) {
   int episodes = 0;
   double t_env = 0.0, t_inf = 0.0;
 
+  const bool gru = config_.actor_gru;
+  const int H = config_.hidden;
+  // `hidden`: the GRU actor's state before this step (undefined: feedforward actor, or only the
+  // values are wanted).
   auto evaluate_values = [&](const float* view, const float* feats, const float* alive,
-                             float* value_out, float* cost_out, PolicyOutput* out) {
+                             float* value_out, float* cost_out, PolicyOutput* out,
+                             const torch::Tensor& hidden = {}) {
     torch::InferenceMode guard;
     auto o = net_->act(wrap(view, {K, layout.channels, layout.view, layout.view}),
-                       wrap(feats, {K, F}));
+                       wrap(feats, {K, F}), hidden);
     auto alive_t = wrap(alive, {K});
     auto v = net_->value(o.features, alive_t, N).contiguous();
     std::memcpy(value_out, v.data_ptr<float>(), sizeof(float) * K);
@@ -240,9 +256,20 @@ void Trainer::collect(IterationLog* log) {
     std::memcpy(&r.labels[off * env::kNumActions], envs_->next_cell_classes().data(),
                 sizeof(std::int64_t) * K * env::kNumActions);
 
+    torch::Tensor hidden;
+    if (gru) {
+      // The state before step t: the last one, zero for the streams whose episode begins now.
+      std::memcpy(&r.starts[off], episode_start_.data(), sizeof(float) * K);
+      auto h = wrap(&r.actor_hidden[off * H], {K, H});
+      torch::InferenceMode guard;
+      h.copy_(actor_state_ * (1.0 - wrap(&r.starts[off], {K, 1})));
+      hidden = h;
+    }
     PolicyOutput out;
     evaluate_values(&r.view[off * obs], &r.features[off * F], &r.alive[off],
-                    &r.norm_value[off], cost_critic ? &r.norm_cost_value[off] : nullptr, &out);
+                    &r.norm_value[off], cost_critic ? &r.norm_cost_value[off] : nullptr, &out,
+                    hidden);
+    if (gru) actor_state_ = out.hidden;
     const auto log_probs = log_softmax_last(out.action_logits).contiguous();
     const auto risk_t = out.risk.contiguous();
     const float* lp = log_probs.data_ptr<float>();
@@ -278,6 +305,7 @@ void Trainer::collect(IterationLog* log) {
     const auto alive_next = envs_->alive();
     for (int k = 0; k < K; ++k) {
       const int b = k / N;
+      if (gru) episode_start_[k] = done[b] > 0.0f ? 1.0f : 0.0f;
       const float task = rewards[k];
       float shaped = task - static_cast<float>(config_.beta) * r.risk[off + k] -
                      static_cast<float>(config_.penalty_beta) * violations[k];
@@ -461,19 +489,53 @@ void Trainer::update(IterationLog* log) {
   double pl = 0, vl = 0, ent = 0, cl = 0, acc = 0, kl = 0, cf = 0, cvl = 0;
   int batches = 0;
   const int targets = shape_.num_targets;
-  torch::Tensor idx_perm;
+  const bool gru = config_.actor_gru;
+  const int H = config_.hidden;
+  const auto hidden_all = gru ? wrap(r.actor_hidden.data(), {S, N * H}) : torch::Tensor();
+  const auto starts_all = gru ? wrap(r.starts.data(), {S, N}) : torch::Tensor();
   for (int epoch = 0; epoch < config_.epochs; ++epoch) {
-    std::vector<std::int64_t> order(S);
-    std::iota(order.begin(), order.end(), 0);
-    std::shuffle(order.begin(), order.end(), rng_);
+    // The epoch's minibatches, each a list of world steps (rows t * B + b of the rollout).
+    // Feedforward actor: shuffled world steps. GRU actor: shuffled chunks of gru_chunk
+    // consecutive steps of one world, listed time-major (step 0 of every chunk of the batch,
+    // then step 1, ...) as act() takes sequences; chunk_first[i] are the rows of their step 0.
+    std::vector<std::vector<std::int64_t>> minibatches, chunk_first;
+    if (!gru) {
+      std::vector<std::int64_t> order(S);
+      std::iota(order.begin(), order.end(), 0);
+      std::shuffle(order.begin(), order.end(), rng_);
+      for (int start = 0; start < S; start += steps_per_batch) {
+        minibatches.emplace_back(order.begin() + start,
+                             order.begin() + std::min(S, start + steps_per_batch));
+      }
+    } else {
+      const int L = config_.gru_chunk;
+      const int units = (T / L) * B;
+      const int units_per_batch = std::max(1, config_.minibatch / (N * L * W));
+      std::vector<std::int64_t> order(units);
+      std::iota(order.begin(), order.end(), 0);
+      std::shuffle(order.begin(), order.end(), rng_);
+      for (int start = 0; start < units; start += units_per_batch) {
+        const int m = std::min(units_per_batch, units - start);
+        std::vector<std::int64_t> steps;
+        steps.reserve(static_cast<std::size_t>(L) * m);
+        for (int t = 0; t < L; ++t) {
+          for (int j = 0; j < m; ++j) {
+            const auto u = order[static_cast<std::size_t>(start + j)];
+            steps.push_back(((u / B) * L + t) * B + u % B);
+          }
+        }
+        chunk_first.emplace_back(steps.begin(), steps.begin() + m);
+        minibatches.push_back(std::move(steps));
+      }
+    }
     // Data parallel: rank r's losses are means over its live samples; weighted by
     // W * live_r / live_all, their average gradient is the gradient over the union.
     std::vector<double> live_in_batch;
     if (W > 1) {
-      for (int start = 0; start < S; start += steps_per_batch) {
+      for (const auto& steps : minibatches) {
         double live = 0.0;
-        for (int i = start; i < std::min(S, start + steps_per_batch); ++i) {
-          for (int a = 0; a < N; ++a) live += r.alive[static_cast<std::size_t>(order[i]) * N + a];
+        for (const auto s_i : steps) {
+          for (int a = 0; a < N; ++a) live += r.alive[static_cast<std::size_t>(s_i) * N + a];
         }
         live_in_batch.push_back(live);
       }
@@ -483,9 +545,10 @@ void Trainer::update(IterationLog* log) {
         live_in_batch[b] = live_in_batch[b] > 0.0 ? W * mine[b] / live_in_batch[b] : 0.0;
       }
     }
-    for (int start = 0; start < S; start += steps_per_batch) {
-      const int m = std::min(steps_per_batch, S - start);
-      auto idx = torch::from_blob(order.data() + start, {m}, torch::kInt64);
+    for (std::size_t bi = 0; bi < minibatches.size(); ++bi) {
+      auto& steps = minibatches[bi];
+      const int m = static_cast<int>(steps.size());
+      auto idx = torch::from_blob(steps.data(), {m}, torch::kInt64);
       const auto view =
           view_all.index_select(0, idx).view({m * N, V, V, C}).permute({0, 3, 1, 2});
       const auto feats = feat_all.index_select(0, idx).view({m * N, F});
@@ -498,7 +561,17 @@ void Trainer::update(IterationLog* log) {
       auto labels = label_all.index_select(0, idx).view({m * N, env::kNumActions});
       if (targets == 1) labels = labels.narrow(1, static_cast<int>(env::Action::kStay), 1);
 
-      auto out = net_->act(view, feats);
+      torch::Tensor h0, starts;
+      if (gru) {
+        h0 = hidden_all
+                 .index_select(0, torch::from_blob(chunk_first[bi].data(),
+                                                   {static_cast<std::int64_t>(
+                                                       chunk_first[bi].size())},
+                                                   torch::kInt64))
+                 .view({-1, H});
+        starts = starts_all.index_select(0, idx).view({m * N});
+      }
+      auto out = net_->act(view, feats, h0, starts);
       const auto logp_all = log_softmax_last(out.action_logits);
       const auto new_lp = logp_all.gather(1, act.unsqueeze(1)).squeeze(1);
       const auto entropy = -(logp_all.exp() * logp_all).sum(1);
@@ -521,8 +594,7 @@ void Trainer::update(IterationLog* log) {
         cv_loss = clipped_value_loss(cvalue, old_cv, cret, mask, config_.value_clip);
         loss = loss + config_.value_coef * cv_loss;
       }
-      const double weight =
-          W > 1 ? live_in_batch[static_cast<std::size_t>(start / steps_per_batch)] : 1.0;
+      const double weight = W > 1 ? live_in_batch[bi] : 1.0;
       if (W > 1) loss = loss * weight;
       optimizer_->zero_grad();
       loss.backward();
@@ -851,7 +923,54 @@ std::string env_state_file(int rank) {
   return rank == 0 ? "env.bin" : "env.rank" + std::to_string(rank) + ".bin";
 }
 
+// The GRU actor's state of rank R's streams in a checkpoint.
+std::string actor_state_file(int rank) {
+  return rank == 0 ? "actor_state.bin" : "actor_state.rank" + std::to_string(rank) + ".bin";
+}
+
+constexpr char kActorStateMagic[8] = {'F', 'M', 'E', 'A', 'G', 'R', 'U', '1'};
+
 }  // namespace
+
+// "FMEAGRU1", int64 streams K, int64 width H, K * H float32 states, K float32 episode starts.
+std::string Trainer::actor_state_bytes() const {
+  const std::int64_t k = actor_state_.size(0), h = actor_state_.size(1);
+  const auto state = actor_state_.contiguous();
+  std::string bytes(kActorStateMagic, sizeof kActorStateMagic);
+  bytes.append(reinterpret_cast<const char*>(&k), sizeof k);
+  bytes.append(reinterpret_cast<const char*>(&h), sizeof h);
+  bytes.append(reinterpret_cast<const char*>(state.data_ptr<float>()),
+               sizeof(float) * static_cast<std::size_t>(k * h));
+  bytes.append(reinterpret_cast<const char*>(episode_start_.data()),
+               sizeof(float) * episode_start_.size());
+  return bytes;
+}
+
+void Trainer::load_actor_state(const std::string& bytes, const std::string& where) {
+  const std::int64_t k = actor_state_.size(0), h = actor_state_.size(1);
+  const std::size_t expected = sizeof kActorStateMagic + 2 * sizeof(std::int64_t) +
+                               sizeof(float) * static_cast<std::size_t>(k * h + k);
+  std::int64_t file_k = -1, file_h = -1;
+  if (bytes.size() >= sizeof kActorStateMagic + 2 * sizeof(std::int64_t)) {
+    std::memcpy(&file_k, bytes.data() + sizeof kActorStateMagic, sizeof file_k);
+    std::memcpy(&file_h, bytes.data() + sizeof kActorStateMagic + sizeof file_k, sizeof file_h);
+  }
+  if (bytes.compare(0, sizeof kActorStateMagic, kActorStateMagic, sizeof kActorStateMagic) != 0) {
+    throw std::runtime_error(where + ": not a GRU actor state (bad magic)");
+  }
+  if (file_k != k || file_h != h || bytes.size() != expected) {
+    throw std::runtime_error(where + ": GRU actor state of " + std::to_string(file_k) +
+                             " streams x " + std::to_string(file_h) + " units, " +
+                             std::to_string(bytes.size()) + " bytes; this run has " +
+                             std::to_string(k) + " x " + std::to_string(h) + " (" +
+                             std::to_string(expected) + " bytes)");
+  }
+  const char* p = bytes.data() + sizeof kActorStateMagic + 2 * sizeof(std::int64_t);
+  actor_state_ = torch::empty({k, h});
+  std::memcpy(actor_state_.data_ptr<float>(), p, sizeof(float) * static_cast<std::size_t>(k * h));
+  std::memcpy(episode_start_.data(), p + sizeof(float) * static_cast<std::size_t>(k * h),
+              sizeof(float) * static_cast<std::size_t>(k));
+}
 
 void Trainer::save_checkpoint(const std::string& dir) const {
   namespace fs = std::filesystem;
@@ -859,6 +978,11 @@ void Trainer::save_checkpoint(const std::string& dir) const {
   const std::vector<std::string> env_states = comm_->size() == 1
                                                   ? std::vector<std::string>{envs_->save_state()}
                                                   : comm_->allgather(envs_->save_state());
+  std::vector<std::string> actor_states;
+  if (config_.actor_gru) {
+    actor_states = comm_->size() == 1 ? std::vector<std::string>{actor_state_bytes()}
+                                      : comm_->allgather(actor_state_bytes());
+  }
   if (comm_->rank() != 0) return;
   const fs::path target(dir);
   const fs::path tmp = target.string() + ".tmp";
@@ -875,6 +999,10 @@ void Trainer::save_checkpoint(const std::string& dir) const {
   for (std::size_t r = 0; r < env_states.size(); ++r) {
     semantics::write_file_atomic((tmp / env_state_file(static_cast<int>(r))).string(),
                                  env_states[r]);
+  }
+  for (std::size_t r = 0; r < actor_states.size(); ++r) {
+    semantics::write_file_atomic((tmp / actor_state_file(static_cast<int>(r))).string(),
+                                 actor_states[r]);
   }
   nlohmann::json state = {
       {"iteration", iteration_},
@@ -918,6 +1046,14 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
   trainer->semantics_.load_buffer(dir + "/calibration_buffer.jsonl");
   trainer->envs_->load_state(
       semantics::read_file(dir + "/" + env_state_file(trainer->comm_->rank())));
+  if (config.actor_gru) {
+    const auto file = dir + "/" + actor_state_file(trainer->comm_->rank());
+    if (!fs::exists(file)) {
+      throw std::runtime_error(dir + ": not a checkpoint of a GRU actor run (missing " +
+                               actor_state_file(trainer->comm_->rank()) + ")");
+    }
+    trainer->load_actor_state(semantics::read_file(file), file);
+  }
   trainer->iteration_ = state.at("iteration").get<int>();
   trainer->agent_steps_ = state.at("agent_steps").get<std::int64_t>();
   std::istringstream(state.at("rng").get<std::string>()) >> trainer->rng_;

@@ -69,6 +69,13 @@ if [[ -x "$1/cli/fmeanet-learn" ]]; then
   check resume-further-log 0 "" -- test "$(wc -l <"$run/train.csv")" -eq 5
   check eval 0 "suite PM" -- "$bin" eval --checkpoint "$run/checkpoint" --suite PM --maps 2 --out "$work/pm.json"
   check eval-report 0 '"suite": "PM"' -- cat "$work/pm.json"
+  # The GRU actor: trains, writes its carried state, resumes further and evaluates.
+  gru=(--set actor_gru=true --set gru_chunk=8)
+  check train-gru 0 "done: 256 agent-steps" -- "$bin" train --steps 200 --out "$work/gru" "${tiny[@]}" "${gru[@]}"
+  check train-gru-state 0 "" -- test -f "$work/gru/checkpoint/actor_state.bin"
+  check resume-gru 0 "done: 384 agent-steps" -- "$bin" train --resume "$work/gru/checkpoint" --steps 300
+  check eval-gru 0 "suite ID" -- "$bin" eval --checkpoint "$work/gru/checkpoint" --suite ID --maps 2 --out "$work/gru-id.json"
+  check train-gru-macpo 1 "actor_gru is not available with method macpo" -- "$bin" train --method macpo --out "$work/gru-macpo" "${tiny[@]}" "${gru[@]}"
   check train-bad-set 1 "did you mean 'gamma'" -- "$bin" train --set gamm=0.9 --out "$work/r2"
   check train-bad-method 1 "unknown method 'fmea'" -- "$bin" train --method fmea --out "$work/r3"
   # Two processes on 127.0.0.1, rendezvous from the environment as torchrun sets it; rank 1 in the
@@ -80,6 +87,13 @@ if [[ -x "$1/cli/fmeanet-learn" ]]; then
     MASTER_ADDR=127.0.0.1 MASTER_PORT=$port "$bin" train --steps 200 --out "$work/dp" "${tiny[@]}"
   wait
   check train-2-processes-checkpoint 0 "" -- test -f "$work/dp/checkpoint/env.rank1.bin"
+  RANK=1 WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=$((port + 1)) "$bin" train --steps 200 \
+    --out "$work/dp-gru" "${tiny[@]}" "${gru[@]}" >/dev/null 2>&1 &
+  check train-2-processes-gru 0 "done: 256 agent-steps" -- env RANK=0 WORLD_SIZE=2 \
+    MASTER_ADDR=127.0.0.1 MASTER_PORT=$((port + 1)) "$bin" train --steps 200 --out "$work/dp-gru" \
+    "${tiny[@]}" "${gru[@]}"
+  wait
+  check train-2-processes-gru-state 0 "" -- test -f "$work/dp-gru/checkpoint/actor_state.rank1.bin"
   check train-no-rank-0 1 "rank 1 of 2 \(store 127.0.0.1:$port\): rendezvous failed" -- "$bin" \
     train --rank 1 --world-size 2 --master-port $port --dist-timeout 1 --out "$work/dp2"
 fi

@@ -117,6 +117,44 @@ TEST(ActorCritic, ValueComputesTheCriticOnTheConcatenatedInput) {
   EXPECT_LT(relative_error(gx, gx_ref), 1e-5);
 }
 
+// The GRU actor: L steps of S streams in one call (as the update runs chunks) equal L one-step
+// calls that thread the state (as the rollout runs), with the reset where an episode starts;
+// the state changes the action logits.
+TEST(ActorCritic, GruActorRunsSequencesAsStepsAndResetsAtEpisodeStarts) {
+  torch::manual_seed(9);
+  NetworkShape s = paper_shape(true, 5);
+  s.actor_gru = true;
+  ActorCritic net(s);
+  const int L = 4, S = 3, H = s.hidden;
+  const auto view = torch::rand({L * S, 9, 9, 9});
+  const auto agent = torch::rand({L * S, 12});
+  const auto h0 = torch::randn({S, H});
+  auto starts = torch::zeros({L * S});
+  starts[2 * S + 1] = 1.0;  // stream 1 begins an episode at step 2
+  const auto all = net->act(view, agent, h0, starts);
+  ASSERT_EQ(all.hidden.sizes(), (std::vector<int64_t>{S, H}));
+  ASSERT_EQ(all.action_logits.sizes(), (std::vector<int64_t>{L * S, 5}));
+  auto h = h0;
+  for (int t = 0; t < L; ++t) {
+    const auto rows = torch::arange(t * S, (t + 1) * S);
+    h = h * (1.0 - starts.index_select(0, rows)).unsqueeze(1);
+    const auto one = net->act(view.index_select(0, rows), agent.index_select(0, rows), h);
+    EXPECT_LT(relative_error(one.action_logits, all.action_logits.index_select(0, rows)), 1e-5)
+        << "step " << t;
+    h = one.hidden;
+  }
+  EXPECT_LT(relative_error(h, all.hidden), 1e-5);
+  // The state matters, and the reset makes stream 1's step 2 as from a zero state.
+  const auto zero_state = net->act(view, agent, torch::zeros({S, H}), starts);
+  EXPECT_GT((zero_state.action_logits - all.action_logits).abs().max().item<double>(), 1e-4);
+  EXPECT_GT((zero_state.hidden - all.hidden).abs().max().item<double>(), 1e-3);
+  auto no_reset = net->act(view, agent, h0);
+  EXPECT_GT((no_reset.hidden - all.hidden).abs().select(0, 1).max().item<double>(), 1e-4);
+  EXPECT_LT((no_reset.hidden - all.hidden).abs().select(0, 0).max().item<double>(), 1e-6);
+  // The critics' features do not depend on the actor's state.
+  EXPECT_TRUE(torch::equal(zero_state.features, all.features));
+}
+
 TEST(SoftmaxLast, EqualsTorchSoftmaxOverTheLastDimension) {
   torch::manual_seed(5);
   for (const auto& sizes : std::vector<std::vector<int64_t>>{{64, 5}, {8, 5, 7}, {6, 40}, {7}}) {

@@ -183,11 +183,90 @@ TEST(Trainer, EffectKindsReachTheWorldAndUnknownEffectsAreNamed) {
   }
 }
 
+// The update recomputes the rollout's action probabilities: with the actor's output made large
+// (so the logits depend strongly on the state, for the GRU actor on its recurrent state) and
+// learning rates too small to move anything, the ratio to the behaviour policy is 1 for every
+// sample of every minibatch. Chunks listed in the wrong order, a missing reset at an episode
+// start or a wrong initial state would show as a positive KL and clipped samples.
+TEST(Trainer, UpdateRecomputesTheRolloutPolicyForBothActors) {
+  for (bool gru : {false, true}) {
+    auto config = tiny("task-only", 7, gru ? "recompute-gru" : "recompute");
+    config.actor_gru = gru;
+    config.gru_chunk = 8;
+    config.t_max = 20;  // episodes end inside the rollout: resets happen within chunks
+    config.actor_lr = 1e-12;
+    config.critic_lr = 1e-12;
+    config.epochs = 2;
+    Trainer trainer(config);
+    {
+      torch::NoGradGuard no_grad;
+      for (auto& p : trainer.network()->named_parameters()) {
+        // The output layer (after 2 hidden layers for the GRU actor, 3 for the feedforward one).
+        if (p.key() == (gru ? "actor.4.weight" : "actor.6.weight")) p.value().normal_(0.0, 20.0);
+      }
+    }
+    trainer.iterate();  // leaves episodes running into the next rollout (carried state)
+    const auto log = trainer.iterate();
+    EXPECT_LT(log.approx_kl, 1e-6) << (gru ? "gru" : "feedforward");
+    EXPECT_EQ(log.clip_fraction, 0.0) << (gru ? "gru" : "feedforward");
+    EXPECT_GT(log.entropy, 0.0);
+    EXPECT_LT(log.entropy, 1.2) << "the scaled actor should be far from uniform (ln 5 = 1.61)";
+  }
+}
+
+TEST(Trainer, GruActorResumesExactly) {
+  auto config = tiny("fmea-net", 8, "resume-gru");
+  config.actor_gru = true;
+  config.gru_chunk = 8;
+  Trainer straight(config);
+  for (int i = 0; i < 3; ++i) straight.iterate();
+  Trainer first(config);
+  first.iterate();
+  const std::string dir = config.out + "/ckpt";
+  first.save_checkpoint(dir);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/actor_state.bin"));
+  auto resumed = Trainer::resume(dir);
+  for (int i = 0; i < 2; ++i) resumed->iterate();
+  EXPECT_EQ(resumed->parameter_hash(), straight.parameter_hash());
+  // Without the carried state the run would differ: the file is checked.
+  {
+    std::string bytes = semantics::read_file(dir + "/actor_state.bin");
+    semantics::write_file_atomic(dir + "/actor_state.bin", bytes.substr(0, bytes.size() - 4));
+  }
+  try {
+    Trainer::resume(dir);
+    FAIL() << "accepted a truncated actor state";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("actor_state.bin"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Trainer, GruActorConfigIsChecked) {
+  auto config = tiny("task-only", 1, "gru-bad");
+  config.actor_gru = true;
+  config.gru_chunk = 12;  // does not divide rollout_steps 32
+  EXPECT_THROW({ Trainer t(config); }, std::invalid_argument);
+  config.gru_chunk = 8;
+  apply_method(&config, "macpo");
+  try {
+    Trainer t(config);
+    FAIL() << "accepted macpo with the GRU actor";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("actor_gru"), std::string::npos) << e.what();
+  }
+}
+
 // Training beats the untrained (near-uniform) policy on safe coverage, on the same test maps,
 // for every seed tried.
 TEST(Trainer, LearnsToCoverMoreThanAnUntrainedPolicy) {
-  for (std::uint64_t seed : {11u, 12u}) {
+  for (std::uint64_t seed : {11u, 12u, 13u}) {
     auto config = tiny("task-only", seed, "learn");
+    // Seed 13: the GRU actor (chunks of 8 steps). It learns slower at this budget: seeds 13-17
+    // gained +20.9, +28.4, +19.6, +26.1 and +8.5 points, so its margin is 5 (feedforward seeds
+    // 11-12: +39.3, +19.3).
+    config.actor_gru = seed == 13u;
+    config.gru_chunk = 8;
+    const double margin = config.actor_gru ? 5.0 : 10.0;
     config.total_agent_steps = 60'000;
     EvalOptions eval;
     eval.num_maps = 10;
@@ -199,7 +278,7 @@ TEST(Trainer, LearnsToCoverMoreThanAnUntrainedPolicy) {
     const auto after = evaluate(trainer.network(), config, trainer.semantics().current(), eval);
     std::cout << "seed " << seed << ": safe coverage untrained " << before.safe_coverage.mean
               << "%, trained " << after.safe_coverage.mean << "%\n";
-    EXPECT_GT(after.safe_coverage.mean, before.safe_coverage.mean + 10.0)
+    EXPECT_GT(after.safe_coverage.mean, before.safe_coverage.mean + margin)
         << "seed " << seed << ": untrained " << before.safe_coverage.mean << ", trained "
         << after.safe_coverage.mean;
   }

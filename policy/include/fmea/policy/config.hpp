@@ -77,6 +77,11 @@ struct TrainConfig {
   bool normalize_advantages = true;
   bool value_normalization = true;
   int hidden = 128;       // width of actor/critic layers
+  // Recurrent actor (section IV-B's optional GRU of `hidden` units): trained on chunks of
+  // gru_chunk consecutive steps per world (which must divide rollout_steps), each chunk starting
+  // from the state the rollout had there. Not with macpo (its per-agent heads are feedforward).
+  bool actor_gru = false;
+  int gru_chunk = 16;
 
   // --- FMEA safety context (section III-A), set by the method
   bool use_context = true;       // condition actor and critic on the safety context

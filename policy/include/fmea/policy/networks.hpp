@@ -10,6 +10,8 @@
 //                                                                        never trained here)
 //   context g:    per target [mode, effect, rho, confidence]            (T * (|M| + |E| + 2))
 //   actor:        [x, g] -> 3 x FC(hidden, ReLU) -> logits over 5 actions
+//                 (actor_gru: [x, g] -> FC(hidden, ReLU) -> GRU(hidden) -> 2 x FC(hidden, ReLU)
+//                  -> logits; the GRU state runs over each agent's episode)
 //   critics:      per agent [x_i, g_i, mean_j x_j, mean_j g_j] -> 3 x FC(hidden, ReLU) -> value
 //                 (mean over the live agents of the same world: CTDE). A second critic of the
 //                 same shape estimates costs for the constrained methods.
@@ -28,6 +30,7 @@
 #include <torch/nn/modules/conv.h>
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/modules/pooling.h>
+#include <torch/nn/modules/rnn.h>
 
 namespace fmea::policy {
 
@@ -51,6 +54,8 @@ struct NetworkShape {
   // Feed the actor a detached [x, g] (MACPO: the trust region acts on the actor heads alone; the
   // encoder learns from the critics and the cause head).
   bool detach_actor_input = false;
+  // The recurrent actor (section IV-B's optional GRU, `hidden` units); one actor head only.
+  bool actor_gru = false;
 
   int context_size() const;
 };
@@ -90,6 +95,7 @@ struct PolicyOutput {
   FmeaOutput fmea;              // empty tensors when use_tables is false
   torch::Tensor risk;           // [B, T]: rho (tables) or P(hazard) (no tables)
   torch::Tensor features;       // [B, F]: [x, g] as the critics see it
+  torch::Tensor hidden;         // GRU actor: [streams, hidden], the state after the last step
 };
 
 class ActorCriticImpl : public torch::nn::Module {
@@ -97,7 +103,14 @@ class ActorCriticImpl : public torch::nn::Module {
   explicit ActorCriticImpl(const NetworkShape& shape);
 
   // view [B, C, V, V], agent [B, F] -> actor outputs (B = worlds * agents).
-  PolicyOutput act(const torch::Tensor& view, const torch::Tensor& agent);
+  //
+  // GRU actor: the rows are L steps of S streams, time-major (row t * S + s is step t of stream
+  // s); `hidden` [S, H] is the state before step 0 (undefined: zeros, and L = 1), `starts`
+  // [L * S] (1/0, optional) marks rows that begin an episode, where the state is set to zero
+  // before the step; out.hidden is the state after step L - 1. The encoder, cause head, FMEA
+  // layer and critic features are per row as for the feedforward actor, which ignores both.
+  PolicyOutput act(const torch::Tensor& view, const torch::Tensor& agent,
+                   const torch::Tensor& hidden = {}, const torch::Tensor& starts = {});
   // features [W * N, F] with alive [W * N] (1/0) -> value [W * N] (`cost` picks the cost critic).
   torch::Tensor value(const torch::Tensor& features, const torch::Tensor& alive, int num_agents,
                       bool cost = false);
@@ -120,7 +133,11 @@ class ActorCriticImpl : public torch::nn::Module {
   NetworkShape shape_;
   torch::nn::Sequential encoder{nullptr};
   torch::nn::Sequential cause_head{nullptr};
-  std::vector<torch::nn::Sequential> actors_;
+  std::vector<torch::nn::Sequential> actors_;  // feedforward: the heads; GRU: the part after it
+  torch::nn::Sequential actor_in_{nullptr};    // GRU actor: FC(hidden, ReLU) before the GRU
+  torch::nn::GRUCell actor_gru_{nullptr};
+  torch::Tensor gru_logits(const torch::Tensor& features, torch::Tensor hidden,
+                           const torch::Tensor& starts, torch::Tensor* hidden_out);
   torch::nn::Sequential critic{nullptr};
   torch::nn::Sequential cost_critic{nullptr};
   int encoder_out_ = 0;

@@ -148,6 +148,12 @@ class Trainer {
   std::int64_t agent_steps_ = 0;
   int iteration_ = 0;
   double lagrange_ = 0.0;
+  // GRU actor: each stream's state after the last step, and 1 where the next step begins an
+  // episode (carried across iterations; in the checkpoint).
+  torch::Tensor actor_state_;
+  std::vector<float> episode_start_;
+  std::string actor_state_bytes() const;
+  void load_actor_state(const std::string& bytes, const std::string& where);
 };
 
 // Builds the world configuration a TrainConfig describes (training maps).
