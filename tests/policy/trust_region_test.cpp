@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <functional>
+#include <memory>
 #include <ostream>
 #include <tuple>
 #include <vector>
@@ -205,13 +206,32 @@ void PrintTo(const ProblemShape& p, std::ostream* os) {
   *os << p.inputs << " inputs, batch " << p.batch << ", seed " << p.seed;
 }
 
-class CpoLineSearchTest : public ::testing::TestWithParam<ProblemShape> {};
+// Each test: the problem of its shape, the surrogates before any step and a copy of the
+// parameters.
+class CpoLineSearchTest : public ::testing::TestWithParam<ProblemShape> {
+ protected:
+  void SetUp() override {
+    const auto [inputs, batch, seed] = GetParam();
+    problem_ = std::make_unique<LineSearchProblem>(inputs, batch, seed);
+    before = p().evaluate();
+    snap = p().snapshot();
+  }
+  LineSearchProblem& p() { return *problem_; }
+  // `step` halved until the KL at theta0 + step is at most `max_kl` (at most 60 times).
+  torch::Tensor shrink_until(torch::Tensor step, double max_kl) {
+    for (int i = 0; i < 60 && p().evaluate_at(step).kl > max_kl; ++i) step = step * 0.5;
+    return step;
+  }
+
+  Surrogates before;
+  std::vector<torch::Tensor> snap;
+
+ private:
+  std::unique_ptr<LineSearchProblem> problem_;
+};
 
 TEST_P(CpoLineSearchTest, RestoresTheOldParametersWhenNoStepFitsTheTrustRegion) {
-  const auto [inputs, batch, seed] = GetParam();
-  LineSearchProblem p(inputs, batch, seed);
-  const auto before = p.evaluate();
-  const auto snap = p.snapshot();
+  auto& p = this->p();
   const auto step = 1e3 * torch::randn({flatten_parameters(p.params()).numel()}, torch::kFloat64);
   const double delta = 0.01, fraction = 0.5;
   const int steps = 4;
@@ -228,16 +248,12 @@ TEST_P(CpoLineSearchTest, RestoresTheOldParametersWhenNoStepFitsTheTrustRegion) 
 }
 
 TEST_P(CpoLineSearchTest, RestoresTheOldParametersWhenEveryStepRaisesTheCost) {
-  const auto [inputs, batch, seed] = GetParam();
-  LineSearchProblem p(inputs, batch, seed);
-  const auto before = p.evaluate();
-  const auto snap = p.snapshot();
+  auto& p = this->p();
   const auto d = p.directions(0.1);
   // Infeasible (c > 0): a candidate must not raise the cost surrogate. Step up the cost gradient,
   // small enough that every candidate is well inside the trust region.
   const double delta = 0.01, c = 0.05;
-  auto step = d.w;
-  for (int i = 0; i < 60 && p.evaluate_at(step).kl > delta / 4; ++i) step = step * 0.5;
+  const auto step = shrink_until(d.w, delta / 4);
   ASSERT_LE(p.evaluate_at(step).kl, delta / 4);
   ASSERT_GT(p.evaluate_at(step).cost, before.cost);
   ASSERT_GT(p.evaluate_at(std::pow(0.5, 9) * step).cost, before.cost);
@@ -249,14 +265,11 @@ TEST_P(CpoLineSearchTest, RestoresTheOldParametersWhenEveryStepRaisesTheCost) {
 }
 
 TEST_P(CpoLineSearchTest, RestoresTheOldParametersWhenEveryStepLowersTheReward) {
-  const auto [inputs, batch, seed] = GetParam();
-  LineSearchProblem p(inputs, batch, seed);
-  const auto before = p.evaluate();
-  const auto snap = p.snapshot();
+  auto& p = this->p();
   const auto d = p.directions(0.1);
   // Feasible with all the cost slack one wants, but the step goes down the reward: rejected.
-  auto step = d.v;  // v = H^-1 g, g the gradient of minus the reward surrogate: reward falls
-  for (int i = 0; i < 60 && p.evaluate_at(step).kl > 0.0025; ++i) step = step * 0.5;
+  // v = H^-1 g, g the gradient of minus the reward surrogate: the reward falls.
+  const auto step = shrink_until(d.v, 0.0025);
   ASSERT_LT(p.evaluate_at(step).reward, before.reward);
   const auto result = cpo_line_search(p.params(), step, CpoCase::kWholeRegionFeasible, -100.0,
                                       before, 0.01, 10, 0.5, p.evaluator());
@@ -271,10 +284,7 @@ TEST_P(CpoLineSearchTest, RestoresTheOldParametersWhenEveryStepLowersTheReward) 
 }
 
 TEST_P(CpoLineSearchTest, AcceptsTheCpoStepInsideTheTrustRegion) {
-  const auto [inputs, batch, seed] = GetParam();
-  LineSearchProblem p(inputs, batch, seed);
-  const auto before = p.evaluate();
-  const auto snap = p.snapshot();
+  auto& p = this->p();
   const auto d = p.directions(0.1);
   const double delta = 0.01;
   for (double c : {-0.5, -0.01, 0.01}) {
@@ -303,10 +313,7 @@ TEST_P(CpoLineSearchTest, AcceptsTheCpoStepInsideTheTrustRegion) {
 }
 
 TEST_P(CpoLineSearchTest, KeepsTheFirstCandidateInsideTheTrustRegion) {
-  const auto [inputs, batch, seed] = GetParam();
-  LineSearchProblem p(inputs, batch, seed);
-  const auto before = p.evaluate();
-  const auto snap = p.snapshot();
+  auto& p = this->p();
   const auto d = p.directions(0.1);
   // Sixteen times the TRPO step: the first candidates are far outside the region.
   const double delta = 0.01, q = d.g.dot(d.v).item<double>();
