@@ -76,6 +76,15 @@ if [[ -x "$1/cli/fmeanet-learn" ]]; then
   check resume-gru 0 "done: 384 agent-steps" -- "$bin" train --resume "$work/gru/checkpoint" --steps 300
   check eval-gru 0 "suite ID" -- "$bin" eval --checkpoint "$work/gru/checkpoint" --suite ID --maps 2 --out "$work/gru-id.json"
   check train-gru-macpo 1 "actor_gru is not available with method macpo" -- "$bin" train --method macpo --out "$work/gru-macpo" "${tiny[@]}" "${gru[@]}"
+  # scripts/compare_settings.sh end to end at one iteration per run (the measured comparisons
+  # in docs/RESULTS.md use it with 300k agent-steps and 3 seeds).
+  scripts=$(cd "$(dirname "$0")/../../scripts" && pwd)
+  check compare-settings 0 "\| b \| .per_target_belief=false. \| [0-9.]+ \+- 0.00" -- \
+    "$scripts/compare_settings.sh" -b "$1" -o "$work/cmp" -s 1 -n 1000 a "per_target_belief=true" \
+    b "per_target_belief=false"
+  check compare-settings-report 0 "ID coverage" -- cat "$work/cmp/comparison.md"
+  check compare-settings-usage 2 "expected LABEL_A SETS_A LABEL_B SETS_B, got 1" -- \
+    "$scripts/compare_settings.sh" -b "$1" a
   check train-bad-set 1 "did you mean 'gamma'" -- "$bin" train --set gamm=0.9 --out "$work/r2"
   check train-bad-method 1 "unknown method 'fmea'" -- "$bin" train --method fmea --out "$work/r3"
   # Two processes on 127.0.0.1, rendezvous from the environment as torchrun sets it; rank 1 in the
