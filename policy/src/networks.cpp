@@ -33,10 +33,6 @@ torch::Tensor to_tensor(const semantics::Matrix& m) {
   return t;
 }
 
-}  // namespace
-
-namespace {
-
 // The softmax `f` over the last dimension of x, reduced as dimension 0 of a transposed copy when
 // that dimension is short (see networks.hpp).
 template <typename F>
@@ -49,11 +45,11 @@ torch::Tensor over_last(const torch::Tensor& x, F f) {
 }  // namespace
 
 torch::Tensor log_softmax_last(const torch::Tensor& x) {
-  return over_last(x, [](const torch::Tensor& t, int64_t dim) { return torch::log_softmax(t, dim); });
+  return over_last(x, [](const torch::Tensor& t, int64_t d) { return torch::log_softmax(t, d); });
 }
 
 torch::Tensor softmax_last(const torch::Tensor& x) {
-  return over_last(x, [](const torch::Tensor& t, int64_t dim) { return torch::softmax(t, dim); });
+  return over_last(x, [](const torch::Tensor& t, int64_t d) { return torch::softmax(t, d); });
 }
 
 int NetworkShape::context_size() const {
