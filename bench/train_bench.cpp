@@ -125,7 +125,12 @@ void BM_TrainIteration(benchmark::State& state) {
   state.counters["update_share"] = update / total;
   state.counters["calibration_share"] = calibration / total;
 }
-BENCHMARK(BM_TrainIteration)->Arg(1)->Arg(2)->Iterations(3)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_TrainIteration)
+    ->Arg(1)
+    ->Arg(2)
+    ->Iterations(3)
+    ->Unit(benchmark::kSecond)
+    ->UseRealTime();
 
 }  // namespace
 
