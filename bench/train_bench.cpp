@@ -102,7 +102,8 @@ void BM_OptimizerStep(benchmark::State& state) {
 BENCHMARK(BM_OptimizerStep)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 // One whole iteration of the default trainer (16 worlds x 128 steps x 5 agents = 10,240
-// agent-steps): collect, GAE, 5 epochs of minibatches, online calibration.
+// agent-steps): collect, GAE, 5 epochs of minibatches, online calibration; range(0) = LibTorch
+// threads.
 void BM_TrainIteration(benchmark::State& state) {
   TrainConfig c;
   c.threads = static_cast<int>(state.range(0));
