@@ -103,6 +103,13 @@ if [[ -x "$1/cli/fmeanet-learn" ]]; then
     "${tiny[@]}" "${gru[@]}"
   wait
   check train-2-processes-gru-state 0 "" -- test -f "$work/dp-gru/checkpoint/actor_state.rank1.bin"
+  # Both ranks resume from their own state files and train further.
+  RANK=1 WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=$((port + 2)) "$bin" train \
+    --resume "$work/dp-gru/checkpoint" --steps 400 >/dev/null 2>&1 &
+  check resume-2-processes-gru 0 "done: 512 agent-steps" -- env RANK=0 WORLD_SIZE=2 \
+    MASTER_ADDR=127.0.0.1 MASTER_PORT=$((port + 2)) "$bin" train \
+    --resume "$work/dp-gru/checkpoint" --steps 400
+  wait
   check train-no-rank-0 1 "rank 1 of 2 \(store 127.0.0.1:$port\): rendezvous failed" -- "$bin" \
     train --rank 1 --world-size 2 --master-port $port --dist-timeout 1 --out "$work/dp2"
 fi
