@@ -1,5 +1,7 @@
 #include "fmea/policy/flat_adam.hpp"
 
+#include "fmea/policy/trust_region.hpp"
+
 #include <torch/serialize.h>
 #include <torch/torch.h>
 
@@ -14,12 +16,6 @@ std::vector<torch::Tensor> flat_views(const std::vector<torch::Tensor>& tensors)
   views.reserve(tensors.size());
   for (const auto& t : tensors) views.push_back(t.view({-1}));
   return views;
-}
-
-std::vector<std::int64_t> sizes_of(const std::vector<torch::Tensor>& params) {
-  std::vector<std::int64_t> sizes;
-  for (const auto& p : params) sizes.push_back(p.numel());
-  return sizes;
 }
 
 std::string state_key(const torch::Tensor& t) {
@@ -94,10 +90,7 @@ void FlatAdam::step() {
   }
   adam_->step();
   for (std::size_t i = 0; i < groups_.size(); ++i) {
-    const auto& params = groups_[i].params;
-    if (params.empty()) continue;
-    const auto parts = torch::split_with_sizes(flat_[i], sizes_of(params));
-    for (std::size_t k = 0; k < params.size(); ++k) params[k].view({-1}).copy_(parts[k]);
+    if (!groups_[i].params.empty()) assign_flat_parameters(groups_[i].params, flat_[i]);
   }
 }
 
