@@ -111,25 +111,25 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   std::vector<env::EpisodeStats> first(num_envs);
   int remaining = num_envs;
   int step = 0;
-  // GRU actor: each agent's state, zero at the start of every episode.
+  // GRU actor: each agent's state; act() zeroes it where an episode begins (starts = 1).
   const bool gru = net->shape().actor_gru;
   torch::Tensor hidden;
-  std::vector<float> keep(static_cast<std::size_t>(K), 0.0f);
+  std::vector<float> starts(static_cast<std::size_t>(K), 1.0f);
   if (gru) hidden = torch::zeros({K, net->shape().hidden});
   while (remaining > 0) {
     {
       torch::InferenceMode guard;
-      if (gru) hidden = hidden * internal::wrap(keep.data(), {K, 1});
       const auto out = net->act(
           internal::wrap(envs.observations().data(),
                          {K, layout.channels, layout.view, layout.view}),
-          internal::wrap(envs.features().data(), {K, layout.features}), hidden);
+          internal::wrap(envs.features().data(), {K, layout.features}), hidden,
+          gru ? internal::wrap(starts.data(), {K}) : torch::Tensor());
       if (gru) hidden = out.hidden;
       const auto log_probs = log_softmax_last(out.action_logits).contiguous();
       internal::choose_actions(log_probs, rng, options.greedy, actions.data());
     }
     envs.step(actions);
-    for (int k = 0; k < K; ++k) keep[k] = envs.done()[k / N] > 0.0f ? 0.0f : 1.0f;
+    for (int k = 0; k < K; ++k) starts[k] = envs.done()[k / N] > 0.0f ? 1.0f : 0.0f;
     ++step;
     // Only the first episode of each world counts; its events feed test-time calibration.
     if (semantics.calibrating()) {

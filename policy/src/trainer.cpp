@@ -50,8 +50,8 @@ struct Trainer::Rollout {
   std::vector<float> all_log_probs;  // [T, K, A]: the behaviour policy, for MACPO's KL
   std::vector<std::int64_t> action, labels;
   std::vector<float> advantages, returns, cost_advantages, cost_returns;
-  // GRU actor: [T, K, H] the state before step t (zero where an episode began) and [T, K] 1
-  // where step t began an episode.
+  // GRU actor: [T, K, H] the state the previous step left (act() zeroes it where the episode
+  // begins) and [T, K] 1 where step t began an episode.
   std::vector<float> actor_hidden, starts;
   internal::RolloutEvents events;  // data parallel only
 
@@ -229,14 +229,14 @@ void Trainer::collect(IterationLog* log) {
 
   const bool gru = config_.actor_gru;
   const int H = config_.hidden;
-  // `hidden`: the GRU actor's state before this step (undefined: feedforward actor, or only the
-  // values are wanted).
+  // `hidden`, `starts`: the GRU actor's state and episode starts, as act() takes them
+  // (undefined: feedforward actor, or only the values are wanted).
   auto evaluate_values = [&](const float* view, const float* feats, const float* alive,
                              float* value_out, float* cost_out, PolicyOutput* out,
-                             const torch::Tensor& hidden = {}) {
+                             const torch::Tensor& hidden = {}, const torch::Tensor& starts = {}) {
     torch::InferenceMode guard;
     auto o = net_->act(wrap(view, {K, layout.channels, layout.view, layout.view}),
-                       wrap(feats, {K, F}), hidden);
+                       wrap(feats, {K, F}), hidden, starts);
     auto alive_t = wrap(alive, {K});
     auto v = net_->value(o.features, alive_t, N).contiguous();
     std::memcpy(value_out, v.data_ptr<float>(), sizeof(float) * K);
@@ -256,19 +256,19 @@ void Trainer::collect(IterationLog* log) {
     std::memcpy(&r.labels[off * env::kNumActions], envs_->next_cell_classes().data(),
                 sizeof(std::int64_t) * K * env::kNumActions);
 
-    torch::Tensor hidden;
+    torch::Tensor hidden, starts;
     if (gru) {
-      // The state before step t: the last one, zero for the streams whose episode begins now.
+      // The last step's state and who begins an episode now, kept for the update's chunks.
       std::memcpy(&r.starts[off], episode_start_.data(), sizeof(float) * K);
-      auto h = wrap(&r.actor_hidden[off * H], {K, H});
-      torch::InferenceMode guard;
-      h.copy_(actor_state_ * (1.0 - wrap(&r.starts[off], {K, 1})));
-      hidden = h;
+      std::memcpy(&r.actor_hidden[off * H], actor_state_.contiguous().data_ptr<float>(),
+                  sizeof(float) * K * H);
+      hidden = wrap(&r.actor_hidden[off * H], {K, H});
+      starts = wrap(&r.starts[off], {K});
     }
     PolicyOutput out;
     evaluate_values(&r.view[off * obs], &r.features[off * F], &r.alive[off],
                     &r.norm_value[off], cost_critic ? &r.norm_cost_value[off] : nullptr, &out,
-                    hidden);
+                    hidden, starts);
     if (gru) actor_state_ = out.hidden;
     const auto log_probs = log_softmax_last(out.action_logits).contiguous();
     const auto risk_t = out.risk.contiguous();
