@@ -19,6 +19,11 @@ fmea_library(policy
     src/ppo.cpp
     src/semantics_state.cpp
     src/trainer.cpp
+    src/rollout.cpp
+    src/ppo_update.cpp
+    src/macpo_step.cpp
+    src/run_log.cpp
+    src/checkpoint.cpp
     src/evaluate.cpp
     src/trust_region.cpp
   EXPORT fmeanetPolicyTargets

@@ -15,6 +15,13 @@ if(FMEA_BUILD_POLICY)
 endif()
 
 # The command line end to end (graph commands, errors, train -> resume -> eval through the
-# fmeanet -> fmeanet-learn hand-off).
-add_test(NAME cli.end_to_end COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh ${PROJECT_BINARY_DIR})
+# fmeanet -> fmeanet-learn hand-off). With the LibTorch layers built, a missing fmeanet-learn is a
+# failure, not a reason to skip the training checks.
+if(FMEA_BUILD_POLICY)
+  set(cli_learn required)
+else()
+  set(cli_learn absent)
+endif()
+add_test(NAME cli.end_to_end
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh ${PROJECT_BINARY_DIR} ${cli_learn})
 set_tests_properties(cli.end_to_end PROPERTIES TIMEOUT 600)

@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -87,7 +89,8 @@ const std::vector<ConfigField>& config_fields() {
       {"context_grad", &C::context_grad}, {"beta", &C::beta}, {"penalty_beta", &C::penalty_beta},
       {"cause_loss_coef", &C::cause_loss_coef}, {"calib_prior_strength", &C::calib_prior_strength}, {"lambda_kl", &C::lambda_kl},
       {"tau_conf", &C::tau_conf}, {"calib_max_step", &C::calib_max_step},
-      {"calib_buffer", &C::calib_buffer}, {"cost_limit", &C::cost_limit},
+      {"calib_buffer", &C::calib_buffer}, {"constraint", &C::constraint},
+      {"cost_limit", &C::cost_limit},
       {"cost_gamma", &C::cost_gamma}, {"lagrange_lr", &C::lagrange_lr},
       {"lagrange_init", &C::lagrange_init}, {"kl_threshold", &C::kl_threshold},
       {"cg_iters", &C::cg_iters}, {"cg_damping", &C::cg_damping},
@@ -95,6 +98,24 @@ const std::vector<ConfigField>& config_fields() {
       {"line_search_fraction", &C::line_search_fraction},
   };
   return fields;
+}
+
+const char* constraint_name(ConstraintKind kind) {
+  switch (kind) {
+    case ConstraintKind::kNone: return "none";
+    case ConstraintKind::kLagrangian: return "lagrangian";
+    case ConstraintKind::kTrustRegion: return "trust-region";
+  }
+  return "?";
+}
+
+ConstraintKind parse_constraint(const std::string& text) {
+  for (auto kind : {ConstraintKind::kNone, ConstraintKind::kLagrangian,
+                    ConstraintKind::kTrustRegion}) {
+    if (text == constraint_name(kind)) return kind;
+  }
+  throw std::invalid_argument("constraint '" + text +
+                              "' is not one of none, lagrangian, trust-region");
 }
 
 const std::vector<std::string>& method_names() {
@@ -119,6 +140,9 @@ void apply_method(TrainConfig* c, const std::string& method) {
   c->calibrate = method == "fmea-net";
   c->beta = fmea ? 0.2 : 0.0;
   c->penalty_beta = method == "scalar-penalty" ? 0.2 : 0.0;
+  c->constraint = method == "macpo"              ? ConstraintKind::kTrustRegion
+                  : method == "mappo-lagrangian" ? ConstraintKind::kLagrangian
+                                                 : ConstraintKind::kNone;
 }
 
 std::vector<std::pair<std::string, std::string>> parse_effect_kinds(const std::string& text) {
@@ -183,6 +207,17 @@ bool TrainConfig::is_valid(std::string* error) const {
     return fail("gamma, gae_lambda and cost_gamma must be in [0, 1]");
   }
   if (!(clip > 0.0) || !(value_clip > 0.0)) return fail("clip and value_clip must be > 0");
+  if (!(entropy_coef >= 0.0)) return fail("entropy_coef must be >= 0, got " + to_text(entropy_coef));
+  if (!(value_coef > 0.0)) return fail("value_coef must be > 0, got " + to_text(value_coef));
+  if (!(max_grad_norm > 0.0)) {
+    return fail("max_grad_norm must be > 0, got " + to_text(max_grad_norm));
+  }
+  if (!(cause_loss_coef >= 0.0)) {
+    return fail("cause_loss_coef must be >= 0, got " + to_text(cause_loss_coef));
+  }
+  if (!(lagrange_lr >= 0.0) || !(lagrange_init >= 0.0)) {
+    return fail("lagrange_lr and lagrange_init must be >= 0");
+  }
   if (!(actor_lr > 0.0) || !(critic_lr > 0.0)) return fail("actor_lr and critic_lr must be > 0");
   if (epochs < 1 || minibatch < 1) return fail("epochs and minibatch must be >= 1");
   if (hidden < 1) return fail("hidden must be >= 1");
@@ -191,9 +226,9 @@ bool TrainConfig::is_valid(std::string* error) const {
     return fail("actor_gru: gru_chunk (" + to_text(gru_chunk) + ") must divide rollout_steps (" +
                 to_text(rollout_steps) + ")");
   }
-  if (actor_gru && method == "macpo") {
-    return fail("actor_gru is not available with method macpo (its per-agent trust-region step "
-                "acts on feedforward heads)");
+  if (actor_gru && constraint == ConstraintKind::kTrustRegion) {
+    return fail("actor_gru is not available with the trust-region constraint (macpo: its "
+                "per-agent trust-region step acts on feedforward heads)");
   }
   if (!(beta >= 0.0) || !(penalty_beta >= 0.0)) return fail("beta and penalty_beta must be >= 0");
   if (!(lambda_kl >= 0.0)) return fail("lambda_kl must be >= 0");
@@ -222,6 +257,12 @@ void set_field(TrainConfig* config, const std::string& key, const std::string& v
         auto& field = config->*member;
         if constexpr (std::is_same_v<T, std::string>) {
           field = value;
+        } else if constexpr (std::is_same_v<T, ConstraintKind>) {
+          try {
+            field = parse_constraint(value);
+          } catch (const std::invalid_argument&) {
+            bad("none, lagrangian or trust-region");
+          }
         } else if constexpr (std::is_same_v<T, bool>) {
           if (value == "true" || value == "1") {
             field = true;
@@ -231,10 +272,19 @@ void set_field(TrainConfig* config, const std::string& key, const std::string& v
             bad("true or false");
           }
         } else {
+          // istream's unsigned extraction takes "-1" and wraps it: refuse a sign there.
+          const bool sign = !value.empty() && value.front() == '-';
           std::istringstream in(value);
           T parsed{};
           in >> parsed;
-          if (in.fail() || !in.eof()) bad(std::is_floating_point_v<T> ? "a number" : "an integer");
+          if (in.fail() || !in.eof() || (std::is_unsigned_v<T> && sign)) {
+            bad(std::is_floating_point_v<T> ? "a finite number"
+                : std::is_unsigned_v<T>     ? "an integer in [0, 2^64)"
+                                            : "an integer in range");
+          }
+          if constexpr (std::is_floating_point_v<T>) {
+            if (!std::isfinite(parsed)) bad("a finite number");
+          }
           field = parsed;
         }
       },
@@ -258,7 +308,16 @@ void set_assignment(TrainConfig* config, const std::string& assignment) {
 nlohmann::json config_to_json(const TrainConfig& config) {
   json j = json::object();
   for (const auto& f : config_fields()) {
-    std::visit([&](auto member) { j[f.name] = config.*member; }, f.member);
+    std::visit(
+        [&](auto member) {
+          using T = std::remove_cvref_t<decltype(config.*member)>;
+          if constexpr (std::is_same_v<T, ConstraintKind>) {
+            j[f.name] = constraint_name(config.*member);
+          } else {
+            j[f.name] = config.*member;
+          }
+        },
+        f.member);
   }
   return j;
 }
@@ -271,7 +330,9 @@ void apply_json(TrainConfig* config, const nlohmann::json& object, const std::st
     std::visit(
         [&](auto member) {
           using T = std::remove_reference_t<decltype(config->*member)>;
-          const bool ok = std::is_same_v<T, std::string>   ? value.is_string()
+          const bool ok = std::is_same_v<T, std::string> ||
+                                  std::is_same_v<T, ConstraintKind>
+                              ? value.is_string()
                           : std::is_same_v<T, bool>        ? value.is_boolean()
                           : std::is_floating_point_v<T>    ? value.is_number()
                                                            : value.is_number_integer();
@@ -279,7 +340,33 @@ void apply_json(TrainConfig* config, const nlohmann::json& object, const std::st
             throw std::invalid_argument(source + ": key '" + key + "' has the wrong type (" +
                                         value.type_name() + ")");
           }
-          config->*member = value.get<T>();
+          if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+            // get<T>() of an integer out of T's range wraps (4294967298 as an int is 2).
+            const bool fits =
+                value.is_number_unsigned()
+                    ? value.get<std::uint64_t>() <=
+                          static_cast<std::uint64_t>(std::numeric_limits<T>::max())
+                    : std::is_signed_v<T> &&
+                          value.get<std::int64_t>() >=
+                              static_cast<std::int64_t>(std::numeric_limits<T>::min()) &&
+                          value.get<std::int64_t>() <=
+                              static_cast<std::int64_t>(std::numeric_limits<T>::max());
+            if (!fits) {
+              throw std::invalid_argument(source + ": key '" + key + "': " + value.dump() +
+                                          " is out of range (expected an integer in [" +
+                                          std::to_string(std::numeric_limits<T>::min()) + ", " +
+                                          std::to_string(std::numeric_limits<T>::max()) + "])");
+            }
+          }
+          if constexpr (std::is_same_v<T, ConstraintKind>) {
+            try {
+              config->*member = parse_constraint(value.get<std::string>());
+            } catch (const std::invalid_argument& e) {
+              throw std::invalid_argument(source + ": key '" + key + "': " + e.what());
+            }
+          } else {
+            config->*member = value.get<T>();
+          }
         },
         f->member);
   }

@@ -1,9 +1,16 @@
 #!/usr/bin/env bash
 # End-to-end checks of the fmeanet command line: exit codes, error messages naming the problem,
 # the hand-off of train/eval to fmeanet-learn, and a tiny train -> resume -> eval round.
-# Usage: cli_test.sh BUILD_DIR
+# Usage: cli_test.sh BUILD_DIR [required|absent]
+#   required (the default): fmeanet-learn must be there, and its checks run; absent: the build
+#   has no LibTorch layers (FMEA_BUILD_POLICY=OFF), and the training checks are reported skipped.
 set -uo pipefail
 bin="$1/cli/fmeanet"
+learn="${2:-required}"
+if [[ "$learn" != required && "$learn" != absent ]]; then
+  echo "cli_test.sh: second argument must be 'required' or 'absent', got '$learn'" >&2
+  exit 2
+fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 passed=0
@@ -40,7 +47,13 @@ check missing 1 "no such file, and not a preset" -- "$bin" graph validate "$work
 check no-command 106 "" -- "$bin"
 check help-lists-train 0 "train" -- "$bin" --help
 
-if [[ -x "$1/cli/fmeanet-learn" ]]; then
+if [[ "$learn" == required && ! -x "$1/cli/fmeanet-learn" ]]; then
+  echo "FAIL fmeanet-learn: $1/cli/fmeanet-learn is missing, so the training checks cannot run"
+  failed=$((failed + 1))
+elif [[ "$learn" == absent ]]; then
+  echo "skip training checks: built without the LibTorch layers (FMEA_BUILD_POLICY=OFF)"
+fi
+if [[ "$learn" == required && -x "$1/cli/fmeanet-learn" ]]; then
   run="$work/run"
   tiny=(--set width=10 --set height=10 --set num_agents=2 --set r_obs=2 --set t_max=60
         --set num_envs=4 --set rollout_steps=16 --set checkpoint_every=1 --set threads=1)

@@ -53,7 +53,59 @@ TEST(TrainConfig, MethodsAreConfigurationsOfOneTrainer) {
   apply_method(&c, "scalar-penalty");
   EXPECT_FALSE(c.use_context);
   EXPECT_GT(c.penalty_beta, 0.0);
+  EXPECT_EQ(c.constraint, ConstraintKind::kNone);
+  apply_method(&c, "macpo");
+  EXPECT_EQ(c.constraint, ConstraintKind::kTrustRegion);
+  apply_method(&c, "mappo-lagrangian");
+  EXPECT_EQ(c.constraint, ConstraintKind::kLagrangian);
+  apply_method(&c, "fmea-net");
+  EXPECT_EQ(c.constraint, ConstraintKind::kNone);
   EXPECT_THROW(apply_method(&c, "fmea-nett"), std::invalid_argument);
+}
+
+TEST(TrainConfig, ConstraintIsASwitchInJsonAndSet) {
+  TrainConfig c;
+  set_assignment(&c, "constraint=lagrangian");
+  EXPECT_EQ(c.constraint, ConstraintKind::kLagrangian);
+  EXPECT_EQ(config_to_json(c)["constraint"], "lagrangian");
+  TrainConfig d;
+  apply_json(&d, config_to_json(c), "<test>");
+  EXPECT_EQ(d.constraint, ConstraintKind::kLagrangian);
+  EXPECT_THROW(set_assignment(&c, "constraint=cpo"), std::invalid_argument);
+  EXPECT_THROW(apply_json(&d, nlohmann::json{{"constraint", "cpo"}}, "<test>"),
+               std::invalid_argument);
+  EXPECT_THROW(apply_json(&d, nlohmann::json{{"constraint", 1}}, "<test>"),
+               std::invalid_argument);
+}
+
+TEST(TrainConfig, IntegersOutOfRangeAndBadNumbersAreRefusedNotWrapped) {
+  TrainConfig c;
+  auto refused = [&](const nlohmann::json& j, const std::string& expect) {
+    try {
+      apply_json(&c, j, "cfg.json");
+      ADD_FAILURE() << j.dump() << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(expect), std::string::npos) << e.what();
+    }
+  };
+  // 4294967298 = 2^32 + 2 would become 2 as an int; -1 would become 2^64 - 1 as a seed.
+  refused({{"num_agents", 4294967298ull}}, "cfg.json: key 'num_agents': 4294967298 is out of range");
+  refused({{"seed", -1}}, "key 'seed': -1 is out of range");
+  refused({{"total_agent_steps", 18446744073709551615ull}}, "out of range");
+  apply_json(&c, {{"seed", 18446744073709551615ull}, {"num_agents", 2147483647}}, "cfg.json");
+  EXPECT_EQ(c.seed, 18446744073709551615ull);
+  EXPECT_THROW(set_assignment(&c, "seed=-1"), std::invalid_argument);
+  EXPECT_THROW(set_assignment(&c, "num_agents=4294967298"), std::invalid_argument);
+  EXPECT_THROW(set_assignment(&c, "gamma=nan"), std::invalid_argument);
+  EXPECT_THROW(set_assignment(&c, "gamma=1e999"), std::invalid_argument);
+  EXPECT_THROW(set_assignment(&c, "gamma=0.5x"), std::invalid_argument);
+  for (const char* field : {"entropy_coef", "value_coef", "max_grad_norm"}) {
+    TrainConfig d;
+    set_assignment(&d, std::string(field) + "=-0.5");
+    std::string error;
+    EXPECT_FALSE(d.is_valid(&error)) << field;
+    EXPECT_NE(error.find(field), std::string::npos) << error;
+  }
 }
 
 TEST(TrainConfig, SetAssignmentParsesTypesAndRejectsBadInput) {

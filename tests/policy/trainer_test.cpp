@@ -43,6 +43,53 @@ torch::Tensor to_tensor(const semantics::Matrix& m) {
   return t;
 }
 
+// One rollout's shaped reward, by hand: reward = task - beta * rho - penalty_beta * violation,
+// plus gamma * V(final observation) at the step where an episode was truncated (for agents still
+// active then). The critic is made a constant c and value normalization is off, so V = c.
+TEST(Trainer, RolloutRewardIsTaskMinusShapingPlusTheTruncationBootstrap) {
+  auto config = tiny("fmea-net", 9, "reward");
+  config.beta = 0.7;
+  config.penalty_beta = 0.3;
+  config.value_normalization = false;
+  config.t_max = 20;  // episodes truncate at rollout step 19 (of 32)
+  // No abort (and no other effect): every agent is active to the end, and 2 agents cannot cover
+  // 90% of a 10x10 map in 20 steps, so no episode terminates first.
+  config.effect_kinds = "delay=none,coverage_loss=none,damage=none,abort=none";
+  Trainer trainer(config);
+  const float c = 0.5f;
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : trainer.network()->named_parameters()) {
+      if (p.key() == "critic.6.weight") p.value().zero_();
+      if (p.key() == "critic.6.bias") p.value().fill_(c);
+    }
+  }
+  trainer.iterate();
+  const Rollout& r = trainer.last_rollout();
+  ASSERT_EQ(r.T, 32);
+  const float gamma = static_cast<float>(config.gamma);
+  int risky = 0, violated = 0;
+  for (int t = 0; t < r.T; ++t) {
+    for (int k = 0; k < r.K; ++k) {
+      const auto i = static_cast<std::size_t>(t) * r.K + k;
+      const float shaped = r.task_reward[i] - 0.7f * r.risk[i] - 0.3f * r.violation[i];
+      const bool truncated = t == 19;
+      EXPECT_NEAR(r.reward[i], shaped + (truncated ? gamma * c : 0.0f), 1e-5)
+          << "step " << t << ", stream " << k;
+      EXPECT_EQ(r.nonterminal[i], truncated ? 0.0f : 1.0f) << "step " << t << ", stream " << k;
+      // A terminal step's return is its own reward (GAE: A = r - V, return = A + V).
+      if (truncated) {
+        EXPECT_NEAR(r.returns[i], r.reward[i], 1e-5);
+      }
+      risky += r.risk[i] > 0.01f;
+      violated += r.violation[i] > 0.0f;
+    }
+  }
+  // Both shaping terms were exercised, or the check above proves nothing about their signs.
+  EXPECT_GT(risky, 0);
+  EXPECT_GT(violated, 0);
+}
+
 TEST(Trainer, StaticFmeaNeverChangesTheTables) {
   Trainer trainer(tiny("static-fmea", 1, "static"));
   const auto prior = preset("paper-misspecified");

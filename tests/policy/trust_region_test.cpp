@@ -49,6 +49,41 @@ TEST(FisherVectorProduct, EqualsTheKlHessianByAutograd) {
   EXPECT_GT(torch::linalg::eigvalsh(hessian, "L").min().item<double>(), -1e-10);
 }
 
+TEST(CategoricalKl, IsTheMaskedMeanOfHandComputedRowKls) {
+  // Three rows of two actions; the mask keeps rows 0 and 2. Each row's KL(old || new) by hand:
+  // row 0: old (0.5, 0.5), new softmax(0, log 3) = (0.25, 0.75)
+  //        KL = 0.5 log(0.5 / 0.25) + 0.5 log(0.5 / 0.75)
+  // row 1: masked out, and far apart, so a mask that is ignored changes the mean
+  // row 2: old softmax(log 4, 0) = (0.8, 0.2), new (0.5, 0.5)
+  //        KL = 0.8 log(0.8 / 0.5) + 0.2 log(0.2 / 0.5)
+  const auto old_logits =
+      torch::tensor({0.0, 0.0, 0.0, 10.0, std::log(4.0), 0.0}, torch::kFloat64).view({3, 2});
+  const auto new_logits =
+      torch::tensor({0.0, std::log(3.0), 10.0, 0.0, 0.0, 0.0}, torch::kFloat64).view({3, 2});
+  const auto mask = torch::tensor({1.0, 0.0, 1.0}, torch::kFloat64);
+  const double kl0 = 0.5 * std::log(0.5 / 0.25) + 0.5 * std::log(0.5 / 0.75);
+  const double kl2 = 0.8 * std::log(0.8 / 0.5) + 0.2 * std::log(0.2 / 0.5);
+  EXPECT_NEAR(categorical_kl(old_logits, new_logits, mask).item<double>(), (kl0 + kl2) / 2, 1e-12);
+  // All rows: row 1's KL (about 10 nats) enters the mean.
+  // Row 1: old = (q, p), new = (p, q) with p = 1 / (1 + e^-10), q = 1 - p, so
+  // KL = q log(q / p) + p log(p / q) = (p - q) * 10.
+  const double p = 1 / (1 + std::exp(-10.0)), q = 1 - p;
+  const double kl1 = (p - q) * 10.0;
+  EXPECT_NEAR(categorical_kl(old_logits, new_logits, torch::ones({3}, torch::kFloat64))
+                  .item<double>(),
+              (kl0 + kl1 + kl2) / 3, 1e-9);
+  // No live row: 0, not NaN.
+  EXPECT_EQ(categorical_kl(old_logits, new_logits, torch::zeros({3}, torch::kFloat64))
+                .item<double>(),
+            0.0);
+  // The gradient reaches only the new logits of live rows.
+  auto live = new_logits.clone().requires_grad_(true);
+  categorical_kl(old_logits, live, mask).backward();
+  EXPECT_EQ(live.grad()[1].abs().sum().item<double>(), 0.0);
+  EXPECT_GT(live.grad()[0].abs().sum().item<double>(), 0.0);
+  EXPECT_GT(live.grad()[2].abs().sum().item<double>(), 0.0);
+}
+
 TEST(FlatParameters, RoundTrip) {
   auto lin = torch::nn::Linear(2, 3);
   const std::vector<torch::Tensor> params = {lin->weight, lin->bias};

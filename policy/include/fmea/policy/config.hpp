@@ -28,6 +28,17 @@
 
 namespace fmea::policy {
 
+// What a constrained baseline adds to MAPPO; set by the method (apply_method), read by the
+// trainer. In JSON and --set: "none", "lagrangian" or "trust-region".
+enum class ConstraintKind {
+  kNone,         // the reward alone (every unconstrained method)
+  kLagrangian,   // mappo-lagrangian: a cost critic; advantage A_r - lambda A_c, lambda learned
+  kTrustRegion,  // macpo: a cost critic; per-agent actor heads moved by a CPO trust-region step
+};
+const char* constraint_name(ConstraintKind kind);
+// Throws std::invalid_argument naming the text and the known kinds.
+ConstraintKind parse_constraint(const std::string& text);
+
 struct TrainConfig {
   // --- method and run
   std::string method = "fmea-net";
@@ -106,6 +117,7 @@ struct TrainConfig {
   int calib_buffer = 50'000;     // replay buffer of events
 
   // --- constrained baselines (macpo, mappo-lagrangian)
+  ConstraintKind constraint = ConstraintKind::kNone;  // set by the method
   double cost_limit = 2.0;  // delta: mean team cost (J_risk) per episode the constrained methods allow
   double cost_gamma = 0.99;
   double lagrange_lr = 0.05;
@@ -129,14 +141,15 @@ std::vector<std::pair<std::string, std::string>> parse_effect_kinds(const std::s
 const std::vector<std::string>& method_names();
 
 // Sets the method's switches (use_context, use_tables, severity_weights, calibrate, beta,
-// penalty_beta). Throws std::invalid_argument for an unknown method, naming the known ones.
+// penalty_beta, constraint). Throws std::invalid_argument for an unknown method, naming the known ones.
 void apply_method(TrainConfig* config, const std::string& method);
 
 // One row of the field table.
 struct ConfigField {
   std::string name;
   std::variant<int TrainConfig::*, std::int64_t TrainConfig::*, std::uint64_t TrainConfig::*,
-               double TrainConfig::*, bool TrainConfig::*, std::string TrainConfig::*>
+               double TrainConfig::*, bool TrainConfig::*, std::string TrainConfig::*,
+               ConstraintKind TrainConfig::*>
       member;
 };
 const std::vector<ConfigField>& config_fields();

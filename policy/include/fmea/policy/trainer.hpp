@@ -9,8 +9,11 @@
 //              buffer; the new tables are copied into the FMEA layer (the policy loss never
 //              changes them)
 //   log        one CSV and one JSONL row per iteration; a progress line with rate and ETA
-// Methods (task-only, scalar-penalty, static-fmea, fmea-net, ablations) differ only in
-// TrainConfig switches.
+// Methods (task-only, scalar-penalty, static-fmea, fmea-net, ablations, the constrained
+// baselines) differ only in TrainConfig switches, which apply_method sets; the trainer reads the
+// switches, never the method's name. One concept per file: rollout.cpp (collect), ppo_update.cpp
+// (advantages and update), macpo_step.cpp (MACPO's actor step), run_log.cpp (logs and progress),
+// checkpoint.cpp (save and resume), trainer.cpp (construction and the loop).
 //
 // Data parallel (a Communicator of size W > 1, distributed.hpp): every rank steps its own
 // num_envs worlds, the shard of rank r of a VecEnv of W * num_envs worlds (vec_env.hpp); the
@@ -29,6 +32,7 @@
 #include "fmea/policy/flat_adam.hpp"
 #include "fmea/policy/networks.hpp"
 #include "fmea/policy/ppo.hpp"
+#include "fmea/policy/rollout.hpp"
 #include "fmea/policy/semantics_state.hpp"
 #include "fmea/policy/trust_region.hpp"
 
@@ -43,6 +47,9 @@
 #include <vector>
 
 namespace fmea::policy {
+namespace internal {
+struct RolloutEvents;
+}
 
 // Everything logged for one iteration (the CSV columns, in this order).
 struct IterationLog {
@@ -111,15 +118,18 @@ class Trainer {
   int iteration() const { return iteration_; }
   // FNV-1a hash of every parameter and buffer of the network (for equality checks).
   std::uint64_t parameter_hash() const;
+  // What the last iteration collected (rewards as the learner saw them, advantages, ...).
+  const Rollout& last_rollout() const;
 
  private:
-  struct Rollout;
   void collect(IterationLog* log);
   void update(IterationLog* log);
   // MACPO: the per-agent sequential trust-region step on the actor heads.
   void update_macpo_actors(IterationLog* log, const torch::Tensor& reward_advantage,
                            const torch::Tensor& cost_advantage);
   void write_log(const IterationLog& log) const;
+  // The progress line after an iteration (rate in agent-steps/s over this train() call).
+  std::string progress_line(const IterationLog& last, double rate) const;
   // Critic output -> value, and return -> critic target, through the normalizer when on.
   float to_value(const ValueNormalizer& n, float x) const {
     return config_.value_normalization ? n.denormalize(x) : x;
@@ -145,6 +155,8 @@ class Trainer {
   ValueNormalizer cost_norm_;
   std::mt19937_64 rng_;
   std::unique_ptr<Rollout> rollout_;
+  // Data parallel: this rank's diagnostic events of the rollout, gathered before calibration.
+  std::unique_ptr<internal::RolloutEvents> gathered_events_;
   std::int64_t agent_steps_ = 0;
   int iteration_ = 0;
   double lagrange_ = 0.0;

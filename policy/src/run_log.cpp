@@ -1,0 +1,123 @@
+// The run log of the trainer (trainer.hpp): the IterationLog's CSV and JSONL rows, their
+// trimming on resume, and the progress line.
+#include "fmea/policy/trainer.hpp"
+
+#include "fmea/semantics/json_io.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+namespace fmea::policy {
+namespace {
+
+std::string human_duration(double s) {
+  if (!std::isfinite(s) || s < 0) return "?";
+  const auto total = static_cast<long>(s + 0.5);
+  std::ostringstream o;
+  if (total >= 3600) o << total / 3600 << "h";
+  if (total >= 60) o << (total % 3600) / 60 << "m";
+  o << total % 60 << "s";
+  return o.str();
+}
+
+}  // namespace
+
+const std::vector<std::string>& iteration_log_columns() {
+  static const std::vector<std::string> columns = {
+      "iteration", "global_step", "agent_steps", "charts/episodes", "charts/episodic_return",
+      "charts/safe_coverage", "charts/violations", "charts/true_risk", "charts/module_risk",
+      "charts/episode_cost", "losses/policy", "losses/value", "losses/entropy", "losses/cause",
+      "charts/cause_accuracy", "losses/approx_kl", "losses/clip_fraction", "losses/cost_value",
+      "charts/lagrange_multiplier", "losses/trust_region_accepted", "charts/episode_length",
+      "calibration/kl_to_prior", "calibration/max_change",
+      "calibration/truth_max_error", "calibration/events", "time/env", "time/inference",
+      "time/update", "time/calibration", "time/comm", "charts/agent_steps_per_second"};
+  return columns;
+}
+
+std::vector<double> iteration_log_values(const IterationLog& l) {
+  return {static_cast<double>(l.iteration), static_cast<double>(l.env_steps),
+          static_cast<double>(l.agent_steps), static_cast<double>(l.episodes), l.episodic_return,
+          l.safe_coverage, l.violations, l.true_risk, l.module_risk, l.episode_cost,
+          l.policy_loss, l.value_loss, l.entropy, l.cause_loss, l.cause_accuracy, l.approx_kl,
+          l.clip_fraction, l.cost_value_loss, l.lagrange_multiplier, l.trust_region_accepted,
+          l.episode_length, l.calibration_kl,
+          l.calibration_max_change, l.calibration_truth_max_error,
+          static_cast<double>(l.calibration_events), l.time_env, l.time_inference, l.time_update,
+          l.time_calibration, l.time_comm, l.agent_steps_per_second};
+}
+
+void Trainer::write_log(const IterationLog& log) const {
+  namespace fs = std::filesystem;
+  fs::create_directories(config_.out);
+  const std::string csv = config_.out + "/train.csv";
+  const bool fresh = !fs::exists(csv) || fs::file_size(csv) == 0;
+  std::ofstream out(csv, std::ios::app);
+  const auto& cols = iteration_log_columns();
+  const auto vals = iteration_log_values(log);
+  if (fresh) {
+    for (std::size_t i = 0; i < cols.size(); ++i) out << (i ? "," : "") << cols[i];
+    out << "\n";
+  }
+  out << std::setprecision(8);
+  for (std::size_t i = 0; i < vals.size(); ++i) out << (i ? "," : "") << vals[i];
+  out << "\n";
+  nlohmann::json j = nlohmann::json::object();
+  for (std::size_t i = 0; i < cols.size(); ++i) j[cols[i]] = vals[i];
+  j["method"] = config_.method;
+  std::ofstream(config_.out + "/train.jsonl", std::ios::app) << j.dump() << "\n";
+}
+
+void Trainer::trim_logs() const {
+  // Rows logged after the checkpoint was written would otherwise appear twice after a resume.
+  namespace fs = std::filesystem;
+  for (const char* name : {"train.csv", "train.jsonl"}) {
+    const std::string path = config_.out + "/" + name;
+    if (!fs::exists(path)) continue;
+    std::istringstream in(semantics::read_file(path));
+    std::string line, kept;
+    bool header = std::string(name) == "train.csv";
+    while (std::getline(in, line)) {
+      if (line.empty()) continue;
+      int iteration = 0;
+      if (header) {
+        header = false;
+      } else if (line.front() == '{') {
+        iteration = nlohmann::json::parse(line).value("iteration", 0);
+      } else {
+        iteration = std::stoi(line.substr(0, line.find(',')));
+      }
+      if (iteration <= iteration_) kept += line + "\n";
+    }
+    semantics::write_file_atomic(path, kept);
+  }
+}
+
+std::string Trainer::progress_line(const IterationLog& last, double rate) const {
+  const double eta = rate > 0 ? (config_.total_agent_steps - agent_steps_) / rate : -1;
+  std::ostringstream line;
+  line << "[" << config_.method << "] iter " << iteration_ << " | " << agent_steps_ << "/"
+       << config_.total_agent_steps << " agent-steps (" << std::fixed << std::setprecision(1)
+       << 100.0 * agent_steps_ / config_.total_agent_steps << "%) | " << std::setprecision(0)
+       << rate << " steps/s | ETA " << human_duration(eta);
+  if (last.episodes > 0) {
+    line << " | " << last.episodes << " episodes: cov " << std::setprecision(3)
+         << last.safe_coverage << " viol " << std::setprecision(1) << last.violations << " risk "
+         << std::setprecision(2) << last.true_risk;
+  } else {
+    line << " | no episode ended";
+  }
+  if (semantics_.calibrating()) {
+    line << " | calib KL " << std::setprecision(3) << last.calibration_kl
+         << ", max error to truth " << last.calibration_truth_max_error;
+  }
+  line << "\n";
+  return line.str();
+}
+
+}  // namespace fmea::policy
