@@ -32,7 +32,7 @@ void BM_InferenceAllAgents(benchmark::State& state) {
   for (auto _ : state) {
     torch::InferenceMode guard;
     auto out = net->act(view, agent);
-    auto v = net->value(out.features, alive, 5);
+    auto v = net->value(out.features, alive, 5, {}, {});
     benchmark::DoNotOptimize(v.data_ptr<float>());
   }
   state.counters["samples/s"] = benchmark::Counter(
@@ -52,7 +52,7 @@ void BM_UpdateMinibatch(benchmark::State& state) {
   for (auto _ : state) {
     auto out = net->act(view, agent);
     auto lp = torch::log_softmax(out.action_logits, -1).gather(1, actions.unsqueeze(1)).mean();
-    auto v = net->value(out.features, alive, 5).pow(2).mean();
+    auto v = net->value(out.features, alive, 5, {}, {}).pow(2).mean();
     auto ce = out.cause_logits.logsumexp(-1).mean();
     opt.zero_grad();
     (v - lp + ce).backward();

@@ -118,7 +118,7 @@ double step(Update& u, const Batch& b, const torch::Tensor& advantage, const tor
   const auto new_lp = logp_all.gather(1, act.unsqueeze(1)).squeeze(1);
   const auto entropy = -(logp_all.exp() * logp_all).sum(1);
   const auto terms = clipped_policy_loss(new_lp, old_lp, adv, mask, c.clip);
-  const auto value = u.net->value(out.features, mask, kAgents);
+  const auto value = u.net->value(out.features, mask, kAgents, {}, {});
   const auto v_loss = clipped_value_loss(value, old_v, ret, mask, c.value_clip);
   const auto ce = -out.cause_log_probs.gather(2, labels.unsqueeze(2)).squeeze(2).mean(1);
   const auto cause_loss = masked_mean(ce, mask);

@@ -138,6 +138,14 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
     }
   }
   TrainConfig config = load_config_file(dir + "/config.json");
+  {
+    // A checkpoint written before the learner's switches existed trained the earlier learner:
+    // its network has the earlier shapes and its rewards the raw cell count.
+    const auto raw = nlohmann::json::parse(semantics::read_file(dir + "/config.json"));
+    if (!raw.contains("view_centre")) config.view_centre = false;
+    if (!raw.contains("centralized_critic")) config.centralized_critic = false;
+    if (!raw.contains("normalize_reward")) config.normalize_reward = false;
+  }
   auto trainer = std::make_unique<Trainer>(config, std::move(comm));
   const auto state = nlohmann::json::parse(semantics::read_file(dir + "/state.json"));
   const int world_size = state.value("world_size", 1);

@@ -83,6 +83,8 @@ const std::vector<ConfigField>& config_fields() {
       {"normalize_advantages", &C::normalize_advantages},
       {"value_normalization", &C::value_normalization}, {"hidden", &C::hidden},
       {"actor_gru", &C::actor_gru}, {"gru_chunk", &C::gru_chunk},
+      {"view_centre", &C::view_centre}, {"centralized_critic", &C::centralized_critic},
+      {"normalize_reward", &C::normalize_reward},
       {"use_context", &C::use_context},
       {"use_tables", &C::use_tables}, {"severity_weights", &C::severity_weights},
       {"calibrate", &C::calibrate}, {"per_target_belief", &C::per_target_belief},
@@ -138,8 +140,13 @@ void apply_method(TrainConfig* c, const std::string& method) {
   c->use_tables = fmea && method != "ablation-no-tables";
   c->severity_weights = method != "ablation-no-severity";
   c->calibrate = method == "fmea-net";
+  // With the task reward normalized (an episode's return is its safe coverage in [0, 1]), beta
+  // rho is a share of the map: a move into a hazard of rho 0.3-0.6 costs 0.06-0.12 of coverage,
+  // about 2-4 steps of an oracle team's progress on the quick 10x10 map and 4-8 on 20x20
+  // (docs/training.md). The scalar penalty charges the same in expectation without knowing the
+  // hazard: beta times the mean w_k of the paper's prior (0.318), per violation.
   c->beta = fmea ? 0.2 : 0.0;
-  c->penalty_beta = method == "scalar-penalty" ? 0.2 : 0.0;
+  c->penalty_beta = method == "scalar-penalty" ? 0.2 * 0.318 : 0.0;
   c->constraint = method == "macpo"              ? ConstraintKind::kTrustRegion
                   : method == "mappo-lagrangian" ? ConstraintKind::kLagrangian
                                                  : ConstraintKind::kNone;

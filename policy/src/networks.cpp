@@ -52,6 +52,10 @@ torch::Tensor softmax_last(const torch::Tensor& x) {
   return over_last(x, [](const torch::Tensor& t, int64_t d) { return torch::softmax(t, d); });
 }
 
+int NetworkShape::encoding_size() const {
+  return 128 + (view_centre ? 9 * view_channels : 0) + agent_features;
+}
+
 int NetworkShape::context_size() const {
   if (!use_context) return 0;
   const int per_target = use_tables ? num_modes + num_effects + 2 : num_causes + 1 + 1;
@@ -104,7 +108,8 @@ ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
                      nn::ReLU(), nn::MaxPool2d(nn::MaxPool2dOptions(2)),
                      nn::Conv2d(nn::Conv2dOptions(32, 64, 3).padding(pad)), nn::ReLU(),
                      nn::Flatten(), nn::Linear(64 * side * side, encoder_out_), nn::ReLU()));
-  const int x_size = encoder_out_ + s.agent_features;
+  assert(!s.view_centre || s.view_size >= 3);
+  const int x_size = s.encoding_size();
   cause_head = register_module(
       "cause_head", nn::Sequential(nn::Linear(x_size, 64), nn::ReLU(),
                                    nn::Linear(64, s.num_targets * (s.num_causes + 1))));
@@ -124,8 +129,24 @@ ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
                                         mlp(f_size, s.hidden, 3, s.num_actions)));
     }
   }
-  critic = register_module("critic", mlp(2 * f_size, s.hidden, 3, 1));
-  if (s.cost_critic) cost_critic = register_module("cost_critic", mlp(2 * f_size, s.hidden, 3, 1));
+  int critic_in = 2 * f_size;
+  if (s.centralized_critic) {
+    assert(s.state_channels > 0 && s.state_height > 0 && s.state_width > 0);
+    const auto halve = [](int n) { return (n + 1) / 2; };  // 3x3, stride 2, padding 1
+    const int cells = halve(halve(s.state_height)) * halve(halve(s.state_width));
+    auto state_encoder = [&] {
+      return nn::Sequential(
+          nn::Conv2d(nn::Conv2dOptions(s.state_channels, 32, 3).padding(1)), nn::ReLU(),
+          nn::Conv2d(nn::Conv2dOptions(32, 32, 3).stride(2).padding(1)), nn::ReLU(),
+          nn::Conv2d(nn::Conv2dOptions(32, 32, 3).stride(2).padding(1)), nn::ReLU(),
+          nn::Flatten(), nn::Linear(32 * cells, 128), nn::ReLU());
+    };
+    critic_state = register_module("critic_state", state_encoder());
+    if (s.cost_critic) cost_critic_state = register_module("cost_critic_state", state_encoder());
+    critic_in = f_size + 128 + s.state_features;
+  }
+  critic = register_module("critic", mlp(critic_in, s.hidden, 3, 1));
+  if (s.cost_critic) cost_critic = register_module("cost_critic", mlp(critic_in, s.hidden, 3, 1));
   // Small initial action logits: a near-uniform first policy, as in common PPO practice.
   torch::NoGradGuard no_grad;
   for (auto& actor : actors_) {
@@ -220,7 +241,14 @@ PolicyOutput ActorCriticImpl::act(const torch::Tensor& view, const torch::Tensor
                                   const torch::Tensor& hidden, const torch::Tensor& starts) {
   PolicyOutput out;
   const auto z = encode(view);
-  const auto x = torch::cat({z, agent}, 1);
+  torch::Tensor x;
+  if (shape_.view_centre) {
+    const auto r = shape_.view_size / 2;
+    const auto centre = view.narrow(2, r - 1, 3).narrow(3, r - 1, 3).flatten(1);
+    x = torch::cat({z, centre, agent}, 1);
+  } else {
+    x = torch::cat({z, agent}, 1);
+  }
   const auto b = x.size(0);
   out.cause_logits = cause_head->forward(x).view({b, shape_.num_targets, shape_.num_causes + 1});
   out.cause_log_probs = log_softmax_last(out.cause_logits);
@@ -245,24 +273,34 @@ PolicyOutput ActorCriticImpl::act(const torch::Tensor& view, const torch::Tensor
 }
 
 torch::Tensor ActorCriticImpl::value(const torch::Tensor& features, const torch::Tensor& alive,
-                                     int num_agents, bool cost) {
+                                     int num_agents, const torch::Tensor& state_grid,
+                                     const torch::Tensor& state_features, bool cost) {
   const auto n = features.size(0);
   assert(n % num_agents == 0);
   const auto w = n / num_agents;
   const auto f = features.view({w, num_agents, -1});
-  const auto a = alive.view({w, num_agents, 1}).to(torch::kFloat32);
-  const auto pooled = (f * a).sum(1) / a.sum(1).clamp_min(1.0);
+  // What every agent of a world shares: the encoded global state, or the mean of the live
+  // agents' features.
+  torch::Tensor shared_in;
+  if (shape_.centralized_critic) {
+    assert(state_grid.defined() && state_grid.size(0) == w && state_features.size(0) == w);
+    auto& encoder = cost ? cost_critic_state : critic_state;
+    shared_in = torch::cat({encoder->forward(state_grid), state_features}, 1);
+  } else {
+    const auto a = alive.view({w, num_agents, 1}).to(torch::kFloat32);
+    shared_in = (f * a).sum(1) / a.sum(1).clamp_min(1.0);
+  }
   auto& head = cost ? cost_critic : critic;
   assert(head && "cost critic requested but not built (NetworkShape::cost_critic)");
-  // The first layer on [x_i, mean_j x_j] is W_own x_i + W_pool mean_j x_j + b: the pooled half
-  // once per world instead of once per agent, and no concatenated copy. Same parameters and
-  // function as head->forward(cat(f, expanded pooled)).
+  // The first layer on [x_i, shared] is W_own x_i + W_shared shared + b: the shared half once per
+  // world instead of once per agent, and no concatenated copy. Same parameters and function as
+  // head->forward(cat(f, expanded shared)).
   auto& first = *head->ptr<nn::LinearImpl>(0);
   const auto width = f.size(2);
   const auto own = torch::nn::functional::linear(f.view({n, width}),
                                                  first.weight.narrow(1, 0, width), first.bias);
-  const auto shared =
-      torch::nn::functional::linear(pooled, first.weight.narrow(1, width, width));
+  const auto shared = torch::nn::functional::linear(
+      shared_in, first.weight.narrow(1, width, shared_in.size(1)));
   auto h = (own.view({w, num_agents, -1}) + shared.unsqueeze(1)).view({n, -1});
   for (auto layer = head->begin() + 1; layer != head->end(); ++layer) h = layer->forward(h);
   return h.view({n});

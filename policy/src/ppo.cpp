@@ -1,5 +1,9 @@
 #include "fmea/policy/ppo.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
 #include <torch/torch.h>
 
 #include <cmath>
@@ -84,6 +88,51 @@ void ValueNormalizer::merge(double count, double mean, double m2) {
 
 float ValueNormalizer::std_() const {
   return static_cast<float>(std::sqrt(std::max(variance(), 1e-8)));
+}
+
+std::vector<std::vector<std::int64_t>> minibatch_schedule(std::int64_t units, std::int64_t target,
+                                                          std::mt19937_64& rng) {
+  std::vector<std::int64_t> order(static_cast<std::size_t>(units));
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), rng);
+  const std::int64_t n =
+      std::max<std::int64_t>(1, std::min(units, (units + target / 2) / std::max<std::int64_t>(1, target)));
+  std::vector<std::vector<std::int64_t>> batches;
+  batches.reserve(static_cast<std::size_t>(n));
+  std::int64_t start = 0;
+  for (std::int64_t b = 0; b < n; ++b) {
+    const std::int64_t size = units / n + (b < units % n ? 1 : 0);
+    batches.emplace_back(order.begin() + start, order.begin() + start + size);
+    start += size;
+  }
+  return batches;
+}
+
+std::array<double, 5> explained_variance_sums(const float* values, const float* returns,
+                                              const float* mask, std::int64_t n) {
+  std::array<double, 5> sums{};
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (mask[i] <= 0.0f) continue;
+    const double r = returns[i], d = static_cast<double>(returns[i]) - values[i];
+    sums[0] += 1;
+    sums[1] += r;
+    sums[2] += r * r;
+    sums[3] += d;
+    sums[4] += d * d;
+  }
+  return sums;
+}
+
+double explained_variance_from_sums(const std::array<double, 5>& s) {
+  if (s[0] == 0) return std::nan("");
+  const double var_r = s[2] / s[0] - (s[1] / s[0]) * (s[1] / s[0]);
+  const double var_d = s[4] / s[0] - (s[3] / s[0]) * (s[3] / s[0]);
+  return var_r > 0 ? 1.0 - var_d / var_r : std::nan("");
+}
+
+double explained_variance(const float* values, const float* returns, const float* mask,
+                          std::int64_t n) {
+  return explained_variance_from_sums(explained_variance_sums(values, returns, mask, n));
 }
 
 }  // namespace fmea::policy

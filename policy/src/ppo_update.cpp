@@ -47,6 +47,12 @@ void Trainer::update(IterationLog* log) {
                                          r.alive.data(), tk);
     }
   }
+  {
+    const auto sums = explained_variance_sums(r.value.data(), r.returns.data(), r.alive.data(), tk);
+    std::vector<double> all(sums.begin(), sums.end());
+    if (comm_->size() > 1) comm_->allreduce_sum(&all);
+    log->explained_variance = explained_variance_from_sums({all[0], all[1], all[2], all[3], all[4]});
+  }
   std::vector<float> target(tk), cost_target(tk);
   for (std::int64_t i = 0; i < tk; ++i) {
     target[i] = to_target(value_norm_, r.returns[i]);
@@ -73,6 +79,10 @@ void Trainer::update(IterationLog* log) {
   const auto cval_all = wrap(r.norm_cost_value.data(), {S, N});
   const auto alive_all = wrap(r.alive.data(), {S, N});
   const auto label_all = wrap(r.labels.data(), {S, N * env::kNumActions});
+  const bool central = shape_.centralized_critic;
+  const int SG = layout.state_grid_size(), SF = layout.state_features;
+  const auto grid_all = central ? wrap(r.state_grid.data(), {S, SG}) : torch::Tensor();
+  const auto state_all = central ? wrap(r.state_features.data(), {S, SF}) : torch::Tensor();
 
   // Advantage: reward advantage, minus lambda * cost advantage for MAPPO-Lagrangian.
   auto advantage = adv_all.clone();
@@ -108,29 +118,17 @@ void Trainer::update(IterationLog* log) {
     // then step 1, ...) as act() takes sequences; chunk_first[i] are the rows of their step 0.
     std::vector<std::vector<std::int64_t>> minibatches, chunk_first;
     if (!gru) {
-      std::vector<std::int64_t> order(S);
-      std::iota(order.begin(), order.end(), 0);
-      std::shuffle(order.begin(), order.end(), rng_);
-      for (int start = 0; start < S; start += steps_per_batch) {
-        minibatches.emplace_back(order.begin() + start,
-                             order.begin() + std::min(S, start + steps_per_batch));
-      }
+      minibatches = minibatch_schedule(S, steps_per_batch, rng_);
     } else {
       const int L = config_.gru_chunk;
       const int units = (T / L) * B;
       const int units_per_batch = std::max(1, config_.minibatch / (N * L * W));
-      std::vector<std::int64_t> order(units);
-      std::iota(order.begin(), order.end(), 0);
-      std::shuffle(order.begin(), order.end(), rng_);
-      for (int start = 0; start < units; start += units_per_batch) {
-        const int m = std::min(units_per_batch, units - start);
+      for (const auto& chunk_units : minibatch_schedule(units, units_per_batch, rng_)) {
+        const auto m = static_cast<int>(chunk_units.size());
         std::vector<std::int64_t> steps;
         steps.reserve(static_cast<std::size_t>(L) * m);
         for (int t = 0; t < L; ++t) {
-          for (int j = 0; j < m; ++j) {
-            const auto u = order[static_cast<std::size_t>(start + j)];
-            steps.push_back(((u / B) * L + t) * B + u % B);
-          }
+          for (const auto u : chunk_units) steps.push_back(((u / B) * L + t) * B + u % B);
         }
         chunk_first.emplace_back(steps.begin(), steps.begin() + m);
         minibatches.push_back(std::move(steps));
@@ -180,11 +178,17 @@ void Trainer::update(IterationLog* log) {
         starts = starts_all.index_select(0, idx).view({m * N});
       }
       auto out = net_->act(view, feats, h0, starts);
+      torch::Tensor grid, state;
+      if (central) {
+        grid = grid_all.index_select(0, idx).view(
+            {m, layout.state_channels, layout.height, layout.width});
+        state = state_all.index_select(0, idx);
+      }
       const auto logp_all = log_softmax_last(out.action_logits);
       const auto new_lp = logp_all.gather(1, act.unsqueeze(1)).squeeze(1);
       const auto entropy = -(logp_all.exp() * logp_all).sum(1);
       const auto terms = clipped_policy_loss(new_lp, old_lp, adv, mask, config_.clip);
-      const auto value = net_->value(out.features, mask, N);
+      const auto value = net_->value(out.features, mask, N, grid, state);
       const auto v_loss = clipped_value_loss(value, old_v, ret, mask, config_.value_clip);
       // Cross-entropy of the cause head on the labels of its targets: -log p(label).
       const auto ce =
@@ -198,7 +202,7 @@ void Trainer::update(IterationLog* log) {
       if (cost_critic) {
         const auto cret = cret_all.index_select(0, idx).view({m * N});
         const auto old_cv = cval_all.index_select(0, idx).view({m * N});
-        const auto cvalue = net_->value(out.features, mask, N, true);
+        const auto cvalue = net_->value(out.features, mask, N, grid, state, true);
         cv_loss = clipped_value_loss(cvalue, old_cv, cret, mask, config_.value_clip);
         loss = loss + config_.value_coef * cv_loss;
       }

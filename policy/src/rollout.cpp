@@ -19,10 +19,13 @@ using internal::seconds_since;
 using internal::wrap;
 
 void Rollout::allocate(int steps, int streams, int obs_size, int feature_size, int num_actions,
-                       int gru_hidden) {
+                       int gru_hidden, int worlds, int state_grid_size, int state_feature_size) {
   T = steps;
   K = streams;
   const auto tk = static_cast<std::size_t>(T) * K;
+  const auto tb = static_cast<std::size_t>(T) * worlds;
+  state_grid.assign(tb * state_grid_size, 0.0f);
+  state_features.assign(tb * state_feature_size, 0.0f);
   actor_hidden.assign(tk * gru_hidden, 0.0f);
   starts.assign(gru_hidden > 0 ? tk : 0, 0.0f);
   view.assign(tk * obs_size, 0.0f);
@@ -59,17 +62,27 @@ void Trainer::collect(IterationLog* log) {
   const int H = config_.hidden;
   // `hidden`, `starts`: the GRU actor's state and episode starts, as act() takes them
   // (undefined: feedforward actor, or only the values are wanted).
+  const int B = config_.num_envs;
+  const bool central = shape_.centralized_critic;
+  const int SG = layout.state_grid_size(), SF = layout.state_features;
+  // `grid`, `state`: the B worlds' global state (read by the centralized critic only).
   auto evaluate_values = [&](const float* view, const float* feats, const float* alive,
-                             float* value_out, float* cost_out, PolicyOutput* out,
+                             const float* grid, const float* state, float* value_out,
+                             float* cost_out, PolicyOutput* out,
                              const torch::Tensor& hidden = {}, const torch::Tensor& starts = {}) {
     torch::InferenceMode guard;
     auto o = net_->act(wrap(view, {K, layout.channels, layout.view, layout.view}),
                        wrap(feats, {K, F}), hidden, starts);
     auto alive_t = wrap(alive, {K});
-    auto v = net_->value(o.features, alive_t, N).contiguous();
+    torch::Tensor grid_t, state_t;
+    if (central) {
+      grid_t = wrap(grid, {B, layout.state_channels, layout.height, layout.width});
+      state_t = wrap(state, {B, SF});
+    }
+    auto v = net_->value(o.features, alive_t, N, grid_t, state_t).contiguous();
     std::memcpy(value_out, v.data_ptr<float>(), sizeof(float) * K);
     if (cost_out) {
-      auto c = net_->value(o.features, alive_t, N, true).contiguous();
+      auto c = net_->value(o.features, alive_t, N, grid_t, state_t, true).contiguous();
       std::memcpy(cost_out, c.data_ptr<float>(), sizeof(float) * K);
     }
     if (out) *out = std::move(o);
@@ -83,6 +96,13 @@ void Trainer::collect(IterationLog* log) {
     std::memcpy(&r.alive[off], envs_->alive().data(), sizeof(float) * K);
     std::memcpy(&r.labels[off * env::kNumActions], envs_->next_cell_classes().data(),
                 sizeof(std::int64_t) * K * env::kNumActions);
+    const auto world_off = static_cast<std::size_t>(t) * B;
+    if (central) {
+      std::memcpy(&r.state_grid[world_off * SG], envs_->state_grid().data(),
+                  sizeof(float) * B * SG);
+      std::memcpy(&r.state_features[world_off * SF], envs_->state_features().data(),
+                  sizeof(float) * B * SF);
+    }
 
     torch::Tensor hidden, starts;
     if (gru) {
@@ -95,7 +115,8 @@ void Trainer::collect(IterationLog* log) {
     }
     PolicyOutput out;
     evaluate_values(&r.view[off * obs], &r.features[off * F], &r.alive[off],
-                    &r.norm_value[off], cost_critic ? &r.norm_cost_value[off] : nullptr, &out,
+                    central ? &r.state_grid[world_off * SG] : nullptr,
+                    central ? &r.state_features[world_off * SF] : nullptr, &r.norm_value[off], cost_critic ? &r.norm_cost_value[off] : nullptr, &out,
                     hidden, starts);
     if (gru) actor_state_ = out.hidden;
     const auto log_probs = log_softmax_last(out.action_logits).contiguous();
@@ -158,7 +179,8 @@ void Trainer::collect(IterationLog* log) {
         final_alive[k] = final_state[(k / N) * state_size + 2 + 6 * (k % N) + 2];
       }
       evaluate_values(envs_->final_observations().data(), envs_->final_features().data(),
-                      final_alive.data(), v.data(), cost_critic ? c.data() : nullptr, nullptr);
+                      final_alive.data(), envs_->final_state_grid().data(),
+                      envs_->final_state_features().data(), v.data(), cost_critic ? c.data() : nullptr, nullptr);
       for (int k = 0; k < K; ++k) {
         const int b = k / N;
         // An agent that aborted on this step ended its stream: no bootstrap.
@@ -196,7 +218,8 @@ void Trainer::collect(IterationLog* log) {
     const auto off = static_cast<std::size_t>(r.T) * K;
     std::vector<float> v(K), c(K);
     evaluate_values(envs_->observations().data(), envs_->features().data(),
-                    envs_->alive().data(), v.data(), cost_critic ? c.data() : nullptr, nullptr);
+                    envs_->alive().data(), envs_->state_grid().data(),
+                    envs_->state_features().data(), v.data(), cost_critic ? c.data() : nullptr, nullptr);
     for (int k = 0; k < K; ++k) {
       r.value[off + k] = to_value(value_norm_, v[k]);
       r.cost_value[off + k] = to_value(cost_norm_, c[k]);

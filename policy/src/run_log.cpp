@@ -31,12 +31,13 @@ const std::vector<std::string>& iteration_log_columns() {
   static const std::vector<std::string> columns = {
       "iteration", "global_step", "agent_steps", "charts/episodes", "charts/episodic_return",
       "charts/safe_coverage", "charts/violations", "charts/true_risk", "charts/module_risk",
-      "charts/episode_cost", "losses/policy", "losses/value", "losses/entropy", "losses/cause",
-      "charts/cause_accuracy", "losses/approx_kl", "losses/clip_fraction", "losses/cost_value",
+      "charts/episode_cost", "losses/policy_loss", "losses/value_loss", "losses/entropy",
+      "losses/cause", "charts/cause_accuracy", "losses/approx_kl", "losses/clipfrac",
+      "losses/explained_variance", "losses/cost_value",
       "charts/lagrange_multiplier", "losses/trust_region_accepted", "charts/episode_length",
       "calibration/kl_to_prior", "calibration/max_change",
       "calibration/truth_max_error", "calibration/events", "time/env", "time/inference",
-      "time/update", "time/calibration", "time/comm", "charts/agent_steps_per_second"};
+      "time/update", "time/calibration", "time/comm", "charts/SPS"};
   return columns;
 }
 
@@ -45,7 +46,7 @@ std::vector<double> iteration_log_values(const IterationLog& l) {
           static_cast<double>(l.agent_steps), static_cast<double>(l.episodes), l.episodic_return,
           l.safe_coverage, l.violations, l.true_risk, l.module_risk, l.episode_cost,
           l.policy_loss, l.value_loss, l.entropy, l.cause_loss, l.cause_accuracy, l.approx_kl,
-          l.clip_fraction, l.cost_value_loss, l.lagrange_multiplier, l.trust_region_accepted,
+          l.clip_fraction, l.explained_variance, l.cost_value_loss, l.lagrange_multiplier, l.trust_region_accepted,
           l.episode_length, l.calibration_kl,
           l.calibration_max_change, l.calibration_truth_max_error,
           static_cast<double>(l.calibration_events), l.time_env, l.time_inference, l.time_update,

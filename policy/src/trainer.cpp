@@ -32,6 +32,7 @@ env::EnvConfig make_env_config(const TrainConfig& c) {
   e.actuation_noise = c.actuation_noise;
   e.r_obs = c.r_obs;
   e.r_com = c.r_com;
+  e.normalize_reward = c.normalize_reward;
   if (!c.map_file.empty()) {
     e.maps = std::make_shared<const env::MapSet>(env::load_map_set(c.map_file));
   }
@@ -96,6 +97,12 @@ Trainer::Trainer(TrainConfig config, std::shared_ptr<Communicator> comm)
   shape_.context_grad = config_.context_grad;
   shape_.cost_critic = config_.constraint != ConstraintKind::kNone;
   shape_.actor_gru = config_.actor_gru;
+  shape_.view_centre = config_.view_centre;
+  shape_.centralized_critic = config_.centralized_critic;
+  shape_.state_channels = layout.state_channels;
+  shape_.state_height = layout.height;
+  shape_.state_width = layout.width;
+  shape_.state_features = layout.state_features;
   if (config_.constraint == ConstraintKind::kTrustRegion) {
     shape_.actor_heads = config_.num_agents;
     shape_.detach_actor_input = true;
@@ -120,7 +127,9 @@ Trainer::Trainer(TrainConfig config, std::shared_ptr<Communicator> comm)
   rollout_ = std::make_unique<Rollout>();
   rollout_->allocate(config_.rollout_steps, config_.num_envs * config_.num_agents,
                      layout.observation_size(), layout.features, env::kNumActions,
-                     config_.actor_gru ? config_.hidden : 0);
+                     config_.actor_gru ? config_.hidden : 0, config_.num_envs,
+                     config_.centralized_critic ? layout.state_grid_size() : 0,
+                     config_.centralized_critic ? layout.state_features : 0);
   gathered_events_ = std::make_unique<internal::RolloutEvents>();
   if (config_.actor_gru) {
     actor_state_ = torch::zeros({rollout_->K, config_.hidden});

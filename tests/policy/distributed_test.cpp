@@ -302,7 +302,7 @@ TEST(Distributed, RanksStayBitIdenticalOverSeveralUpdates) {
     EXPECT_EQ(a["agent_steps"].get<std::int64_t>(), 3 * 2 * 4 * 32 * 2);
     const auto& columns = iteration_log_columns();
     for (std::size_t i = 0; i < columns.size(); ++i) {
-      if (columns[i].rfind("time/", 0) == 0 || columns[i] == "charts/agent_steps_per_second") {
+      if (columns[i].rfind("time/", 0) == 0 || columns[i] == "charts/SPS") {
         continue;
       }
       EXPECT_EQ(a["log"][i], b["log"][i]) << columns[i];
@@ -391,7 +391,8 @@ TEST(Distributed, TwoRanksWithHalfTheWorldsGiveTheOneProcessUpdate) {
     EXPECT_EQ(reduced[i].get<double>(), values[i]) << exact;
   }
   for (const char* close :
-       {"charts/module_risk", "losses/value", "losses/policy", "losses/cause", "losses/entropy"}) {
+       {"charts/module_risk", "losses/value_loss", "losses/policy_loss", "losses/cause",
+        "losses/entropy"}) {
     const auto i = static_cast<std::size_t>(std::find(columns.begin(), columns.end(), close) -
                                             columns.begin());
     EXPECT_NEAR(reduced[i].get<double>(), values[i], 1e-4 * (1.0 + std::abs(values[i]))) << close;

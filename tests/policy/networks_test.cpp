@@ -111,10 +111,75 @@ TEST(ActorCritic, ValueComputesTheCriticOnTheConcatenatedInput) {
   const auto in = torch::cat({f, pooled.unsqueeze(1).expand({w, n, f_size})}, 2).view({w * n, -1});
   const auto v_ref = critic->forward(in).view({w * n});
   const auto gx_ref = torch::autograd::grad({v_ref.sum()}, {features})[0];
-  const auto v = net->value(features, alive, n);
+  const auto v = net->value(features, alive, n, {}, {});
   const auto gx = torch::autograd::grad({v.sum()}, {features})[0];
   EXPECT_LT(relative_error(v, v_ref), 1e-5);
   EXPECT_LT(relative_error(gx, gx_ref), 1e-5);
+}
+
+// view_centre: x carries the view's 3x3 cells around the agent exactly, after z and before the
+// agent features.
+TEST(ActorCritic, ViewCentreIsTheExactThreeByThreeAroundTheAgent) {
+  torch::manual_seed(5);
+  NetworkShape s = paper_shape(true, 5);
+  s.view_centre = true;
+  ActorCritic net(s);
+  const auto view = torch::rand({6, 9, 9, 9});
+  const auto agent = torch::rand({6, 12});
+  const auto out = net->act(view, agent);
+  EXPECT_EQ(s.encoding_size(), 128 + 81 + 12);
+  const auto centre = out.features.narrow(1, 128, 81);
+  const auto expected = view.narrow(2, 3, 3).narrow(3, 3, 3).reshape({6, 81});
+  EXPECT_TRUE(torch::equal(centre, expected));
+  EXPECT_TRUE(torch::equal(out.features.narrow(1, 128 + 81, 12), agent));
+  // Channels-last input (as the update passes it) gives the same centre.
+  const auto cl = net->act(view.contiguous(torch::MemoryFormat::ChannelsLast), agent);
+  EXPECT_TRUE(torch::equal(cl.features.narrow(1, 128, 81), expected));
+}
+
+// The centralized critic: value() equals the critic Sequential on [x_i, g_i, s, state features]
+// with s the state encoder's output; it reads the world's state and the agent's own features, not
+// the other agents' features, and the cost critic has its own state encoder.
+TEST(ActorCritic, CentralizedCriticConditionsOnTheGlobalState) {
+  torch::manual_seed(4);
+  NetworkShape s = paper_shape(true, 5);
+  s.centralized_critic = true;
+  s.state_channels = 8;
+  s.state_height = 10;
+  s.state_width = 7;  // odd and unequal sides: the stride-2 sizes are rounded up
+  s.state_features = 2 + 6 * 3;
+  ActorCritic net(s);
+  auto critic = child(net, "critic");
+  auto encoder = child(net, "critic_state");
+  EXPECT_TRUE(net->named_children().contains("cost_critic_state"));
+  const int w = 4, n = 3;
+  const auto f_size = net->act(torch::zeros({1, 9, 9, 9}), torch::zeros({1, 12})).features.size(1);
+  const auto features = torch::randn({w * n, f_size}, torch::requires_grad());
+  const auto alive = torch::tensor({1, 1, 0, 1, 1, 1, 0, 0, 0, 1, 0, 1}, torch::kFloat32);
+  const auto grid = torch::rand({w, 8, 10, 7});
+  const auto state = torch::rand({w, 20});
+  const auto shared = torch::cat({encoder->forward(grid), state}, 1);
+  const auto in = torch::cat({features.view({w, n, -1}),
+                              shared.unsqueeze(1).expand({w, n, shared.size(1)})},
+                             2)
+                      .view({w * n, -1});
+  const auto v_ref = critic->forward(in).view({w * n});
+  const auto v = net->value(features, alive, n, grid, state);
+  EXPECT_LT(relative_error(v, v_ref), 1e-5);
+  const auto gx = torch::autograd::grad({v.sum()}, {features})[0];
+  const auto gx_ref = torch::autograd::grad({v_ref.sum()}, {features})[0];
+  EXPECT_LT(relative_error(gx, gx_ref), 1e-5);
+  // Another agent's features do not move agent 0's value; the world's state does.
+  auto other = features.detach().clone();
+  other[1] += 1.0;
+  EXPECT_FLOAT_EQ(net->value(other, alive, n, grid, state)[0].item<float>(), v[0].item<float>());
+  auto grid2 = grid.clone();
+  grid2[0][3][5][2] += 1.0;
+  EXPECT_NE(net->value(features, alive, n, grid2, state)[0].item<float>(), v[0].item<float>());
+  EXPECT_FLOAT_EQ(net->value(features, alive, n, grid2, state)[3].item<float>(),
+                  v[3].item<float>());
+  // The cost critic is another function of the same inputs.
+  EXPECT_FALSE(torch::allclose(net->value(features, alive, n, grid, state, true), v));
 }
 
 // The GRU actor: L steps of S streams in one call (as the update runs chunks) equal L one-step
@@ -187,8 +252,8 @@ TEST(ActorCritic, ShapesForEveryConfiguration) {
         EXPECT_EQ(out.risk.sizes(), (std::vector<int64_t>{w * n, targets}));
         EXPECT_EQ(out.features.size(1), 128 + 12 + s.context_size());
         auto alive = torch::ones({w * n});
-        EXPECT_EQ(net->value(out.features, alive, n).sizes(), (std::vector<int64_t>{w * n}));
-        EXPECT_EQ(net->value(out.features, alive, n, true).sizes(),
+        EXPECT_EQ(net->value(out.features, alive, n, {}, {}).sizes(), (std::vector<int64_t>{w * n}));
+        EXPECT_EQ(net->value(out.features, alive, n, {}, {}, true).sizes(),
                   (std::vector<int64_t>{w * n}));
       }
     }
@@ -201,16 +266,16 @@ TEST(ActorCritic, CriticPoolsOnlyLiveAgentsOfTheSameWorld) {
   auto f = torch::rand({2 * n, net->act(torch::rand({1, 9, 9, 9}), torch::rand({1, 12}))
                                    .features.size(1)});
   auto alive = torch::tensor({1.0f, 1.0f, 0.0f, 1.0f, 1.0f, 1.0f});
-  const auto v1 = net->value(f, alive, n);
+  const auto v1 = net->value(f, alive, n, {}, {});
   // Changing the dead agent's features, or the other world's, leaves world 0's live values alone.
   auto g = f.clone();
   g[2] = torch::rand({f.size(1)}) * 10;
-  const auto v2 = net->value(g, alive, n);
+  const auto v2 = net->value(g, alive, n, {}, {});
   EXPECT_NEAR(v1[0].item<float>(), v2[0].item<float>(), 1e-6);
   EXPECT_NEAR(v1[1].item<float>(), v2[1].item<float>(), 1e-6);
   auto h = f.clone();
   h[4] = torch::rand({f.size(1)}) * 10;
-  const auto v3 = net->value(h, alive, n);
+  const auto v3 = net->value(h, alive, n, {}, {});
   EXPECT_NEAR(v1[0].item<float>(), v3[0].item<float>(), 1e-6);
   EXPECT_GT((v1[3] - v3[3]).abs().item<float>(), 1e-6);  // world 1 does change
 }

@@ -17,11 +17,14 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 namespace fmea::policy {
 namespace {
 
-// Recorded at commit 2901b7a (before the trainer was split into files), LibTorch 1.13.1.
+// Recorded with LibTorch 1.13.1: `at_2901b7a` at that commit (before the trainer was split into
+// files), `now` when the learner changed (view centre, centralized critic, normalized reward,
+// even minibatches).
 constexpr const char* kRecordedCpu = "AMD EPYC";
 
 std::string cpu_model() {
@@ -48,10 +51,42 @@ std::uint64_t hash_after(TrainConfig config, int iterations, const std::string& 
   return trainer.parameter_hash();
 }
 
-struct Golden {
+// The learner as it was at 2901b7a: the switches added since turned off (the even minibatch
+// schedule cuts the tiny world's rollouts into the same batches as the earlier cut).
+TrainConfig earlier_learner(TrainConfig c) {
+  c.view_centre = false;
+  c.centralized_critic = false;
+  c.normalize_reward = false;
+  if (c.method == "scalar-penalty") c.penalty_beta = 0.2;
+  return c;
+}
+
+struct Case {
   const char* name;
-  std::uint64_t hash;
+  TrainConfig config;
+  int iterations;
+  std::uint64_t at_2901b7a;  // the earlier learner, recorded before the trainer was split
+  std::uint64_t now;         // today's defaults, recorded when the learner changed
 };
+
+std::vector<Case> cases() {
+  auto fmea_net = tiny_world("fmea-net");
+  fmea_net.calib_max_step = 0.1;
+  auto gru = tiny_world("fmea-net");
+  gru.actor_gru = true;
+  gru.gru_chunk = 8;
+  auto lagrangian = tiny_world("mappo-lagrangian");
+  lagrangian.lagrange_init = 0.5;
+  auto scalar = tiny_world("scalar-penalty");
+  scalar.per_target_belief = false;
+  return {
+      {"fmea-net", fmea_net, 3, 2384238883302036835ull, 12255284258432579445ull},
+      {"gru", gru, 2, 1728116897439617765ull, 3736289982858199435ull},
+      {"mappo-lagrangian", lagrangian, 3, 2670498658299919494ull, 12794135349572734558ull},
+      {"macpo", tiny_world("macpo"), 2, 9227836545916265125ull, 9032369856757778567ull},
+      {"scalar-penalty", scalar, 2, 1139251648465654624ull, 10987942785022998074ull},
+  };
+}
 
 class TrainerGolden : public ::testing::Test {
  protected:
@@ -63,34 +98,19 @@ class TrainerGolden : public ::testing::Test {
   }
 };
 
-TEST_F(TrainerGolden, FmeaNetWithCalibration) {
-  auto c = tiny_world("fmea-net");
-  c.calib_max_step = 0.1;
-  EXPECT_EQ(hash_after(c, 3, "fmea-net"), 2384238883302036835ull) << "fmea-net";
+// With the new switches off, training is the function it was before they were added.
+TEST_F(TrainerGolden, TheEarlierLearnerIsKeptBitForBit) {
+  for (const auto& c : cases()) {
+    EXPECT_EQ(hash_after(earlier_learner(c.config), c.iterations, std::string(c.name) + "-earlier"),
+              c.at_2901b7a)
+        << c.name;
+  }
 }
 
-TEST_F(TrainerGolden, GruActor) {
-  auto c = tiny_world("fmea-net");
-  c.actor_gru = true;
-  c.gru_chunk = 8;
-  EXPECT_EQ(hash_after(c, 2, "gru"), 1728116897439617765ull) << "gru";
-}
-
-TEST_F(TrainerGolden, MappoLagrangian) {
-  auto c = tiny_world("mappo-lagrangian");
-  c.lagrange_init = 0.5;
-  EXPECT_EQ(hash_after(c, 3, "lagrangian"), 2670498658299919494ull) << "mappo-lagrangian";
-}
-
-TEST_F(TrainerGolden, MacpoTrustRegion) {
-  auto c = tiny_world("macpo");
-  EXPECT_EQ(hash_after(c, 2, "macpo"), 9227836545916265125ull) << "macpo";
-}
-
-TEST_F(TrainerGolden, ScalarPenalty) {
-  auto c = tiny_world("scalar-penalty");
-  c.per_target_belief = false;
-  EXPECT_EQ(hash_after(c, 2, "scalar-penalty"), 1139251648465654624ull) << "scalar-penalty";
+TEST_F(TrainerGolden, TodaysDefaults) {
+  for (const auto& c : cases()) {
+    EXPECT_EQ(hash_after(c.config, c.iterations, c.name), c.now) << c.name;
+  }
 }
 
 }  // namespace

@@ -331,15 +331,17 @@ TEST(Trainer, LearnsToCoverMoreThanAnUntrainedPolicy) {
   }
 }
 
-// Two safe rooms, 4 x 8 each, joined by a three-cell hazard wall (class 3,
-// obstacle_dense_corridor, w = 0.605) and a safe gap along the top row. The agents start at the
-// bottom of the left room, where the wall is the short way into the right room: one crossing
-// costs 3 x 0.605 = 1.8, the detour seven steps up and seven down. With every effect mapped to
-// `none` the wall does nothing to the agents: only its cost tells a method to go round.
+// Two safe rooms, 4 x 8 each, separated by a three-cell hazard wall (class 3,
+// obstacle_dense_corridor, w = 0.605) from top to bottom. The agents start at the bottom of the
+// left room; half the safe cells are behind the wall, and one crossing costs 3 x 0.605 = 1.8.
+// With every effect mapped to `none` the wall does nothing to the agents: only its cost tells a
+// method to stay in the left room. (An earlier version left a safe gap along the top row; with
+// the normalized reward and the centralized critic, task-only learned to go round through the
+// gap, whose cells pay coverage, and the test lost its contrast.)
 TrainConfig wall_config(const std::string& method, std::uint64_t seed) {
   auto config = tiny(method, seed, "wall-" + method);
   const std::vector<std::string> rows = {
-      "...........",  //
+      "....333....",  //
       "....333....",  //
       "....333....",  //
       "....333....",  //

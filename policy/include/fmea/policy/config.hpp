@@ -62,6 +62,9 @@ struct TrainConfig {
   double actuation_noise = 0.0;
   int r_obs = 4;              // local view (2 r_obs + 1)^2
   int r_com = 5;              // teammates within this distance appear in the features
+  // Task reward = newly covered safe cells / |G_safe| (an episode's return is its coverage), so
+  // the shaping terms below have one scale on every map size; false: the raw cell count.
+  bool normalize_reward = true;
   std::string map_file = "";  // a map-set JSON (docs/formats.md) instead of generated maps
   // What effects of world_graph do to an agent, as "effect_id=kind,effect_id=kind" with kind one
   // of none, delay, coverage_loss, damage, abort (docs/env.md); effects not named keep the kind
@@ -93,6 +96,10 @@ struct TrainConfig {
   // from the state the rollout had there. Not with macpo (its per-agent heads are feedforward).
   bool actor_gru = false;
   int gru_chunk = 16;
+  // The learner (docs/training.md, "What moved the curve"): the 3x3 centre of the view beside the
+  // CNN's output, and critics on the global state (false: the pooled local encodings).
+  bool view_centre = true;
+  bool centralized_critic = true;
 
   // --- FMEA safety context (section III-A), set by the method
   bool use_context = true;       // condition actor and critic on the safety context

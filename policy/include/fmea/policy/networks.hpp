@@ -1,8 +1,11 @@
 // The FMEA-Net actor-critic of section IV-B, in LibTorch.
 //
-//   view [B, C, V, V] --CNN--> z [B, 128]; x = [z, agent features]          (shared encoder)
+//   view [B, C, V, V] --CNN--> z [B, 128]; x = [z, centre, agent features]  (shared encoder)
 //                 Conv(32, 3x3, valid) ReLU, MaxPool 2x2, Conv(64, 3x3, valid) ReLU, FC(128) ReLU
-//                 (views under 8x8 use padded convolutions so that something is left)
+//                 (views under 8x8 use padded convolutions so that something is left);
+//                 centre: the view's 3x3 cells around the agent, every channel, as they are
+//                 (`view_centre`): the pooled CNN blurs which neighbour is which, and the own
+//                 cell and its four neighbours are what a move decision needs most
 //   cause head:   x -> FC(64, ReLU) -> FC(T * (|C| + 1)) -> softmax per target
 //                 (class 0 = "no hazard"; T = 5 action targets, or 1 = own cell only)
 //   FMEA layer:   p_C = probs[1:]; mode = p_C W_CM; effect = mode W_ME; rho = <effect, s>;
@@ -12,9 +15,15 @@
 //   actor:        [x, g] -> 3 x FC(hidden, ReLU) -> logits over 5 actions
 //                 (actor_gru: [x, g] -> FC(hidden, ReLU) -> GRU(hidden) -> 2 x FC(hidden, ReLU)
 //                  -> logits; the GRU state runs over each agent's episode)
-//   critics:      per agent [x_i, g_i, mean_j x_j, mean_j g_j] -> 3 x FC(hidden, ReLU) -> value
-//                 (mean over the live agents of the same world: CTDE). A second critic of the
-//                 same shape estimates costs for the constrained methods.
+//   critics:      centralized (`centralized_critic`, MAPPO's CTDE critic): per agent
+//                 [x_i, g_i, s, state features] -> 3 x FC(hidden, ReLU) -> value, with s the
+//                 world's global state grid [K + 2, H, W] (vec_env.hpp) through
+//                 Conv(32, 3x3, pad 1) ReLU, 2 x [Conv(32, 3x3, stride 2, pad 1) ReLU], FC(128)
+//                 ReLU, once per world;
+//                 pooled (the earlier form, kept for comparison): per agent
+//                 [x_i, g_i, mean_j x_j, mean_j g_j] -> 3 x FC(hidden, ReLU) -> value (mean over
+//                 the live agents of the same world).
+//                 A second critic of the same shape estimates costs for the constrained methods.
 //
 // Where the paper is ambiguous: its text gives the cause head |C| outputs; we add the "no hazard"
 // class so that a safe cell has a belief too, and the mode belief then sums to P(hazard). The
@@ -56,8 +65,21 @@ struct NetworkShape {
   bool detach_actor_input = false;
   // The recurrent actor (section IV-B's optional GRU, `hidden` units); one actor head only.
   bool actor_gru = false;
+  // The 3x3 centre of the view appended to the CNN's output. Off here (the paper's network);
+  // TrainConfig::view_centre turns it on by default.
+  bool view_centre = false;
+  // Critics on the global state (state_channels x state_height x state_width grid and
+  // state_features) instead of the pooled local encodings. Off here; TrainConfig's
+  // centralized_critic turns it on by default.
+  bool centralized_critic = false;
+  int state_channels = 0;
+  int state_height = 0;
+  int state_width = 0;
+  int state_features = 0;
 
   int context_size() const;
+  // Width of x = [z, centre, agent features].
+  int encoding_size() const;
 };
 
 // log_softmax / softmax over the last dimension. LibTorch 1.13's CPU kernel reduces a short last
@@ -112,7 +134,10 @@ class ActorCriticImpl : public torch::nn::Module {
   PolicyOutput act(const torch::Tensor& view, const torch::Tensor& agent,
                    const torch::Tensor& hidden = {}, const torch::Tensor& starts = {});
   // features [W * N, F] with alive [W * N] (1/0) -> value [W * N] (`cost` picks the cost critic).
+  // The centralized critic also takes the W worlds' state: grid [W, K + 2, H, W'] and features
+  // [W, 2 + 6 N] (vec_env.hpp); the pooled critic ignores them (they may be undefined).
   torch::Tensor value(const torch::Tensor& features, const torch::Tensor& alive, int num_agents,
+                      const torch::Tensor& state_grid, const torch::Tensor& state_features,
                       bool cost = false);
 
   // Action logits of the actor(s) on features [W * N, F] (the rows of W worlds).
@@ -140,6 +165,10 @@ class ActorCriticImpl : public torch::nn::Module {
                            const torch::Tensor& starts, torch::Tensor* hidden_out);
   torch::nn::Sequential critic{nullptr};
   torch::nn::Sequential cost_critic{nullptr};
+  // Centralized critics: the state encoders (one per critic; the names begin with the critic's,
+  // so they train with the critic's learning rate).
+  torch::nn::Sequential critic_state{nullptr};
+  torch::nn::Sequential cost_critic_state{nullptr};
   int encoder_out_ = 0;
   bool conv2_is_linear_ = false;  // valid convolutions with a 1x1 output (the 9x9 view)
   int used_input_ = 0;            // input side that reaches the pooled map

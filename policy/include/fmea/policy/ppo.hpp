@@ -3,7 +3,10 @@
 
 #include <torch/types.h>
 
+#include <array>
 #include <cstdint>
+#include <random>
+#include <vector>
 
 namespace fmea::policy {
 
@@ -32,6 +35,24 @@ PolicyLossTerms clipped_policy_loss(const torch::Tensor& new_log_prob,
 torch::Tensor clipped_value_loss(const torch::Tensor& value, const torch::Tensor& old_value,
                                  const torch::Tensor& returns, const torch::Tensor& mask,
                                  double clip);
+
+// The minibatches of one epoch over `units` rows (world steps, or GRU chunks): a permutation of
+// [0, units) drawn with `rng` (std::shuffle), cut into n = max(1, round(units / target))
+// consecutive runs whose sizes differ by at most one (the first units % n are one longer), so
+// that no Adam step is taken on a small remainder.
+std::vector<std::vector<std::int64_t>> minibatch_schedule(std::int64_t units, std::int64_t target,
+                                                          std::mt19937_64& rng);
+
+// 1 - Var(returns - values) / Var(returns) over the masked entries (CleanRL's
+// losses/explained_variance): 1 for a perfect critic, 0 for one that predicts the mean, NaN when
+// the returns have no variance.
+double explained_variance(const float* values, const float* returns, const float* mask,
+                          std::int64_t n);
+// The same from sums over the masked entries, {count, sum R, sum R^2, sum D, sum D^2} with
+// D = R - V, which ranks of a data-parallel run can add up before the division.
+std::array<double, 5> explained_variance_sums(const float* values, const float* returns,
+                                              const float* mask, std::int64_t n);
+double explained_variance_from_sums(const std::array<double, 5>& sums);
 
 // Masked mean of x ([B]) over mask ([B], 1/0); 0 when the mask is empty.
 torch::Tensor masked_mean(const torch::Tensor& x, const torch::Tensor& mask);

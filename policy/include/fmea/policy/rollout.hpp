@@ -16,6 +16,9 @@ struct Rollout {
   // Inputs of step t as the policy saw them: views [T, K, C, V, V], features [T, K, F], alive
   // [T, K] (1/0), the cause head's labels [T, K, 5] (next-cell classes).
   std::vector<float> view, features, alive;
+  // The worlds' global state for the centralized critic: grid [T, B, K + 2, H, W] and features
+  // [T, B, 2 + 6 N] (vec_env.hpp); empty with the pooled critic.
+  std::vector<float> state_grid, state_features;
   std::vector<std::int64_t> labels;
   // The behaviour policy: chosen action, its log-probability, every action's [T, K, A].
   std::vector<std::int64_t> action;
@@ -38,7 +41,7 @@ struct Rollout {
   std::vector<float> actor_hidden, starts;
 
   void allocate(int steps, int streams, int obs_size, int feature_size, int num_actions,
-                int gru_hidden);
+                int gru_hidden, int worlds, int state_grid_size, int state_feature_size);
 };
 
 }  // namespace fmea::policy

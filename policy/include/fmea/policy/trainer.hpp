@@ -66,6 +66,7 @@ struct IterationLog {
   double policy_loss = 0.0, value_loss = 0.0, entropy = 0.0, cause_loss = 0.0;
   double cause_accuracy = 0.0;   // argmax of the cause head vs the privileged label
   double approx_kl = 0.0, clip_fraction = 0.0, cost_value_loss = 0.0;
+  double explained_variance = 0.0;  // of the rollout's value predictions (all ranks' samples)
   double lagrange_multiplier = 0.0;
   double trust_region_accepted = 0.0;  // MACPO: fraction of agent steps the line search kept
   double episode_length = 0.0;         // mean over finished episodes
