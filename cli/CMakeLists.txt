@@ -5,7 +5,8 @@ add_executable(fmeanet
   src/graph_command.cpp
   src/calibrate_command.cpp
   src/learn_handoff.cpp
-  src/render_command.cpp)
+  src/render_command.cpp
+  src/values.cpp)
 target_link_libraries(fmeanet PRIVATE fmea::semantics fmea::solvers fmea::env CLI11::CLI11)
 target_include_directories(fmeanet PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 fmea_warnings(fmeanet)

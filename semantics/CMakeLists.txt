@@ -19,6 +19,7 @@ fmea_library(semantics
     src/corruption.cpp
     src/distance.cpp
     src/events.cpp
+    src/strict_json.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/preset_data.cpp
   PUBLIC_DEPS Eigen3::Eigen Boost::headers nlohmann_json::nlohmann_json
   PRIVATE_DEPS Boost::graph)

@@ -1,6 +1,7 @@
 // `fmeanet calibrate` (correct a prior from an event log) and `fmeanet simulate-events` (write a
 // synthetic log from a graph, to try the tool without a robot).
 #include "commands.hpp"
+#include "values.hpp"
 
 #include "fmea/semantics/events.hpp"
 #include "fmea/semantics/json_io.hpp"
@@ -11,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -86,6 +88,16 @@ Tables load_tables(const std::string& path_or_preset, const char* flag) {
 }
 
 void run_calibrate(const CalibrateArgs& a) {
+  // An output that is an input would destroy the input (or the first output) when written.
+  refuse_same_file(a.out, "--out", a.events, "--events");
+  refuse_same_file(a.out, "--out", a.prior, "--prior");
+  refuse_same_file(a.out, "--out", a.reference, "--reference");
+  refuse_same_file(a.report, "--report", a.out, "--out");
+  refuse_same_file(a.report, "--report", a.events, "--events");
+  refuse_same_file(a.report, "--report", a.prior, "--prior");
+  refuse_same_file(a.report, "--report", a.reference, "--reference");
+  refuse_non_regular_output(a.out, "--out");
+  refuse_non_regular_output(a.report, "--report");
   const CalibrationOptions options = make_options(a);
   const Tables prior = load_tables(a.prior, "--prior");
   std::optional<Tables> reference;
@@ -111,6 +123,25 @@ void run_calibrate(const CalibrateArgs& a) {
   Calibrator calibrator(options);
   const CalibrationReport report =
       calibrator.calibrate(prior, log.events, reference ? &*reference : nullptr);
+  // Without a single event in the data term the optimum is the prior itself: writing it as
+  // "calibrated" would pass the prior off as corrected. Refuse, and say which gate took them.
+  if (report.data.events_in_data == 0) {
+    std::ostringstream o;
+    o << "calibrate: no usable event in " << a.events << ": " << log.events.size()
+      << " events read";
+    if (report.events_gated_out > 0) {
+      o << ", " << report.events_gated_out << " below --tau-conf " << a.tau_conf;
+    }
+    if (report.events_uninformative > 0) {
+      o << ", " << report.events_uninformative << " with neither mode nor effect";
+    }
+    if (report.data.events_impossible > 0) {
+      o << ", " << report.data.events_impossible << " impossible under the prior's links";
+    }
+    o << "; the result would be the prior unchanged, so nothing was written (lower --tau-conf or "
+         "give a log with events)";
+    throw CliError(o.str());
+  }
   std::cout << format_report(report);
 
   FmeaGraph calibrated = graph_from_tables(report.tables);
@@ -137,6 +168,8 @@ void run_calibrate(const CalibrateArgs& a) {
     throw CLI::RuntimeError(2);
   }
 }
+
+constexpr std::uint64_t kMaxSimulatedEvents = 100'000'000;
 
 struct SimulateArgs {
   std::string truth;
@@ -170,6 +203,8 @@ void run_simulate(const SimulateArgs& a) {
     throw CliError("--belief-sharpness: expected a number in [0, 1), got " +
                    std::to_string(a.belief_sharpness));
   }
+  refuse_same_file(a.out, "--out", a.truth, "--truth");
+  refuse_non_regular_output(a.out, "--out");
   const Tables truth = load_tables(a.truth, "--truth");
   std::vector<Event> events = simulate_events(truth, a.n, a.seed, a.diagnostic);
   if (a.belief_sharpness > 0.0) to_beliefs(&events, truth.num_causes(), a.belief_sharpness, a.seed);
@@ -206,22 +241,28 @@ void register_calibrate_commands(CLI::App& app) {
                   "rows coupled by beliefs or missing modes: joint (one solve) or em")
       ->capture_default_str();
   auto* strength = cal->add_option("--prior-strength", c->prior_strength,
-                                   "anchor weight in pseudo-events per row (default 20)");
+                                   "anchor weight in pseudo-events per row (default 20)")
+                       ->check(finite_number());
   auto* lambda = cal->add_option("--lambda-kl", c->lambda_kl,
                                  "the paper's mean-normalized anchor weight (prior strength = "
-                                 "lambda * number of events)");
+                                 "lambda * number of events)")
+                     ->check(finite_number());
   strength->excludes(lambda);
   cal->add_option("--tau-conf", c->tau_conf, "use events with confidence >= this")
+      ->check(finite_number())
       ->capture_default_str();
   cal->add_option("--accuracy", c->accuracy,
-                  "diagnostic noise model: probability a gated report is right (default: off)");
+                  "diagnostic noise model: probability a gated report is right (default: off)")
+      ->check(finite_number());
   cal->add_option("--noise-model", c->noise_model,
                   "with --accuracy: marginal (true mode summed out) or factorized")
       ->capture_default_str();
   cal->add_option("--max-step", c->max_step,
                   "no entry moves more than this from the prior (0: unbounded)")
+      ->check(finite_number())
       ->capture_default_str();
   cal->add_option("--threshold", c->threshold, "report links whose change exceeds this")
+      ->check(finite_number())
       ->capture_default_str();
   cal->add_option("--reference", c->reference,
                   "graph to measure the distance to (e.g. the truth): file or preset");
@@ -233,31 +274,43 @@ void register_calibrate_commands(CLI::App& app) {
   auto* sim = app.add_subcommand("simulate-events",
                                  "Write a synthetic event log drawn from a graph's tables");
   sim->add_option("--truth", s->truth, "graph to draw from: JSON file or preset name")->required();
-  sim->add_option("--n", s->n, "number of events")->capture_default_str();
-  sim->add_option("--seed", s->seed, "random seed")->capture_default_str();
+  sim->add_option("--n", s->n, "number of events (at most 10^8, about 6 GB in memory)")
+      ->check(unsigned_in(0, kMaxSimulatedEvents))
+      ->capture_default_str();
+  sim->add_option("--seed", s->seed, "random seed")
+      ->check(unsigned_in(0, UINT64_MAX))
+      ->capture_default_str();
   sim->add_option("--out", s->out, "event log to write (JSONL)")->required();
   sim->add_option("--mode-accuracy", s->diagnostic.mode_accuracy,
                   "probability the diagnostic reports the true mode")
+      ->check(finite_number())
       ->capture_default_str();
   sim->add_option("--effect-accuracy", s->diagnostic.effect_accuracy,
                   "probability the diagnostic reports the true effect")
+      ->check(finite_number())
       ->capture_default_str();
   sim->add_option("--mode-observed", s->diagnostic.mode_observed,
                   "probability the mode is reported at all")
+      ->check(finite_number())
       ->capture_default_str();
   sim->add_option("--effect-observed", s->diagnostic.effect_observed,
                   "probability the effect is reported at all")
+      ->check(finite_number())
       ->capture_default_str();
   sim->add_option("--correct-confidence-low", s->diagnostic.correct_confidence_low,
                   "right reports get confidence uniform in [this, 1]")
+      ->check(finite_number())
       ->capture_default_str();
   sim->add_option("--wrong-confidence-high", s->diagnostic.wrong_confidence_high,
                   "wrong reports get confidence uniform in [0, this]")
+      ->check(finite_number())
       ->capture_default_str();
   sim->add_option("--belief-sharpness", s->belief_sharpness,
                   "write cause beliefs with this weight on the true cause (0: known causes)")
+      ->check(finite_number())
       ->capture_default_str();
   sim->add_option("--tau-conf", s->tau_conf, "gate to describe the log's accuracy for")
+      ->check(finite_number())
       ->capture_default_str();
   sim->callback([s] { run_simulate(*s); });
 }

@@ -1,11 +1,14 @@
 // `fmeanet graph validate|show|dot|query|corrupt`.
 #include "commands.hpp"
+#include "values.hpp"
 
 #include "fmea/semantics/corruption.hpp"
 #include "fmea/semantics/inference.hpp"
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/strict_json.hpp"
 #include "fmea/semantics/tables.hpp"
 
+#include <cstdint>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -29,12 +32,14 @@ Vector parse_cause_vector(const std::string& text, const Schema& schema, const s
     const std::string id = item.substr(0, eq);
     auto c = schema.cause_index(id);
     if (!c) throw CliError(flag + ": unknown cause '" + id + "'");
-    try {
-      v[*c] = std::stod(item.substr(eq + 1));
-    } catch (const std::exception&) {
-      throw CliError(flag + ": '" + item.substr(eq + 1) + "' is not a number");
+    // The whole value, finite: "1abc" is not 1 and "nan" is not a probability.
+    const auto p = parse_finite_double(item.substr(eq + 1));
+    if (!p) {
+      throw CliError(flag + ": p of '" + id + "' is '" + item.substr(eq + 1) +
+                     "', expected a finite number");
     }
-    if (v[*c] < 0.0) throw CliError(flag + ": p of '" + id + "' is negative");
+    if (*p < 0.0) throw CliError(flag + ": p of '" + id + "' is negative");
+    v[*c] = *p;
   }
   if (std::abs(v.sum() - 1.0) > 1e-6) {
     std::ostringstream o;
@@ -159,27 +164,46 @@ void register_graph_commands(CLI::App& app) {
   corrupt_cmd->add_option("file", args->file, "graph JSON file or preset name")->required();
   corrupt_cmd->add_option("--kind", args->kind, "link-flip, severity, row-perm, col-perm, joint")
       ->required();
-  corrupt_cmd->add_option("--seed", args->corruption.seed, "random seed")->capture_default_str();
+  corrupt_cmd->add_option("--seed", args->corruption.seed, "random seed")
+      ->check(unsigned_in(0, UINT64_MAX))
+      ->capture_default_str();
   corrupt_cmd->add_option("--flip-rows", args->corruption.flip_rows, "link-flip: rows to flip")
+      ->check(integer_in(0, INT32_MAX))
       ->capture_default_str();
   corrupt_cmd->add_option("--severity-factor", args->corruption.severity_factor,
                           "severity: factors in [1/f, f]")
+      ->check(finite_number())
       ->capture_default_str();
   corrupt_cmd->add_option("--permute-count", args->corruption.permute_count,
                           "row-perm/col-perm: how many rows/columns (0 = all)")
+      ->check(integer_in(0, INT32_MAX))
       ->capture_default_str();
   corrupt_cmd->add_option("--out", args->out, "output graph JSON")->required();
   corrupt_cmd->callback([args] {
-    const Tables t = tables_from_graph(load_graph_or_preset(args->file));
+    refuse_same_file(args->out, "--out", args->file, "the input graph");
+    refuse_non_regular_output(args->out, "--out");
     CorruptionKind kind;
     try {
       kind = parse_corruption_kind(args->kind);
     } catch (const std::invalid_argument& e) {
       throw CliError(std::string("--kind: ") + e.what());
     }
-    const CorruptionResult r = corrupt(t, kind, args->corruption);
+    const Tables t = tables_from_graph(load_graph_or_preset(args->file));
+    CorruptionResult r;
+    try {
+      r = corrupt(t, kind, args->corruption);
+    } catch (const std::invalid_argument& e) {
+      throw CliError(std::string("graph corrupt: ") + e.what());
+    }
     FmeaGraph g = graph_from_tables(r.tables);
     g.set_name(t.schema.name + "-" + args->kind + "-seed" + std::to_string(args->corruption.seed));
+    // Never write a graph that `graph validate` would refuse.
+    try {
+      g.validate();
+    } catch (const GraphError& e) {
+      throw CliError(std::string("graph corrupt: the corrupted graph does not validate, not "
+                                 "written:\n") + e.what());
+    }
     save_graph(g, args->out);
     std::cout << r.description << "\n" << r.changed.size() << " entries changed; wrote "
               << args->out << "\n";

@@ -1,6 +1,7 @@
 // `fmeanet render`: a map with hazards coloured by severity, the agents and their trails after a
 // scripted rollout, to PNG/SVG/PDF (Fig. 1 of the paper) and as ASCII on the terminal.
 #include "commands.hpp"
+#include "values.hpp"
 
 #include "fmea/env/config.hpp"
 #include "fmea/env/map.hpp"
@@ -13,6 +14,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
@@ -49,6 +51,16 @@ struct RenderArgs {
 };
 
 void run_render(const RenderArgs& a, bool density_given) {
+  for (const auto& [out, out_flag] : {std::pair{a.out, "--out"}, std::pair{a.save_map, "--save-map"},
+                                      std::pair{a.events, "--events"}}) {
+    refuse_same_file(out, out_flag, a.config, "--config");
+    refuse_same_file(out, out_flag, a.map_file, "--map");
+    refuse_same_file(out, out_flag, a.truth, "--truth");
+    refuse_non_regular_output(out, out_flag);
+  }
+  refuse_same_file(a.save_map, "--save-map", a.out, "--out");
+  refuse_same_file(a.events, "--events", a.out, "--out");
+  refuse_same_file(a.events, "--events", a.save_map, "--save-map");
   EnvConfig config = a.config.empty() ? EnvConfig{} : load_env_config(a.config);
   if (a.width != RenderArgs::kUnset) config.width = a.width;
   if (a.height != RenderArgs::kUnset) config.height = a.height;
@@ -160,6 +172,7 @@ void register_render_command(CLI::App& app) {
       "render", "Draw a map, its hazards by severity and the agents' trails (PNG/SVG/PDF, ASCII)");
   cmd->add_option("--config", args->config, "env config JSON (docs/formats.md); flags override it");
   auto* seed = cmd->add_option("--map-seed", args->map_seed, "generator seed of the map")
+                   ->check(unsigned_in(0, UINT64_MAX))
                    ->capture_default_str();
   auto* density = cmd->add_option("--density", args->density,
                                   "hazard density: low (0.10), medium (0.20), high (0.30) or a "
@@ -179,6 +192,7 @@ void register_render_command(CLI::App& app) {
   cmd->add_option("--steps", args->steps, "stop after this many steps (0: until the episode ends)")
       ->capture_default_str();
   cmd->add_option("--seed", args->seed, "episode seed (start cells, failures, random policy)")
+      ->check(unsigned_in(0, UINT64_MAX))
       ->capture_default_str();
   cmd->add_option("--out", args->out, "image file: .png, .svg or .pdf");
   cmd->add_option("--save-map", args->save_map, "also write the map as JSON");

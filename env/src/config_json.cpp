@@ -3,9 +3,11 @@
 #include "fmea/env/map.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
+#include "fmea/semantics/strict_json.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <climits>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -39,31 +41,44 @@ void read_object(const json& j, const std::string& where,
   }
 }
 
+using semantics::describe_json;
+
+// Range is checked before conversion: 4294967298 must not become 2.
 auto int_field(int& target, const std::string& where, const char* key) {
   return [&target, where, key](const json& v) {
-    if (!v.is_number_integer()) {
-      fail(where, std::string("\"") + key + "\" must be an integer, got " + v.dump());
+    const auto x = semantics::json_int_in(v, INT_MIN, INT_MAX);
+    if (!x) {
+      fail(where, std::string("\"") + key + "\" must be an integer in [" +
+                      std::to_string(INT_MIN) + ", " + std::to_string(INT_MAX) + "], got " +
+                      describe_json(v));
     }
-    target = v.get<int>();
+    target = static_cast<int>(*x);
   };
 }
 auto u64_field(std::uint64_t& target, const std::string& where, const char* key) {
   return [&target, where, key](const json& v) {
-    if (!v.is_number_unsigned()) {
-      fail(where, std::string("\"") + key + "\" must be a non-negative integer, got " + v.dump());
+    const auto x = semantics::json_uint64(v);
+    if (!x) {
+      fail(where, std::string("\"") + key + "\" must be an integer in [0, 2^64 - 1], got " +
+                      describe_json(v));
     }
-    target = v.get<std::uint64_t>();
+    target = *x;
   };
 }
+// The strict parser refuses numbers that overflow a double, so every number here is finite.
 auto real_field(double& target, const std::string& where, const char* key) {
   return [&target, where, key](const json& v) {
-    if (!v.is_number()) fail(where, std::string("\"") + key + "\" must be a number, got " + v.dump());
+    if (!v.is_number()) {
+      fail(where, std::string("\"") + key + "\" must be a number, got " + describe_json(v));
+    }
     target = v.get<double>();
   };
 }
 auto bool_field(bool& target, const std::string& where, const char* key) {
   return [&target, where, key](const json& v) {
-    if (!v.is_boolean()) fail(where, std::string("\"") + key + "\" must be true or false, got " + v.dump());
+    if (!v.is_boolean()) {
+      fail(where, std::string("\"") + key + "\" must be true or false, got " + describe_json(v));
+    }
     target = v.get<bool>();
   };
 }
@@ -85,9 +100,9 @@ std::string resolve(const std::string& path, const std::string& dir) {
 EnvConfig env_config_from_json(const std::string& text, const std::string& source) {
   json j;
   try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    fail(source, std::string("malformed JSON: ") + e.what());
+    j = semantics::parse_json_strict(text, source);
+  } catch (const semantics::JsonInputError& e) {
+    throw std::invalid_argument(e.what());
   }
   EnvConfig c;
   const std::string dir = base_dir(source);
@@ -143,7 +158,7 @@ EnvConfig env_config_from_json(const std::string& text, const std::string& sourc
              c.truth = semantics::tables_from_graph(
                  semantics::load_graph_or_preset(is_preset ? name : resolve(name, dir)));
            } else if (v.is_object()) {
-             c.truth = semantics::tables_from_graph(semantics::parse_graph(v.dump(), s + ": truth"));
+             c.truth = semantics::tables_from_graph(semantics::graph_from_json(v, s + ": truth"));
            } else {
              fail(s, "\"truth\" must be a preset name, a graph file or a graph object");
            }
@@ -209,7 +224,13 @@ EnvConfig env_config_from_json(const std::string& text, const std::string& sourc
 }
 
 EnvConfig load_env_config(const std::string& path) {
-  return env_config_from_json(semantics::read_file(path), path);
+  std::string text;
+  try {
+    text = semantics::read_input_file(path, kMaxConfigFileBytes);
+  } catch (const semantics::JsonInputError& e) {
+    throw std::invalid_argument(e.what());
+  }
+  return env_config_from_json(text, path);
 }
 
 std::string env_config_to_json(const EnvConfig& c) {

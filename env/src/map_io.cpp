@@ -1,9 +1,11 @@
 #include "fmea/env/map.hpp"
 
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/strict_json.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <climits>
 #include <set>
 #include <stdexcept>
 
@@ -30,8 +32,12 @@ void check_keys(const json& j, const std::string& where, const std::set<std::str
 int get_int(const json& j, const char* key, const std::string& where) {
   if (!j.contains(key)) fail(where, std::string("missing \"") + key + "\"");
   const json& v = j.at(key);
-  if (!v.is_number_integer()) fail(where, std::string("\"") + key + "\" must be an integer");
-  return v.get<int>();
+  const auto x = semantics::json_int_in(v, INT_MIN, INT_MAX);
+  if (!x) {
+    fail(where, std::string("\"") + key + "\" must be an integer in [" + std::to_string(INT_MIN) +
+                    ", " + std::to_string(INT_MAX) + "], got " + semantics::describe_json(v));
+  }
+  return static_cast<int>(*x);
 }
 
 }  // namespace
@@ -85,12 +91,23 @@ Map map_from_json(const json& j, const std::string& where) {
   std::vector<Cell> starts;
   if (j.contains("start_cells")) {
     if (!j["start_cells"].is_array()) fail(where, "\"start_cells\" must be an array of [x, y]");
-    for (const auto& c : j["start_cells"]) {
-      if (!c.is_array() || c.size() != 2 || !c[0].is_number_integer() ||
-          !c[1].is_number_integer()) {
-        fail(where, "\"start_cells\" entries must be [x, y] integer pairs, got " + c.dump());
+    const json& cells = j["start_cells"];
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      const json& c = cells[i];
+      const std::string entry = "\"start_cells\"[" + std::to_string(i) + "]";
+      if (!c.is_array() || c.size() != 2) {
+        fail(where, entry + " must be an [x, y] integer pair, got " + semantics::describe_json(c));
       }
-      starts.push_back({c[0].get<int>(), c[1].get<int>()});
+      // Range first: 2^32 must not become 0. map_from_rows checks the cell is on the map.
+      const auto x = semantics::json_int_in(c[0], INT_MIN, INT_MAX);
+      const auto y = semantics::json_int_in(c[1], INT_MIN, INT_MAX);
+      if (!x || !y) {
+        fail(where, entry + " must be an [x, y] pair of integers in [" + std::to_string(INT_MIN) +
+                        ", " + std::to_string(INT_MAX) + "], got [" +
+                        semantics::describe_json(c[0]) + ", " + semantics::describe_json(c[1]) +
+                        "]");
+      }
+      starts.push_back({static_cast<int>(*x), static_cast<int>(*y)});
     }
     if (starts.empty()) fail(where, "\"start_cells\" is empty");
   }
@@ -111,10 +128,12 @@ Map map_from_json(const json& j, const std::string& where) {
                     std::to_string(height));
   }
   if (j.contains("seed")) {
-    if (!j["seed"].is_number_unsigned() && !j["seed"].is_number_integer()) {
-      fail(where, "\"seed\" must be a non-negative integer");
+    const auto seed = semantics::json_uint64(j["seed"]);
+    if (!seed) {
+      fail(where, "\"seed\" must be an integer in [0, 2^64 - 1], got " +
+                      semantics::describe_json(j["seed"]));
     }
-    m.seed = j["seed"].get<std::uint64_t>();
+    m.seed = *seed;
   }
   if (j.contains("density")) {
     if (!j["density"].is_number()) fail(where, "\"density\" must be a number");
@@ -159,9 +178,9 @@ std::string map_set_to_json(const MapSet& set, const semantics::Schema* schema) 
 MapSet parse_map_set(const std::string& text, const std::string& source) {
   json j;
   try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    fail(source, std::string("malformed JSON: ") + e.what());
+    j = semantics::parse_json_strict(text, source);
+  } catch (const semantics::JsonInputError& e) {
+    throw std::invalid_argument(e.what());
   }
   MapSet set;
   if (j.is_object() && j.contains("hazard")) {
@@ -173,6 +192,9 @@ MapSet parse_map_set(const std::string& text, const std::string& source) {
     fail(source, "expected a map object or {\"name\": ..., \"maps\": [...]}");
   }
   check_keys(j, source, {"name", "maps"});
+  if (j.contains("name") && !j["name"].is_string()) {
+    fail(source, "\"name\" must be a string, got " + semantics::describe_json(j["name"]));
+  }
   set.name = j.value("name", source);
   for (std::size_t i = 0; i < j["maps"].size(); ++i) {
     set.maps.push_back(map_from_json(j["maps"][i], source + ": maps[" + std::to_string(i) + "]"));
@@ -182,7 +204,13 @@ MapSet parse_map_set(const std::string& text, const std::string& source) {
 }
 
 MapSet load_map_set(const std::string& path) {
-  return parse_map_set(semantics::read_file(path), path);
+  std::string text;
+  try {
+    text = semantics::read_input_file(path, kMaxMapFileBytes);
+  } catch (const semantics::JsonInputError& e) {
+    throw std::invalid_argument(e.what());
+  }
+  return parse_map_set(text, path);
 }
 
 void save_map_set(const MapSet& set, const std::string& path, const semantics::Schema* schema) {

@@ -1,5 +1,7 @@
 #include "fmea/env/vec_env.hpp"
 
+#include "fmea/semantics/strict_json.hpp"
+
 #include "random.hpp"
 #include "state_io.hpp"
 #include "world_core.hpp"
@@ -272,9 +274,10 @@ void check_same(const StateIdentity& saved, const StateIdentity& here) {
   if (saved.config_json != here.config_json) {
     std::string d;
     try {
-      d = first_difference(nlohmann::json::parse(saved.config_json),
-                           nlohmann::json::parse(here.config_json), "");
-    } catch (const nlohmann::json::exception&) {
+      // Strict: the saved text comes from a file, and first_difference recurses over it.
+      d = first_difference(semantics::parse_json_strict(saved.config_json, "saved config"),
+                           semantics::parse_json_strict(here.config_json, "config"), "");
+    } catch (const std::exception&) {
       d = "the state's configuration is not valid JSON";
     }
     reject("configuration differs: " + d);

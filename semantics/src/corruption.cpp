@@ -96,6 +96,13 @@ std::string severity_scale(Tables& t, const CorruptionOptions& o, std::mt19937_6
   d << "severity:";
   for (Eigen::Index e = 0; e < t.severity.size(); ++e) {
     const double f = std::exp(u(rng));
+    // A written graph must read back: an overflow to inf would be written as null.
+    if (!std::isfinite(t.severity[e] * f)) {
+      std::ostringstream o;
+      o << "severity: effect '" << t.schema.effect_ids[e] << "' has severity " << t.severity[e]
+        << ", which times " << f << " is not a finite number";
+      throw std::invalid_argument(o.str());
+    }
     t.severity[e] *= f;
     d << " " << t.schema.effect_ids[e] << " x" << f << ";";
   }

@@ -1,6 +1,7 @@
 #include "fmea/semantics/events.hpp"
 
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/strict_json.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -22,6 +23,10 @@ namespace fmea::semantics {
 namespace {
 
 using nlohmann::json;
+
+// An event line is flat (a belief object at most); 8 levels is generous, and a line over 1 MiB is
+// not an event.
+constexpr StrictJsonLimits kEventLineLimits{8, std::size_t{1} << 20};
 
 // A bad line: the kind (for the counts) and the message.
 struct BadLine {
@@ -62,16 +67,18 @@ int optional_id(const json& obj, const char* key, const std::vector<std::string>
 Event parse_event(const std::string& line, const Schema& schema, double tol) {
   json j;
   try {
-    j = json::parse(line);
-  } catch (const json::parse_error& e) {
+    // Positions are reported by the caller as file:line; the column comes from the parser.
+    j = parse_json_strict(line, "column", kEventLineLimits);
+  } catch (const JsonInputError& e) {
     std::string msg = e.what();
-    if (auto pos = msg.find(": "); pos != std::string::npos) msg = msg.substr(pos + 2);
-    throw BadLine{"malformed JSON", "malformed JSON: " + msg};
-  } catch (const json::exception& e) {
-    // A number too large for a double ("1e400") is an out_of_range error, not a parse_error.
-    std::string msg = e.what();
-    if (auto pos = msg.find("] "); pos != std::string::npos) msg = msg.substr(pos + 2);
-    throw BadLine{"malformed JSON", "malformed JSON: " + msg};
+    // "column:1:17: problem" -> "problem (column 17)"
+    const auto first = msg.find(':'), second = msg.find(':', first + 1),
+               third = msg.find(": ", second + 1);
+    if (second != std::string::npos && third != std::string::npos) {
+      msg = msg.substr(third + 2) + " (column " + msg.substr(second + 1, third - second - 1) + ")";
+    }
+    const bool duplicate = msg.rfind("duplicate key", 0) == 0;
+    throw BadLine{duplicate ? "duplicate key" : "malformed JSON", msg};
   }
   if (!j.is_object()) throw BadLine{"malformed JSON", "expected a JSON object"};
   Event ev;
@@ -305,20 +312,6 @@ bool scan_belief(Scanner& s, const SchemaIndex& index, Vector* belief) {
   }
 }
 
-// A scalar under a key the reader ignores.
-bool skip_scalar(Scanner& s) {
-  if (s.peek('"')) {
-    std::string_view ignored;
-    return s.plain_string(&ignored);
-  }
-  if (s.literal("null") || s.literal("true") || s.literal("false")) return true;
-  std::string_view token;
-  bool is_integer = false;
-  double value = 0.0;
-  // Out-of-range numbers are left to the full parser.
-  return s.number(&token, &is_integer) && to_double(token, false, &value);
-}
-
 bool parse_event_fast(std::string_view line, const SchemaIndex& index, double tol, Event* ev) {
   enum Key : unsigned {
     kEpisode = 1u << 0, kT = 1u << 1, kAgent = 1u << 2, kCause = 1u << 3, kBelief = 1u << 4,
@@ -367,7 +360,8 @@ bool parse_event_fast(std::string_view line, const SchemaIndex& index, double to
       belief_given = !s.literal("null");
       ok = !belief_given || scan_belief(s, index, &ev->cause_belief);
     } else {
-      ok = skip_scalar(s);
+      // An unknown key goes to the full parser, which can tell a repeated one.
+      return false;
     }
     if (!ok || (seen & bit)) return false;
     seen |= bit;
@@ -447,6 +441,8 @@ class LineReader {
     }
   }
 
+  std::size_t next_line_number() const { return line_no_ + 1; }
+
   // Every line of `text` but a last one without '\n', which is returned.
   std::string_view read_lines(std::string_view text) {
     std::size_t pos = 0;
@@ -485,8 +481,9 @@ EventLog load_event_log(const std::string& path, const Schema& schema,
                         const EventLogOptions& options) {
   // Read in chunks rather than the whole file at once: fresh pages are what a large log costs
   // most (on some VMs a page fault is ~15 us, more than parsing the 40 lines it holds).
+  require_regular_file(path);  // /dev/zero or a FIFO would be read forever
   std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
-  if (!file) throw std::runtime_error(path + ": cannot open file");
+  if (!file) throw std::runtime_error(path + ": cannot open file (" + std::strerror(errno) + ")");
   EventLog log;
   std::error_code ec;
   const auto size = std::filesystem::file_size(path, ec);
@@ -497,6 +494,12 @@ EventLog load_event_log(const std::string& path, const Schema& schema,
   std::string buffer(kChunk, '\0');
   std::size_t carried = 0;  // bytes of an unfinished line at the start of buffer
   for (;;) {
+    if (carried > kEventLineLimits.max_bytes) {
+      throw std::runtime_error(path + ":" + std::to_string(reader.next_line_number()) +
+                               ": line longer than " +
+                               std::to_string(kEventLineLimits.max_bytes) +
+                               " bytes (one event is one short JSON line)");
+    }
     if (carried == buffer.size()) buffer.resize(2 * buffer.size());
     const std::size_t got = std::fread(buffer.data() + carried, 1, buffer.size() - carried, file.get());
     if (got == 0) {

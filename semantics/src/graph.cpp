@@ -63,6 +63,25 @@ std::vector<Vertex> find_cycle(const BoostGraph& g) {
   return cycle;
 }
 
+// `text` as the inside of a DOT double-quoted string: quotes and backslashes escaped (a backslash
+// would start a DOT escape like \N), line breaks as \n, other control bytes dropped, so a label
+// can never end the string and inject statements.
+std::string dot_escape(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char ch : text) {
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (ch == '\n') {
+      out += "\\n";
+    } else if (static_cast<unsigned char>(ch) >= 0x20 && ch != 0x7f) {
+      out += ch;
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 std::string_view to_string(NodeKind kind) {
@@ -107,8 +126,11 @@ NodeRef FmeaGraph::add_node(NodeKind kind, std::string_view id, std::string_view
     throw GraphError({where() + ": " + std::string(to_string(kind)) + " id '" + std::string(id) +
                       "' is not valid: expected [a-z][a-z0-9_]*"});
   }
-  if (auto existing = find(id)) {
-    auto& props = graph_[*existing];
+  // One hash lookup: claim the id for the vertex about to be added, or find its node.
+  const auto [slot, inserted] = index_.try_emplace(std::string(id), boost::num_vertices(graph_));
+  if (!inserted) {
+    const Vertex existing = slot->second;
+    auto& props = graph_[existing];
     if (props.kind != kind) {
       throw GraphError({where() + ": id '" + std::string(id) + "' is already a " +
                         std::string(to_string(props.kind)) + ", cannot also be a " +
@@ -116,14 +138,14 @@ NodeRef FmeaGraph::add_node(NodeKind kind, std::string_view id, std::string_view
     }
     if (!label.empty()) props.label = std::string(label);
     if (set_severity) props.severity = severity;
-    return NodeRef(this, *existing);
+    return NodeRef(this, existing);
   }
   NodeProperties props;
   props.kind = kind;
   props.id = std::string(id);
   props.label = std::string(label);
   props.severity = set_severity ? severity : 0.0;
-  const Vertex v = boost::add_vertex(props, graph_);
+  const Vertex v = boost::add_vertex(std::move(props), graph_);
   switch (kind) {
     case NodeKind::kCause:
       causes_.push_back(v);
@@ -156,9 +178,7 @@ NodeRef FmeaGraph::effect(std::string_view id) {
 }
 
 std::optional<Vertex> FmeaGraph::find(std::string_view id) const {
-  for (Vertex v = 0; v < boost::num_vertices(graph_); ++v) {
-    if (graph_[v].id == id) return v;
-  }
+  if (auto it = index_.find(id); it != index_.end()) return it->second;
   return std::nullopt;
 }
 
@@ -273,7 +293,7 @@ std::string FmeaGraph::to_dot() const {
   std::ostringstream out;
   auto vertex_writer = [this](std::ostream& os, Vertex v) {
     const auto& p = graph_[v];
-    const std::string text = p.label.empty() ? p.id : p.label;
+    const std::string text = dot_escape(p.label.empty() ? p.id : p.label);
     switch (p.kind) {
       case NodeKind::kCause:
         os << "[label=\"" << text << "\", shape=box, style=filled, fillcolor=\"#dbe9f6\"]";
@@ -292,7 +312,7 @@ std::string FmeaGraph::to_dot() const {
   };
   auto graph_writer = [this](std::ostream& os) {
     os << "rankdir=LR;\n";
-    if (!name_.empty()) os << "label=\"" << name_ << "\";\n";
+    if (!name_.empty()) os << "label=\"" << dot_escape(name_) << "\";\n";
   };
   boost::write_graphviz(out, graph_, vertex_writer, edge_writer, graph_writer);
   return out.str();

@@ -1,35 +1,25 @@
 #include "fmea/semantics/json_io.hpp"
 
 #include "fmea/semantics/presets.hpp"
+#include "fmea/semantics/strict_json.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cerrno>
+#include <cstring>
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <set>
-#include <sstream>
 #include <unistd.h>
 
 namespace fmea::semantics {
 namespace {
 
 using nlohmann::json;
-
-// Line and column (1-based) of a byte offset in text.
-std::pair<std::size_t, std::size_t> line_column(const std::string& text, std::size_t byte) {
-  std::size_t line = 1, col = 1;
-  for (std::size_t i = 0; i < byte && i < text.size(); ++i) {
-    if (text[i] == '\n') {
-      ++line;
-      col = 1;
-    } else {
-      ++col;
-    }
-  }
-  return {line, col};
-}
 
 std::string type_name(const json& j) { return j.type_name(); }
 
@@ -91,28 +81,14 @@ class Reader {
 FmeaGraph parse_graph(const std::string& text, const std::string& source) {
   json doc;
   try {
-    doc = json::parse(text);
-  } catch (const json::parse_error& e) {
-    const auto [line, col] = line_column(text, e.byte == 0 ? 0 : e.byte - 1);
-    std::string msg = e.what();
-    if (auto pos = msg.find(": "); pos != std::string::npos) msg = msg.substr(pos + 2);
-    throw GraphError({source + ":" + std::to_string(line) + ":" + std::to_string(col) +
-                      ": malformed JSON: " + msg});
-  } catch (const json::exception& e) {
-    // A number too large for a double ("1e400") is an out_of_range error without a position;
-    // locate the literal it quotes.
-    std::string msg = e.what();
-    if (auto pos = msg.find("] "); pos != std::string::npos) msg = msg.substr(pos + 2);
-    std::string where = source;
-    const auto open = msg.find('\''), close = msg.rfind('\'');
-    if (open != std::string::npos && close > open) {
-      if (auto at = text.find(msg.substr(open + 1, close - open - 1)); at != std::string::npos) {
-        const auto [line, col] = line_column(text, at);
-        where += ":" + std::to_string(line) + ":" + std::to_string(col);
-      }
-    }
-    throw GraphError({where + ": malformed JSON: " + msg});
+    doc = parse_json_strict(text, source);
+  } catch (const JsonInputError& e) {
+    throw GraphError({e.what()});
   }
+  return graph_from_json(doc, source);
+}
+
+FmeaGraph graph_from_json(const nlohmann::json& doc, const std::string& source) {
   Reader r(source);
   if (!doc.is_object()) {
     throw GraphError({source + ": top level must be an object, got " + type_name(doc)});
@@ -225,8 +201,8 @@ FmeaGraph parse_graph(const std::string& text, const std::string& source) {
 FmeaGraph load_graph(const std::string& path) {
   std::string text;
   try {
-    text = read_file(path);
-  } catch (const std::runtime_error& e) {
+    text = read_input_file(path, kMaxGraphFileBytes);
+  } catch (const JsonInputError& e) {
     throw GraphError({e.what()});
   }
   return parse_graph(text, path);
@@ -263,17 +239,24 @@ nlohmann::json graph_to_json(const FmeaGraph& graph) {
   doc["modes"] = nodes(graph.modes(), false);
   doc["effects"] = nodes(graph.effects(), true);
   json links = json::array();
-  auto add_links = [&](const std::vector<Vertex>& from, const std::vector<Vertex>& to) {
+  // Out-edges of each node sorted by target: vertices are numbered in declaration order, so this
+  // is the column order of the tables, in time linear in the links (not |C| x |M|).
+  const BoostGraph& bg = graph.boost_graph();
+  std::vector<std::pair<Vertex, double>> row;
+  auto add_links = [&](const std::vector<Vertex>& from) {
     for (Vertex f : from) {
-      for (Vertex t : to) {
-        if (auto p = graph.link_p(f, t)) {
-          links.push_back({{"from", graph.node(f).id}, {"to", graph.node(t).id}, {"p", *p}});
-        }
+      row.clear();
+      for (auto e : boost::make_iterator_range(boost::out_edges(f, bg))) {
+        row.emplace_back(boost::target(e, bg), bg[e].p);
+      }
+      std::sort(row.begin(), row.end());
+      for (const auto& [t, p] : row) {
+        links.push_back({{"from", graph.node(f).id}, {"to", graph.node(t).id}, {"p", p}});
       }
     }
   };
-  add_links(graph.causes(), graph.modes());
-  add_links(graph.modes(), graph.effects());
+  add_links(graph.causes());
+  add_links(graph.modes());
   doc["links"] = std::move(links);
   doc["normalize"] = false;
   return doc;
@@ -288,36 +271,57 @@ void save_graph(const FmeaGraph& graph, const std::string& path) {
 void write_file_atomic(const std::string& path, const std::string& content) {
   namespace fs = std::filesystem;
   const fs::path target(path);
+  if (path.empty() || !target.has_filename()) {
+    throw std::runtime_error("'" + path + "': expected a file name, not a folder");
+  }
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   std::error_code ec;
   if (!dir.empty()) fs::create_directories(dir, ec);
+  // Replacing keeps the old file's permissions; a folder, device or FIFO is never replaced.
+  struct stat old {};
+  const bool replacing = ::stat(path.c_str(), &old) == 0;
+  if (replacing && !S_ISREG(old.st_mode)) {
+    throw std::runtime_error(path + ": " +
+                             (S_ISDIR(old.st_mode) ? "is a directory" : "is not a regular file") +
+                             "; refusing to replace it");
+  }
   std::string tmp_name = ".";
   tmp_name.append(target.filename().string()).append(".tmp.").append(std::to_string(::getpid()));
-  const fs::path tmp = dir / tmp_name;
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot write (temporary file " + tmp.string() + ")");
-    out.write(content.data(), static_cast<std::streamsize>(content.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      fs::remove(tmp, ec);
-      throw std::runtime_error(path + ": write failed");
-    }
+  const std::string tmp = (dir / tmp_name).string();
+  const auto fail = [&](const std::string& what, int err) {
+    ::unlink(tmp.c_str());
+    throw std::runtime_error(path + ": " + what + ": " + std::strerror(err));
+  };
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) {
+    const int err = errno;
+    throw std::runtime_error(path + ": cannot create temporary file " + tmp + ": " +
+                             std::strerror(err));
   }
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error(path + ": cannot rename temporary file into place: " + ec.message());
+  if (replacing && ::fchmod(fd, old.st_mode & 07777) != 0) {
+    const int err = errno;
+    ::close(fd);
+    fail("cannot keep the permissions of the file being replaced", err);
+  }
+  const char* p = content.data();
+  std::size_t left = content.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : EIO;
+      ::close(fd);
+      fail("write failed (previous content kept)", err);
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  if (::close(fd) != 0) fail("write failed (previous content kept)", errno);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    fail("cannot rename temporary file into place", errno);
   }
 }
 
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot open file");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string read_file(const std::string& path) { return read_input_file(path); }
 
 }  // namespace fmea::semantics

@@ -1,6 +1,7 @@
 #include "fmea/semantics/tables.hpp"
 
 #include <cmath>
+#include <iomanip>
 #include <sstream>
 
 namespace fmea::semantics {
@@ -110,25 +111,42 @@ Tables tables_from_graph(const FmeaGraph& graph) {
   const auto nc = static_cast<Eigen::Index>(graph.causes().size());
   const auto nm = static_cast<Eigen::Index>(graph.modes().size());
   const auto ne = static_cast<Eigen::Index>(graph.effects().size());
+  // Refuse before allocating: a sparse 10k x 10k x 10k graph would need gigabytes.
+  const double entries = static_cast<double>(nc) * static_cast<double>(nm) +
+                         static_cast<double>(nm) * static_cast<double>(ne);
+  if (entries > static_cast<double>(kMaxDenseTableEntries)) {
+    std::ostringstream o;
+    o << (graph.source().empty() ? std::string("graph") : graph.source()) << ": dense tables of "
+      << nc << "x" << nm << " + " << nm << "x" << ne << " = " << entries
+      << " entries would need " << std::fixed << std::setprecision(1)
+      << entries * (sizeof(double) + sizeof(bool)) / (1024.0 * 1024.0 * 1024.0)
+      << " GiB, more than the limit of " << kMaxDenseTableEntries
+      << " entries (this command works on dense tables; the graph has " << graph.num_links()
+      << " links)";
+    throw GraphError({o.str()});
+  }
   t.w_cm = Matrix::Zero(nc, nm);
   t.w_me = Matrix::Zero(nm, ne);
   t.cm_support = Support::Constant(nc, nm, false);
   t.me_support = Support::Constant(nm, ne, false);
   t.severity.resize(ne);
+  // Column of each vertex within its kind; then one pass over the links.
+  const BoostGraph& bg = graph.boost_graph();
+  std::vector<Eigen::Index> column(boost::num_vertices(bg), 0);
+  for (Eigen::Index m = 0; m < nm; ++m) column[graph.modes()[m]] = m;
+  for (Eigen::Index e = 0; e < ne; ++e) column[graph.effects()[e]] = e;
   for (Eigen::Index c = 0; c < nc; ++c) {
-    for (Eigen::Index m = 0; m < nm; ++m) {
-      if (auto p = graph.link_p(graph.causes()[c], graph.modes()[m])) {
-        t.w_cm(c, m) = *p;
-        t.cm_support(c, m) = true;
-      }
+    for (auto edge : boost::make_iterator_range(boost::out_edges(graph.causes()[c], bg))) {
+      const Eigen::Index m = column[boost::target(edge, bg)];
+      t.w_cm(c, m) = bg[edge].p;
+      t.cm_support(c, m) = true;
     }
   }
   for (Eigen::Index m = 0; m < nm; ++m) {
-    for (Eigen::Index e = 0; e < ne; ++e) {
-      if (auto p = graph.link_p(graph.modes()[m], graph.effects()[e])) {
-        t.w_me(m, e) = *p;
-        t.me_support(m, e) = true;
-      }
+    for (auto edge : boost::make_iterator_range(boost::out_edges(graph.modes()[m], bg))) {
+      const Eigen::Index e = column[boost::target(edge, bg)];
+      t.w_me(m, e) = bg[edge].p;
+      t.me_support(m, e) = true;
     }
   }
   for (Eigen::Index e = 0; e < ne; ++e) t.severity[e] = graph.node(graph.effects()[e]).severity;

@@ -22,6 +22,7 @@
 #include "fmea/semantics/events.hpp"
 #include "fmea/semantics/tables.hpp"
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -145,7 +146,12 @@ void validate(const EnvConfig& config);
 // path or an inline array of maps; "effects", "diagnostic" objects; "effect_kinds" an object
 // {effect id: kind}; "density" may be "low" / "medium" / "high". Unknown keys and wrong types are
 // errors naming the key, with `source` as prefix. The result is validated.
+// The text is read by semantics::parse_json_strict: duplicate keys, NUL bytes and nesting deeper
+// than 64 are refused with the line; integers are range-checked before conversion.
 EnvConfig env_config_from_json(const std::string& text, const std::string& source = "<string>");
+// The largest config file load_env_config reads (inline maps and truth included).
+inline constexpr std::size_t kMaxConfigFileBytes = std::size_t{64} << 20;
+// Refuses a path that is not a regular file or is larger than kMaxConfigFileBytes.
 EnvConfig load_env_config(const std::string& path);
 // Writes the config; truth as "paper-true" when it equals that preset, else inline; maps inline.
 std::string env_config_to_json(const EnvConfig& config);

@@ -19,6 +19,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <compare>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -117,7 +118,11 @@ std::shared_ptr<const MapSet> maps_for(const EnvConfig& config);
 nlohmann::json map_to_json(const Map& map, const semantics::Schema* schema = nullptr);
 Map map_from_json(const nlohmann::json& json, const std::string& source = "<string>");
 std::string map_set_to_json(const MapSet& set, const semantics::Schema* schema = nullptr);
+// Read by semantics::parse_json_strict (duplicate keys, NUL bytes, nesting deeper than 64
+// refused with the line); integers are range-checked before conversion.
 MapSet parse_map_set(const std::string& text, const std::string& source = "<string>");
+inline constexpr std::size_t kMaxMapFileBytes = std::size_t{64} << 20;
+// Refuses a path that is not a regular file or is larger than kMaxMapFileBytes.
 MapSet load_map_set(const std::string& path);
 void save_map_set(const MapSet& set, const std::string& path,
                   const semantics::Schema* schema = nullptr);

@@ -24,6 +24,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 namespace fmea::semantics {
@@ -122,6 +123,7 @@ class FmeaGraph {
   const std::vector<Vertex>& causes() const { return causes_; }
   const std::vector<Vertex>& modes() const { return modes_; }
   const std::vector<Vertex>& effects() const { return effects_; }
+  // The node with this id, in O(1) (a hash index kept beside the graph).
   std::optional<Vertex> find(std::string_view id) const;
   const NodeProperties& node(Vertex v) const { return graph_[v]; }
   // P(to | from), or nullopt for a structural zero.
@@ -144,8 +146,15 @@ class FmeaGraph {
 
   std::string name_;
   std::string source_;
+  // Hashes string_view and string alike, so find() looks up without building a std::string.
+  struct IdHash {
+    using is_transparent = void;
+    std::size_t operator()(std::string_view s) const { return std::hash<std::string_view>{}(s); }
+  };
+
   BoostGraph graph_;
   std::vector<Vertex> causes_, modes_, effects_;
+  std::unordered_map<std::string, Vertex, IdHash, std::equal_to<>> index_;
 };
 
 }  // namespace fmea::semantics

@@ -17,13 +17,21 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include <cstddef>
 #include <string>
 
 namespace fmea::semantics {
 
-// Parses `text`; `source` names it in errors (a file name, "<string>").
+// The largest graph file load_graph reads (64 MiB, about 500k nodes with labels).
+inline constexpr std::size_t kMaxGraphFileBytes = std::size_t{64} << 20;
+
+// Parses `text` with parse_json_strict (strict_json.hpp: duplicate keys, NUL bytes, nesting
+// deeper than 64 are refused); `source` names it in errors (a file name, "<string>").
 FmeaGraph parse_graph(const std::string& text, const std::string& source = "<string>");
-// Reads and parses a file; a missing file is a GraphError naming it.
+// The same from an already parsed document (e.g. a graph inline in an env config).
+FmeaGraph graph_from_json(const nlohmann::json& doc, const std::string& source);
+// Reads and parses a file; a missing file, one that is not a regular file, or one larger than
+// kMaxGraphFileBytes is a GraphError naming it.
 FmeaGraph load_graph(const std::string& path);
 // A file path or a preset name (see presets.hpp): presets are tried when no such file exists.
 FmeaGraph load_graph_or_preset(const std::string& path_or_preset);
@@ -34,9 +42,13 @@ std::string graph_to_string(const FmeaGraph& graph);
 // Writes atomically: a temporary file beside `path`, then rename. Throws std::runtime_error.
 void save_graph(const FmeaGraph& graph, const std::string& path);
 
-// Writes `content` to `path` atomically (temporary file in the same folder, then rename).
+// Writes `content` to `path` atomically (temporary file in the same folder, then rename). An
+// existing file keeps its permission bits; an existing folder, device or FIFO is refused. Errors
+// throw std::runtime_error naming the path and the reason (strerror of the failing call); on
+// error the previous content of `path` is intact and the temporary file removed.
 void write_file_atomic(const std::string& path, const std::string& content);
-// Reads a whole file; throws std::runtime_error naming the file if it cannot.
+// Reads a whole regular file of at most 256 MiB (read_input_file in strict_json.hpp); throws
+// std::runtime_error naming the file if it cannot.
 std::string read_file(const std::string& path);
 
 }  // namespace fmea::semantics

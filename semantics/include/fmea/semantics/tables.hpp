@@ -63,7 +63,12 @@ struct Tables {
   std::string check(double tol = 1e-6) const;
 };
 
-// Dense tables of a validated graph (throws GraphError if it does not validate).
+// The most entries |C||M| + |M||E| tables_from_graph allocates (2^26: about 600 MB with the
+// support masks). The tables are dense; a larger graph is refused with the size it would need.
+inline constexpr long long kMaxDenseTableEntries = 1ll << 26;
+
+// Dense tables of a validated graph (throws GraphError if it does not validate, or if the tables
+// would exceed kMaxDenseTableEntries, naming the size). Time linear in nodes + links + entries.
 Tables tables_from_graph(const FmeaGraph& graph);
 
 // A graph with the schema, severities and the supported entries of `tables` as links. Entries

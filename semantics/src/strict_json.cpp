@@ -1,0 +1,301 @@
+#include "fmea/semantics/strict_json.hpp"
+
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iterator>
+#include <memory>
+#include <unordered_set>
+#include <vector>
+
+namespace fmea::semantics {
+namespace {
+
+using nlohmann::json;
+
+std::string at(const std::string& source, std::string_view text, std::size_t byte) {
+  std::size_t line = 1, col = 1;
+  for (std::size_t i = 0; i < byte && i < text.size(); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      col = 1;
+    } else {
+      ++col;
+    }
+  }
+  return source + ":" + std::to_string(line) + ":" + std::to_string(col);
+}
+
+// A char iterator that records how far the parser has read, so that the callback (which nlohmann
+// gives no position) can name the line of a duplicate key or a too-deep bracket.
+class TrackingIterator {
+ public:
+  using iterator_category = std::input_iterator_tag;
+  using value_type = char;
+  using difference_type = std::ptrdiff_t;
+  using pointer = const char*;
+  using reference = const char&;
+
+  TrackingIterator() = default;
+  TrackingIterator(const char* p, const char** furthest) : p_(p), furthest_(furthest) {}
+  reference operator*() const { return *p_; }
+  TrackingIterator& operator++() {
+    ++p_;
+    if (furthest_) *furthest_ = p_;
+    return *this;
+  }
+  TrackingIterator operator++(int) {
+    TrackingIterator old = *this;
+    ++*this;
+    return old;
+  }
+  bool operator==(const TrackingIterator& o) const { return p_ == o.p_; }
+  bool operator!=(const TrackingIterator& o) const { return p_ != o.p_; }
+
+ private:
+  const char* p_ = nullptr;
+  const char** furthest_ = nullptr;
+};
+
+std::string file_kind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
+}
+
+struct FileCloser {
+  void operator()(std::FILE* f) const { std::fclose(f); }
+};
+
+// Builds the document like nlohmann's own DOM parser, with the checks in front of it. (The
+// parser callback interface cannot be used: it rescans the parent container at the end of each
+// object, which is quadratic in a list of 100k nodes.)
+class StrictHandler {
+ public:
+  using Dom = nlohmann::detail::json_sax_dom_parser<json>;
+
+  StrictHandler(const std::string& source, std::string_view text, const StrictJsonLimits& limits,
+                const char** furthest)
+      : source_(source), text_(text), limits_(limits), furthest_(furthest), dom_(result_, true) {}
+
+  json take() { return std::move(result_); }
+
+  bool null() { return dom_.null(); }
+  bool boolean(bool v) { return dom_.boolean(v); }
+  bool number_integer(json::number_integer_t v) { return dom_.number_integer(v); }
+  bool number_unsigned(json::number_unsigned_t v) { return dom_.number_unsigned(v); }
+  bool number_float(json::number_float_t v, const std::string& s) { return dom_.number_float(v, s); }
+  bool string(json::string_t& v) { return dom_.string(v); }
+  bool binary(json::binary_t& v) { return dom_.binary(v); }
+
+  bool start_object(std::size_t n) {
+    open(true);
+    return dom_.start_object(n);
+  }
+  bool key(json::string_t& k) {
+    if (!keys_[depth_ - 1].insert(k)) {
+      throw JsonInputError(here() + ": duplicate key \"" + k.substr(0, 60) +
+                           (k.size() > 60 ? "..." : "") + "\" in one object");
+    }
+    return dom_.key(k);
+  }
+  bool end_object() {
+    --depth_;
+    return dom_.end_object();
+  }
+  bool start_array(std::size_t n) {
+    open(false);
+    return dom_.start_array(n);
+  }
+  bool end_array() {
+    --depth_;
+    return dom_.end_array();
+  }
+
+  bool parse_error(std::size_t position, const std::string& /*last_token*/,
+                   const nlohmann::detail::exception& e) {
+    std::string msg = e.what();
+    // "[json.exception.parse_error.101] parse error at line 1, column 2: syntax error ..."
+    if (auto pos = msg.find(": "); e.id >= 101 && e.id <= 199 && pos != std::string::npos) {
+      msg = msg.substr(pos + 2);
+    } else if (auto pos2 = msg.find("] "); pos2 != std::string::npos) {
+      msg = msg.substr(pos2 + 2);  // out_of_range 406: a number too large for a double
+    }
+    throw JsonInputError(at(source_, text_, position == 0 ? 0 : position - 1) +
+                         ": malformed JSON: " + msg);
+  }
+
+ private:
+  // Refuses before the container is built, so nothing deeper than the limit ever exists.
+  void open(bool object) {
+    if (depth_ >= limits_.max_depth) {
+      throw JsonInputError(here() + ": nested deeper than " + std::to_string(limits_.max_depth) +
+                           " arrays/objects");
+    }
+    if (keys_.size() <= depth_) keys_.resize(depth_ + 1);
+    if (object) keys_[depth_].clear();
+    ++depth_;
+  }
+  std::string here() const {
+    const auto offset = static_cast<std::size_t>(*furthest_ - text_.data());
+    return at(source_, text_, offset == 0 ? 0 : offset - 1);
+  }
+
+  const std::string& source_;
+  std::string_view text_;
+  const StrictJsonLimits& limits_;
+  const char** furthest_;
+  json result_;
+  Dom dom_;
+  std::size_t depth_ = 0;
+  // The keys of one open object. Objects are mostly small: a linear scan over strings whose
+  // buffers are reused from object to object allocates nothing; a big object switches to a hash.
+  class KeySet {
+   public:
+    void clear() {
+      used_ = 0;
+      big_.clear();
+    }
+    bool insert(const std::string& k) {
+      if (!big_.empty()) return big_.insert(k).second;
+      for (std::size_t i = 0; i < used_; ++i) {
+        if (small_[i] == k) return false;
+      }
+      if (used_ == kSmall) {
+        big_.insert(small_.begin(), small_.end());
+        return big_.insert(k).second;
+      }
+      if (small_.size() == used_) small_.emplace_back();
+      small_[used_++] = k;
+      return true;
+    }
+
+   private:
+    static constexpr std::size_t kSmall = 16;
+    std::vector<std::string> small_;
+    std::size_t used_ = 0;
+    std::unordered_set<std::string> big_;
+  };
+  std::vector<KeySet> keys_;  // of the open object at each depth
+};
+
+}  // namespace
+
+json parse_json_strict(std::string_view text, const std::string& source,
+                       const StrictJsonLimits& limits) {
+  if (text.size() > limits.max_bytes) {
+    throw JsonInputError(source + ": " + std::to_string(text.size()) +
+                         " bytes of JSON, more than the limit of " +
+                         std::to_string(limits.max_bytes));
+  }
+  if (const auto nul = text.find('\0'); nul != std::string_view::npos) {
+    throw JsonInputError(at(source, text, nul) + ": NUL byte (JSON text cannot contain one)");
+  }
+  const char* furthest = text.data();
+  StrictHandler handler(source, text, limits, &furthest);
+  json::sax_parse(TrackingIterator(text.data(), &furthest),
+                  TrackingIterator(text.data() + text.size(), nullptr), &handler);
+  return handler.take();
+}
+
+void require_regular_file(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    throw JsonInputError(path + ": cannot open file (" + std::strerror(errno) + ")");
+  }
+  if (!S_ISREG(st.st_mode)) {
+    throw JsonInputError(path + ": is " + file_kind(st.st_mode) + ", expected a regular file");
+  }
+}
+
+std::string read_input_file(const std::string& path, std::size_t max_bytes) {
+  std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
+  if (!file) throw JsonInputError(path + ": cannot open file (" + std::strerror(errno) + ")");
+  struct stat st {};
+  if (::fstat(::fileno(file.get()), &st) != 0) {
+    throw JsonInputError(path + ": cannot read file (" + std::strerror(errno) + ")");
+  }
+  if (!S_ISREG(st.st_mode)) {
+    throw JsonInputError(path + ": is " + file_kind(st.st_mode) + ", expected a regular file");
+  }
+  if (static_cast<std::uint64_t>(st.st_size) > max_bytes) {
+    throw JsonInputError(path + ": " + std::to_string(st.st_size) + " bytes, more than the limit of " +
+                         std::to_string(max_bytes) + " for this kind of file");
+  }
+  std::string text(static_cast<std::size_t>(st.st_size), '\0');
+  const std::size_t got = std::fread(text.data(), 1, text.size(), file.get());
+  if (std::ferror(file.get())) {
+    throw JsonInputError(path + ": cannot read file (" + std::strerror(errno) + ")");
+  }
+  text.resize(got);
+  // The file may have grown since fstat; refuse rather than read without bound.
+  if (got == text.size() && std::fgetc(file.get()) != EOF) {
+    throw JsonInputError(path + ": the file grew while it was read");
+  }
+  return text;
+}
+
+std::optional<std::int64_t> json_int_in(const json& value, std::int64_t min, std::int64_t max) {
+  if (value.is_number_unsigned()) {
+    const auto v = value.get<std::uint64_t>();
+    if (max < 0 || v > static_cast<std::uint64_t>(max)) return std::nullopt;
+    const auto s = static_cast<std::int64_t>(v);
+    if (s < min) return std::nullopt;
+    return s;
+  }
+  if (value.is_number_integer()) {
+    const auto v = value.get<std::int64_t>();
+    if (v < min || v > max) return std::nullopt;
+    return v;
+  }
+  return std::nullopt;
+}
+
+std::optional<std::uint64_t> json_uint64(const json& value) {
+  if (value.is_number_unsigned()) return value.get<std::uint64_t>();
+  if (value.is_number_integer() && value.get<std::int64_t>() >= 0) {
+    return static_cast<std::uint64_t>(value.get<std::int64_t>());
+  }
+  return std::nullopt;
+}
+
+std::string describe_json(const json& value) {
+  switch (value.type()) {
+    case json::value_t::object:
+      return "an object with " + std::to_string(value.size()) + " key" +
+             (value.size() == 1 ? "" : "s");
+    case json::value_t::array:
+      return "an array of " + std::to_string(value.size()) + " entr" +
+             (value.size() == 1 ? "y" : "ies");
+    case json::value_t::string: {
+      const auto& s = value.get_ref<const std::string&>();
+      // replace: a cut (or user-supplied) invalid UTF-8 sequence must not throw here.
+      const auto quoted = [](const std::string& t) {
+        return json(t).dump(-1, ' ', false, json::error_handler_t::replace);
+      };
+      if (s.size() <= 40) return quoted(s);
+      return quoted(s.substr(0, 40)) + "...";
+    }
+    case json::value_t::discarded:
+      return "nothing";
+    default:
+      return value.dump();  // a scalar: no recursion
+  }
+}
+
+std::optional<double> parse_finite_double(std::string_view text) {
+  double v = 0.0;
+  const char* end = text.data() + text.size();
+  auto [ptr, ec] = std::from_chars(text.data(), end, v);
+  if (text.empty() || ec != std::errc() || ptr != end || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+}  // namespace fmea::semantics
