@@ -18,3 +18,10 @@ endif()
 # fmeanet -> fmeanet-learn hand-off).
 add_test(NAME cli.end_to_end COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(cli.end_to_end PROPERTIES TIMEOUT 600)
+
+# The front end on hostile input: values, devices, duplicate keys, depth, outputs (issue 14).
+add_test(NAME cli.reliability
+  COMMAND ${CMAKE_COMMAND} -DFMEANET=$<TARGET_FILE:fmeanet>
+          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_reliability_work
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_reliability_test.cmake)
+set_tests_properties(cli.reliability PROPERTIES TIMEOUT 300)

@@ -96,7 +96,8 @@ Map map_from_json(const json& j, const std::string& where) {
       const json& c = cells[i];
       const std::string entry = "\"start_cells\"[" + std::to_string(i) + "]";
       if (!c.is_array() || c.size() != 2) {
-        fail(where, entry + " must be an [x, y] integer pair, got " + semantics::describe_json(c));
+        fail(where, "\"start_cells\" entries must be [x, y] integer pairs, got " +
+                        semantics::describe_json(c) + " at " + entry);
       }
       // Range first: 2^32 must not become 0. map_from_rows checks the cell is on the map.
       const auto x = semantics::json_int_in(c[0], INT_MIN, INT_MAX);

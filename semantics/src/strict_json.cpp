@@ -119,17 +119,19 @@ class StrictHandler {
     return dom_.end_array();
   }
 
-  bool parse_error(std::size_t position, const std::string& /*last_token*/,
+  bool parse_error(std::size_t position, const std::string& last_token,
                    const nlohmann::detail::exception& e) {
     std::string msg = e.what();
+    std::size_t where = position == 0 ? 0 : position - 1;
     // "[json.exception.parse_error.101] parse error at line 1, column 2: syntax error ..."
     if (auto pos = msg.find(": "); e.id >= 101 && e.id <= 199 && pos != std::string::npos) {
       msg = msg.substr(pos + 2);
     } else if (auto pos2 = msg.find("] "); pos2 != std::string::npos) {
-      msg = msg.substr(pos2 + 2);  // out_of_range 406: a number too large for a double
+      // out_of_range 406, a number too large for a double: point at the literal's start.
+      msg = msg.substr(pos2 + 2);
+      if (position >= last_token.size()) where = position - last_token.size();
     }
-    throw JsonInputError(at(source_, text_, position == 0 ? 0 : position - 1) +
-                         ": malformed JSON: " + msg);
+    throw JsonInputError(at(source_, text_, where) + ": malformed JSON: " + msg);
   }
 
  private:

@@ -245,7 +245,7 @@ TEST(EnvConfigJson, ErrorsNameTheKeyAndSource) {
   EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"widht\": 3}", "a.json"); }),
               HasSubstr("a.json: unknown key 'widht' (expected one of"));
   EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"width\": \"big\"}", "a.json"); }),
-              HasSubstr("a.json: \"width\" must be an integer, got \"big\""));
+              HasSubstr("a.json: \"width\" must be an integer in [-2147483648, 2147483647], got \"big\""));
   EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"num_agents\": 0}", "a.json"); }),
               HasSubstr("a.json: num_agents = 0, expected >= 1"));
   EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"truth\": \"no-such\"}", "a.json"); }),
@@ -259,7 +259,7 @@ TEST(EnvConfigJson, ErrorsNameTheKeyAndSource) {
               }),
               HasSubstr("'melt' is not an effect of the truth tables"));
   EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"width\": 3", "a.json"); }),
-              HasSubstr("a.json: malformed JSON"));
+              HasSubstr("a.json:1:12: malformed JSON"));
   const EnvConfig c = env_config_from_json(
       "{\"truth\": \"paper-misspecified\", \"density\": \"low\", \"num_agents\": 3}");
   EXPECT_EQ(c.truth.schema.name, "paper-misspecified");
@@ -285,6 +285,48 @@ TEST(EnvConfigJson, LoadsAFileWithMapsBesideIt) {
   w.reset(0);
   EXPECT_EQ(w.map().at(2, 1), 1);
   std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace fmea::env
+
+namespace fmea::env {
+namespace {
+
+TEST(EnvConfigJson, StrictReaderRefusesDuplicatesWrappingAndDepth) {
+  EXPECT_THAT(invalid_argument([] {
+                env_config_from_json("{\"t_max\": 10,\n \"t_max\": 20}", "a.json");
+              }),
+              HasSubstr("a.json:2:8: duplicate key \"t_max\""));
+  // 2^32 + 2 must not wrap to 2 agents; -1 must not become 2^64 - 1.
+  EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"num_agents\": 4294967298}", "a.json"); }),
+              HasSubstr("\"num_agents\" must be an integer in [-2147483648, 2147483647], got "
+                        "4294967298"));
+  EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"map_seed_base\": -1}", "a.json"); }),
+              HasSubstr("\"map_seed_base\" must be an integer in [0, 2^64 - 1], got -1"));
+  EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"t_max\": 1e400}", "a.json"); }),
+              HasSubstr("a.json:1:"));
+  // Deep nesting under a key whose value is printed in errors, and inside an inline truth graph:
+  // refused at the limit, never dump()ed.
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  EXPECT_THAT(invalid_argument([&] { env_config_from_json("{\"width\": " + deep + "}", "a.json"); }),
+              HasSubstr("nested deeper than 64"));
+  EXPECT_THAT(invalid_argument([&] {
+                env_config_from_json("{\"truth\": {\"name\": " + deep + "}}", "a.json");
+              }),
+              HasSubstr("nested deeper than 64"));
+  // A container in a scalar field is described, not printed.
+  EXPECT_THAT(invalid_argument([] { env_config_from_json("{\"width\": [[1, 2], 3]}", "a.json"); }),
+              HasSubstr("got an array of 2 entries"));
+  EXPECT_THAT(invalid_argument([] { env_config_from_json(std::string("{}\0x", 4), "a.json"); }),
+              HasSubstr("a.json:1:3: NUL byte"));
+}
+
+TEST(EnvConfigJson, LoadRefusesNonRegularFiles) {
+  EXPECT_THAT(invalid_argument([] { load_env_config("/dev/zero"); }),
+              HasSubstr("/dev/zero: is a character device"));
+  EXPECT_THAT(invalid_argument([] { load_map_set("/dev/zero"); }),
+              HasSubstr("/dev/zero: is a character device"));
 }
 
 }  // namespace

@@ -241,7 +241,39 @@ TEST(MapJson, ReadsASingleMapAndReportsErrors) {
               HasSubstr("m.json: maps[0]: map rows: row 0, column 1"));
   EXPECT_THAT(error(R"({"width": 3, "height": 1, "hazard": ["..."], "start_cells": [[0]]})"),
               HasSubstr("[x, y] integer pairs"));
-  EXPECT_THAT(error("[1, 2"), HasSubstr("m.json: malformed JSON"));
+  EXPECT_THAT(error("[1, 2"), HasSubstr("m.json:1:6: malformed JSON"));
+}
+
+}  // namespace
+}  // namespace fmea::env
+
+namespace fmea::env {
+namespace {
+
+TEST(MapJson, IntegersAreRangeCheckedAndKeysUnique) {
+  auto error = [](const std::string& text) {
+    try {
+      parse_map_set(text, "m.json");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string head = R"({"width": 3, "height": 1, "hazard": ["..."], )";
+  // 2^32 would wrap to 0, a cell on the map.
+  EXPECT_THAT(error(head + R"("start_cells": [[4294967296, 0]]})"),
+              HasSubstr("\"start_cells\"[0] must be an [x, y] pair of integers in"));
+  EXPECT_THAT(error(head + R"("seed": -1})"),
+              HasSubstr("\"seed\" must be an integer in [0, 2^64 - 1], got -1"));
+  EXPECT_THAT(error(R"({"width": 4294967299, "height": 1, "hazard": ["..."]})"),
+              HasSubstr("\"width\" must be an integer in"));
+  EXPECT_THAT(error(head + R"("seed": 1, "seed": 2})"), HasSubstr("m.json:1:"));
+  EXPECT_THAT(error(head + R"("seed": 1, "seed": 2})"), HasSubstr("duplicate key \"seed\""));
+  EXPECT_THAT(error(R"({"name": 7, "maps": []})"), HasSubstr("\"name\" must be a string, got 7"));
+  EXPECT_THAT(error(head + R"("start_cells": )" + std::string(1000, '[') + std::string(1000, ']') +
+                    "}"),
+              HasSubstr("nested deeper than 64"));
+  EXPECT_EQ(error(head + R"("seed": 18446744073709551615, "start_cells": [[2, 0]]})"), "no error");
 }
 
 }  // namespace

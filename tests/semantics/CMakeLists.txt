@@ -7,5 +7,6 @@ fmea_test(semantics_tests
     inference_test.cpp
     json_io_test.cpp
     presets_test.cpp
+    strict_json_test.cpp
     tables_test.cpp
   LIBS fmea::semantics GTest::gmock)
