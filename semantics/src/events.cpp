@@ -24,9 +24,10 @@ namespace {
 
 using nlohmann::json;
 
-// An event line is flat (a belief object at most); 8 levels is generous, and a line over 1 MiB is
-// not an event.
-constexpr StrictJsonLimits kEventLineLimits{8, std::size_t{1} << 20};
+// An event line is flat (a belief object at most): 8 levels is generous. A belief over 100k causes
+// is a few MB, so a line may be long, but not unbounded: a file without line breaks must not be
+// read into memory whole.
+constexpr StrictJsonLimits kEventLineLimits{8, std::size_t{64} << 20};
 
 // A bad line: the kind (for the counts) and the message.
 struct BadLine {
@@ -498,7 +499,7 @@ EventLog load_event_log(const std::string& path, const Schema& schema,
       throw std::runtime_error(path + ":" + std::to_string(reader.next_line_number()) +
                                ": line longer than " +
                                std::to_string(kEventLineLimits.max_bytes) +
-                               " bytes (one event is one short JSON line)");
+                               " bytes (one event is one JSON line)");
     }
     if (carried == buffer.size()) buffer.resize(2 * buffer.size());
     const std::size_t got = std::fread(buffer.data() + carried, 1, buffer.size() - carried, file.get());

@@ -13,7 +13,9 @@
 #include <sys/stat.h>
 #include <cstdio>
 #include <filesystem>
-#include <set>
+#include <initializer_list>
+#include <string_view>
+#include <vector>
 #include <unistd.h>
 
 namespace fmea::semantics {
@@ -33,11 +35,16 @@ class Reader {
   bool ok() const { return problems_.empty(); }
   const std::vector<std::string>& problems() const { return problems_; }
 
-  void check_keys(const json& obj, const std::string& where, const std::set<std::string>& allowed) {
-    for (const auto& [key, value] : obj.items()) {
-      if (!allowed.count(key)) {
+  // `allowed` is a short list: a scan, no set built per node of a 100k-node graph.
+  void check_keys(const json& obj, const std::string& where,
+                  std::initializer_list<std::string_view> allowed) {
+    for (auto it = obj.begin(); it != obj.end(); ++it) {
+      const std::string& key = it.key();
+      if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+        std::vector<std::string_view> sorted(allowed);
+        std::sort(sorted.begin(), sorted.end());
         std::string list;
-        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        for (const auto a : sorted) list.append(list.empty() ? "" : ", ").append(a);
         problem(where, "unknown key \"" + key + "\" (expected one of: " + list + ")");
       }
     }
@@ -76,126 +83,222 @@ class Reader {
   std::vector<std::string> problems_;
 };
 
+
+// The four lists of a graph document, in the order they are read (the order of the tables).
+constexpr const char* kLists[] = {"causes", "modes", "effects", "links"};
+constexpr NodeKind kListKinds[] = {NodeKind::kCause, NodeKind::kMode, NodeKind::kEffect};
+
+// Builds a graph from the parts of a document, one list element at a time, collecting every
+// problem. Elements must come list by list in kLists order (causes before modes before effects
+// before links); problems are reported top level first, then list by list, as they were found.
+class GraphBuilder {
+ public:
+  explicit GraphBuilder(const std::string& source)
+      : source_(source), top_(source), lists_{Reader(source), Reader(source), Reader(source),
+                                              Reader(source)} {
+    g_.set_source(source);
+  }
+
+  // The top-level object; the lists may be present but emptied (streamed).
+  void top(const json& doc) {
+    top_.check_keys(doc, "top level", {"name", "causes", "modes", "effects", "links", "normalize"});
+    if (auto name = top_.get_string(doc, "name", "top level", false)) g_.set_name(*name);
+    if (auto it = doc.find("normalize"); it != doc.end()) {
+      if (it->is_boolean()) {
+        normalize_ = it->get<bool>();
+      } else {
+        top_.problem("top level", "\"normalize\" must be true or false, got " + type_name(*it));
+      }
+    }
+    for (int k = 0; k < 4; ++k) {
+      auto it = doc.find(kLists[k]);
+      if (it == doc.end()) {
+        lists_[k].problem("top level",
+                          k < 3 ? std::string("missing \"") + kLists[k] + "\" (a list of " +
+                                      std::string(to_string(kListKinds[k])) + " objects)"
+                                : "missing \"links\" (a list of {\"from\", \"to\", \"p\"} objects)");
+      } else if (!it->is_array()) {
+        lists_[k].problem("top level", std::string("\"") + kLists[k] + "\" must be a list, got " +
+                                           type_name(*it));
+      }
+    }
+  }
+
+  void element(int list, std::size_t i, const json& e) {
+    if (list < 3) {
+      node(list, i, e);
+    } else {
+      link(i, e);
+    }
+  }
+
+  FmeaGraph finish() {
+    std::vector<std::string> problems = top_.problems();
+    for (const Reader& r : lists_) {
+      problems.insert(problems.end(), r.problems().begin(), r.problems().end());
+    }
+    if (!problems.empty()) throw GraphError(problems);
+    if (normalize_) g_.normalize_rows();
+    g_.validate();
+    return std::move(g_);
+  }
+
+ private:
+  void node(int list, std::size_t i, const json& n) {
+    Reader& r = lists_[list];
+    const NodeKind kind = kListKinds[list];
+    const std::string where = std::string(kLists[list]) + "[" + std::to_string(i) + "]";
+    if (!n.is_object()) {
+      r.problem(where, "must be an object, got " + type_name(n));
+      return;
+    }
+    if (kind == NodeKind::kEffect) {
+      r.check_keys(n, where, {"id", "label", "severity"});
+    } else {
+      r.check_keys(n, where, {"id", "label"});
+    }
+    auto id = r.get_string(n, "id", where, true);
+    auto label = r.get_string(n, "label", where, false);
+    std::optional<double> severity;
+    if (kind == NodeKind::kEffect) severity = r.get_number(n, "severity", where);
+    if (!id) return;
+    if (!is_valid_id(*id)) {
+      r.problem(where, "id \"" + *id + "\" is not valid: expected [a-z][a-z0-9_]*");
+      return;
+    }
+    // Ids are unique over all kinds; the graph's own index tells.
+    if (g_.find(*id)) {
+      r.problem(where, "duplicate id \"" + *id + "\"");
+      return;
+    }
+    const std::string l = label.value_or("");
+    switch (kind) {
+      case NodeKind::kCause:
+        g_.cause(*id, l);
+        break;
+      case NodeKind::kMode:
+        g_.mode(*id, l);
+        break;
+      case NodeKind::kEffect:
+        g_.effect(*id, severity.value_or(0.0), l);
+        break;
+    }
+  }
+
+  void link(std::size_t i, const json& l) {
+    Reader& r = lists_[3];
+    const std::string where = "links[" + std::to_string(i) + "]";
+    if (!l.is_object()) {
+      r.problem(where, "must be an object, got " + type_name(l));
+      return;
+    }
+    r.check_keys(l, where, {"from", "to", "p"});
+    auto from = r.get_string(l, "from", where, true);
+    auto to = r.get_string(l, "to", where, true);
+    auto p = r.get_number(l, "p", where);
+    if (!from || !to || !p) return;
+    const std::string name = where + " (" + *from + " -> " + *to + ")";
+    auto f = g_.find(*from);
+    auto t = g_.find(*to);
+    if (!f) r.problem(name, "unknown id \"" + *from + "\"");
+    if (!t) r.problem(name, "unknown id \"" + *to + "\"");
+    if (!f || !t) return;
+    if (g_.link_p(*f, *t)) {
+      r.problem(name, "duplicate link");
+      return;
+    }
+    g_.link(*f, *t, *p);
+  }
+
+  std::string source_;
+  Reader top_;
+  Reader lists_[4];
+  FmeaGraph g_;
+  bool normalize_ = false;
+};
+
+// Feeds streamed list elements to a GraphBuilder in kLists order: an element of a list whose
+// predecessors have not all ended yet (a file that gives "links" first) waits in a buffer.
+class ListOrder {
+ public:
+  explicit ListOrder(GraphBuilder* builder) : builder_(builder) {}
+
+  void element(int list, std::size_t i, json&& e) {
+    if (list == next_) {
+      builder_->element(list, i, e);
+    } else {
+      waiting_[list].emplace_back(i, std::move(e));
+    }
+  }
+  void ended(int list) {
+    ended_[list] = true;
+    while (next_ < 4 && ended_[next_]) {
+      ++next_;
+      if (next_ < 4) flush(next_);
+    }
+  }
+  // After the document: every list not yet read, in order.
+  void finish() {
+    for (; next_ < 4; ++next_) flush(next_);
+  }
+
+ private:
+  void flush(int list) {
+    for (const auto& [i, e] : waiting_[list]) builder_->element(list, i, e);
+    waiting_[list].clear();
+  }
+
+  GraphBuilder* builder_;
+  int next_ = 0;
+  bool ended_[4] = {false, false, false, false};
+  std::vector<std::pair<std::size_t, json>> waiting_[4];
+};
+
+int list_index(const std::string& key) {
+  for (int k = 0; k < 4; ++k) {
+    if (key == kLists[k]) return k;
+  }
+  return -1;
+}
+
 }  // namespace
 
 FmeaGraph parse_graph(const std::string& text, const std::string& source) {
+  // The four lists are streamed: a 100k-node graph never exists as a JSON tree.
+  GraphBuilder builder(source);
+  ListOrder order(&builder);
+  StreamedArrays streamed;
+  streamed.keys = {"causes", "modes", "effects", "links"};
+  streamed.on_element = [&](const std::string& key, std::size_t i, json&& e) {
+    order.element(list_index(key), i, std::move(e));
+  };
+  streamed.on_array_end = [&](const std::string& key) { order.ended(list_index(key)); };
   json doc;
   try {
-    doc = parse_json_strict(text, source);
+    doc = parse_json_strict(text, source, streamed);
   } catch (const JsonInputError& e) {
     throw GraphError({e.what()});
   }
-  return graph_from_json(doc, source);
-}
-
-FmeaGraph graph_from_json(const nlohmann::json& doc, const std::string& source) {
-  Reader r(source);
   if (!doc.is_object()) {
     throw GraphError({source + ": top level must be an object, got " + type_name(doc)});
   }
-  r.check_keys(doc, "top level", {"name", "causes", "modes", "effects", "links", "normalize"});
+  builder.top(doc);
+  order.finish();
+  return builder.finish();
+}
 
-  FmeaGraph g;
-  g.set_source(source);
-  if (auto name = r.get_string(doc, "name", "top level", false)) g.set_name(*name);
-  bool normalize = false;
-  if (auto it = doc.find("normalize"); it != doc.end()) {
-    if (it->is_boolean()) {
-      normalize = it->get<bool>();
-    } else {
-      r.problem("top level", "\"normalize\" must be true or false, got " + type_name(*it));
-    }
+FmeaGraph graph_from_json(const nlohmann::json& doc, const std::string& source) {
+  if (!doc.is_object()) {
+    throw GraphError({source + ": top level must be an object, got " + type_name(doc)});
   }
-
-  std::set<std::string> seen;
-  auto read_nodes = [&](const char* key, NodeKind kind) {
-    auto it = doc.find(key);
-    if (it == doc.end()) {
-      r.problem("top level", std::string("missing \"") + key + "\" (a list of " +
-                                 std::string(to_string(kind)) + " objects)");
-      return;
-    }
-    if (!it->is_array()) {
-      r.problem("top level", std::string("\"") + key + "\" must be a list, got " + type_name(*it));
-      return;
-    }
-    for (std::size_t i = 0; i < it->size(); ++i) {
-      const json& n = (*it)[i];
-      const std::string where = std::string(key) + "[" + std::to_string(i) + "]";
-      if (!n.is_object()) {
-        r.problem(where, "must be an object, got " + type_name(n));
-        continue;
-      }
-      if (kind == NodeKind::kEffect) {
-        r.check_keys(n, where, {"id", "label", "severity"});
-      } else {
-        r.check_keys(n, where, {"id", "label"});
-      }
-      auto id = r.get_string(n, "id", where, true);
-      auto label = r.get_string(n, "label", where, false);
-      std::optional<double> severity;
-      if (kind == NodeKind::kEffect) severity = r.get_number(n, "severity", where);
-      if (!id) continue;
-      if (!is_valid_id(*id)) {
-        r.problem(where, "id \"" + *id + "\" is not valid: expected [a-z][a-z0-9_]*");
-        continue;
-      }
-      if (!seen.insert(*id).second) {
-        r.problem(where, "duplicate id \"" + *id + "\"");
-        continue;
-      }
-      const std::string l = label.value_or("");
-      switch (kind) {
-        case NodeKind::kCause:
-          g.cause(*id, l);
-          break;
-        case NodeKind::kMode:
-          g.mode(*id, l);
-          break;
-        case NodeKind::kEffect:
-          g.effect(*id, severity.value_or(0.0), l);
-          break;
-      }
-    }
-  };
-  read_nodes("causes", NodeKind::kCause);
-  read_nodes("modes", NodeKind::kMode);
-  read_nodes("effects", NodeKind::kEffect);
-
-  if (auto it = doc.find("links"); it == doc.end()) {
-    r.problem("top level", "missing \"links\" (a list of {\"from\", \"to\", \"p\"} objects)");
-  } else if (!it->is_array()) {
-    r.problem("top level", "\"links\" must be a list, got " + type_name(*it));
-  } else {
-    for (std::size_t i = 0; i < it->size(); ++i) {
-      const json& l = (*it)[i];
-      const std::string where = "links[" + std::to_string(i) + "]";
-      if (!l.is_object()) {
-        r.problem(where, "must be an object, got " + type_name(l));
-        continue;
-      }
-      r.check_keys(l, where, {"from", "to", "p"});
-      auto from = r.get_string(l, "from", where, true);
-      auto to = r.get_string(l, "to", where, true);
-      auto p = r.get_number(l, "p", where);
-      if (!from || !to || !p) continue;
-      const std::string name = where + " (" + *from + " -> " + *to + ")";
-      auto f = g.find(*from);
-      auto t = g.find(*to);
-      if (!f) r.problem(name, "unknown id \"" + *from + "\"");
-      if (!t) r.problem(name, "unknown id \"" + *to + "\"");
-      if (!f || !t) continue;
-      if (g.link_p(*f, *t)) {
-        r.problem(name, "duplicate link");
-        continue;
-      }
-      g.link(*f, *t, *p);
-    }
+  GraphBuilder builder(source);
+  builder.top(doc);
+  for (int k = 0; k < 4; ++k) {
+    auto it = doc.find(kLists[k]);
+    if (it == doc.end() || !it->is_array()) continue;
+    for (std::size_t i = 0; i < it->size(); ++i) builder.element(k, i, (*it)[i]);
   }
-  if (!r.ok()) throw GraphError(r.problems());
-  if (normalize) g.normalize_rows();
-  g.validate();
-  return g;
+  return builder.finish();
 }
 
 FmeaGraph load_graph(const std::string& path) {

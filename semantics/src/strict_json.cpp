@@ -9,6 +9,7 @@
 #include <cstring>
 #include <iterator>
 #include <memory>
+#include <optional>
 #include <unordered_set>
 #include <vector>
 
@@ -82,41 +83,65 @@ class StrictHandler {
   using Dom = nlohmann::detail::json_sax_dom_parser<json>;
 
   StrictHandler(const std::string& source, std::string_view text, const StrictJsonLimits& limits,
-                const char** furthest)
-      : source_(source), text_(text), limits_(limits), furthest_(furthest), dom_(result_, true) {}
+                const char** furthest, const StreamedArrays* streamed = nullptr)
+      : source_(source), text_(text), limits_(limits), furthest_(furthest), streamed_(streamed),
+        dom_(result_, true) {}
 
   json take() { return std::move(result_); }
 
-  bool null() { return dom_.null(); }
-  bool boolean(bool v) { return dom_.boolean(v); }
-  bool number_integer(json::number_integer_t v) { return dom_.number_integer(v); }
-  bool number_unsigned(json::number_unsigned_t v) { return dom_.number_unsigned(v); }
-  bool number_float(json::number_float_t v, const std::string& s) { return dom_.number_float(v, s); }
-  bool string(json::string_t& v) { return dom_.string(v); }
-  bool binary(json::binary_t& v) { return dom_.binary(v); }
+  bool null() { return scalar([&](Dom& d) { return d.null(); }, nullptr); }
+  bool boolean(bool v) { return scalar([&](Dom& d) { return d.boolean(v); }, v); }
+  bool number_integer(json::number_integer_t v) {
+    return scalar([&](Dom& d) { return d.number_integer(v); }, v);
+  }
+  bool number_unsigned(json::number_unsigned_t v) {
+    return scalar([&](Dom& d) { return d.number_unsigned(v); }, v);
+  }
+  bool number_float(json::number_float_t v, const std::string& s) {
+    return scalar([&](Dom& d) { return d.number_float(v, s); }, v);
+  }
+  bool string(json::string_t& v) { return scalar([&](Dom& d) { return d.string(v); }, v); }
+  bool binary(json::binary_t& v) { return target().binary(v); }  // not produced by JSON text
 
   bool start_object(std::size_t n) {
     open(true);
-    return dom_.start_object(n);
+    return start_element().start_object(n);
   }
   bool key(json::string_t& k) {
     if (!keys_[depth_ - 1].insert(k)) {
       throw JsonInputError(here() + ": duplicate key \"" + k.substr(0, 60) +
                            (k.size() > 60 ? "..." : "") + "\" in one object");
     }
-    return dom_.key(k);
+    if (depth_ == 1) top_key_ = k;
+    return target().key(k);
   }
   bool end_object() {
     --depth_;
-    return dom_.end_object();
+    const bool ok = target().end_object();
+    finish_element();
+    return ok;
   }
   bool start_array(std::size_t n) {
+    const bool stream = depth_ == 1 && streamed_ != nullptr && is_streamed(top_key_);
     open(false);
-    return dom_.start_array(n);
+    if (stream) {
+      streaming_ = true;
+      index_ = 0;
+      return dom_.start_array(n);
+    }
+    return start_element().start_array(n);
   }
   bool end_array() {
     --depth_;
-    return dom_.end_array();
+    if (streaming_ && depth_ == 1) {
+      streaming_ = false;
+      const bool ok = dom_.end_array();
+      if (streamed_->on_array_end) streamed_->on_array_end(top_key_);
+      return ok;
+    }
+    const bool ok = target().end_array();
+    finish_element();
+    return ok;
   }
 
   bool parse_error(std::size_t position, const std::string& last_token,
@@ -135,6 +160,41 @@ class StrictHandler {
   }
 
  private:
+  bool is_streamed(const std::string& key) const {
+    for (const auto& k : streamed_->keys) {
+      if (k == key) return true;
+    }
+    return false;
+  }
+  // The DOM builder that receives the next event: the current streamed element's, or the
+  // document's.
+  Dom& target() { return element_dom_ ? *element_dom_ : dom_; }
+  // A container opening directly in a streamed array starts a new element.
+  Dom& start_element() {
+    if (streaming_ && depth_ == 3 && !element_dom_) {
+      element_ = json();
+      element_dom_.emplace(element_, true);
+    }
+    return target();
+  }
+  // A container closing back to the streamed array's level completes the element.
+  void finish_element() {
+    if (streaming_ && depth_ == 2 && element_dom_) {
+      element_dom_.reset();
+      streamed_->on_element(top_key_, index_++, std::move(element_));
+      element_ = json();
+    }
+  }
+  // A scalar directly in a streamed array is an element of its own.
+  template <typename Forward, typename Value>
+  bool scalar(Forward forward, Value&& value) {
+    if (streaming_ && depth_ == 2 && !element_dom_) {
+      streamed_->on_element(top_key_, index_++, json(std::forward<Value>(value)));
+      return true;
+    }
+    return forward(target());
+  }
+
   // Refuses before the container is built, so nothing deeper than the limit ever exists.
   void open(bool object) {
     if (depth_ >= limits_.max_depth) {
@@ -154,8 +214,14 @@ class StrictHandler {
   std::string_view text_;
   const StrictJsonLimits& limits_;
   const char** furthest_;
+  const StreamedArrays* streamed_;
   json result_;
   Dom dom_;
+  std::string top_key_;              // the last key of the top-level object
+  bool streaming_ = false;           // inside a streamed array (at depth 2)
+  std::size_t index_ = 0;            // of the next element of that array
+  json element_;                     // the element being built
+  std::optional<Dom> element_dom_;   // its builder, while one is open
   std::size_t depth_ = 0;
   // The keys of one open object. Objects are mostly small: a linear scan over strings whose
   // buffers are reused from object to object allocates nothing; a big object switches to a hash.
@@ -192,6 +258,12 @@ class StrictHandler {
 
 json parse_json_strict(std::string_view text, const std::string& source,
                        const StrictJsonLimits& limits) {
+  return parse_json_strict(text, source, StreamedArrays{}, limits);
+}
+
+
+json parse_json_strict(std::string_view text, const std::string& source,
+                       const StreamedArrays& streamed, const StrictJsonLimits& limits) {
   if (text.size() > limits.max_bytes) {
     throw JsonInputError(source + ": " + std::to_string(text.size()) +
                          " bytes of JSON, more than the limit of " +
@@ -201,7 +273,8 @@ json parse_json_strict(std::string_view text, const std::string& source,
     throw JsonInputError(at(source, text, nul) + ": NUL byte (JSON text cannot contain one)");
   }
   const char* furthest = text.data();
-  StrictHandler handler(source, text, limits, &furthest);
+  StrictHandler handler(source, text, limits, &furthest,
+                        streamed.keys.empty() ? nullptr : &streamed);
   json::sax_parse(TrackingIterator(text.data(), &furthest),
                   TrackingIterator(text.data() + text.size(), nullptr), &handler);
   return handler.take();

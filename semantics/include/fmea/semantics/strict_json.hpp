@@ -20,10 +20,12 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace fmea::semantics {
 
@@ -41,6 +43,21 @@ class JsonInputError : public std::runtime_error {
 };
 
 nlohmann::json parse_json_strict(std::string_view text, const std::string& source,
+                                 const StrictJsonLimits& limits = {});
+
+// parse_json_strict for large documents made of long lists: each element of an array that is the
+// value of a top-level key named in `streamed_keys` is handed to `on_element(key, index,
+// element)` as soon as it is complete, and not kept (the returned document holds that array
+// empty); `on_array_end(key)` follows its last element. The checks and messages are those of
+// parse_json_strict. Peak memory is one element instead of the whole tree.
+struct StreamedArrays {
+  std::vector<std::string> keys;
+  std::function<void(const std::string& key, std::size_t index, nlohmann::json&& element)>
+      on_element;
+  std::function<void(const std::string& key)> on_array_end;
+};
+nlohmann::json parse_json_strict(std::string_view text, const std::string& source,
+                                 const StreamedArrays& streamed,
                                  const StrictJsonLimits& limits = {});
 
 // The whole content of a regular file of at most `max_bytes` bytes; throws JsonInputError naming
