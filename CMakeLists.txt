@@ -13,6 +13,13 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 option(FMEA_BUILD_TESTS "Build the unit tests" ON)
 option(FMEA_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(FMEA_BUILD_POLICY "Build the LibTorch layers (policy, experiments, fmeanet-learn)" ON)
+# `make fuzz`: clang-15 with libFuzzer, ASan and UBSan over the readers (tests/fuzz).
+option(FMEA_FUZZ "Build the libFuzzer harnesses instead of their corpus replays" OFF)
+if(FMEA_FUZZ)
+  add_compile_options(-fsanitize=address,undefined,fuzzer-no-link -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 include(GNUInstallDirs)
 include(cmake/FmeaHelpers.cmake)
@@ -34,6 +41,9 @@ endif()
 add_subdirectory(cli)
 add_subdirectory(examples)
 
+if(FMEA_FUZZ AND NOT FMEA_BUILD_TESTS)
+  add_subdirectory(tests/fuzz)
+endif()
 if(FMEA_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

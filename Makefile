@@ -5,7 +5,7 @@ BUILD_TYPE ?= Release
 JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 
-.PHONY: all deps configure build test demo bench install clean format
+.PHONY: all deps configure build test demo bench fuzz install clean format
 
 all: build
 
@@ -26,6 +26,25 @@ demo: build
 
 bench: build
 	@for b in $(BUILD_DIR)/bench/*_bench; do echo "== $$b"; $$b --benchmark_repetitions=5 --benchmark_report_aggregates_only=true; done
+
+# libFuzzer (clang-15, ASan + UBSan) over each reader for FUZZ_SECONDS each, starting from the
+# corpus in tests/fuzz/corpus/<harness>; new inputs go to $(FUZZ_DIR)/corpus, crashes to
+# $(FUZZ_DIR)/crash-*. Copy a crash into tests/fuzz/corpus/<harness>/ once fixed: `make test`
+# replays that folder.
+FUZZ_SECONDS ?= 60
+FUZZ_DIR     ?= build-fuzz
+FUZZERS      := graph_json event_line
+fuzz:
+	@bash scripts/install-deps.sh --fuzz
+	@CC=clang-15 CXX=clang++-15 cmake -S . -B $(FUZZ_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DFMEA_FUZZ=ON -DFMEA_BUILD_TESTS=OFF -DFMEA_BUILD_BENCH=OFF -DFMEA_BUILD_POLICY=OFF >/dev/null
+	@cmake --build $(FUZZ_DIR) -j $(JOBS) --target $(addprefix fuzz_,$(FUZZERS))
+	@for h in $(FUZZERS); do \
+	  mkdir -p $(FUZZ_DIR)/corpus/$$h; echo "== fuzz_$$h for $(FUZZ_SECONDS) s"; \
+	  $(FUZZ_DIR)/tests/fuzz/fuzz_$$h -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 \
+	    -artifact_prefix=$(FUZZ_DIR)/crash-$$h- $(FUZZ_DIR)/corpus/$$h tests/fuzz/corpus/$$h \
+	    || exit 1; \
+	done
 
 install: build
 	@cmake --install $(BUILD_DIR) --prefix $(or $(PREFIX),/usr/local)

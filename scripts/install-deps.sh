@@ -3,14 +3,18 @@
 # skipped, so a second run costs a few dpkg queries. Set FMEA_SKIP_DEPS=1 to skip entirely.
 # Optional extras, never installed by `make test` or `make demo`:
 #   --bench (or FMEA_BENCH_DEPS=1)  also python3-torch, for bench/compare_pytorch.py
+#   --fuzz  (or FMEA_FUZZ_DEPS=1)   also clang-15 and libfuzzer-15-dev, for `make fuzz`
 set -euo pipefail
 
 bench=0
+fuzz=0
 [[ "${FMEA_BENCH_DEPS:-0}" == "1" ]] && bench=1
+[[ "${FMEA_FUZZ_DEPS:-0}" == "1" ]] && fuzz=1
 for arg in "$@"; do
   case "$arg" in
     --bench) bench=1 ;;
-    *) echo "install-deps: unknown option '$arg' (known: --bench)" >&2; exit 2 ;;
+    --fuzz) fuzz=1 ;;
+    *) echo "install-deps: unknown option '$arg' (known: --bench, --fuzz)" >&2; exit 2 ;;
   esac
 done
 
@@ -28,6 +32,7 @@ packages=(
   libtorch-dev libopenblas0-openmp libgloo-dev
 )
 if [[ $bench -eq 1 ]]; then packages+=(python3-torch); fi
+if [[ $fuzz -eq 1 ]]; then packages+=(clang-15 libfuzzer-15-dev); fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -2,6 +2,7 @@ include(GoogleTest)
 add_subdirectory(semantics)
 add_subdirectory(solvers)
 add_subdirectory(env)
+add_subdirectory(fuzz)
 
 # Installs into a temporary prefix and builds a find_package(fmeanet) consumer against it.
 add_test(NAME install.find_package_consumer

@@ -222,6 +222,50 @@ FmeaGraph wide_graph(int n) {
   return g;
 }
 
+TEST(StrictJson, StreamedArraysHandOverElementsInOrder) {
+  std::vector<std::string> seen;
+  StreamedArrays streamed;
+  streamed.keys = {"list"};
+  streamed.on_element = [&](const std::string& key, std::size_t i, nlohmann::json&& e) {
+    seen.push_back(key + std::to_string(i) + "=" + e.dump());
+  };
+  streamed.on_array_end = [&](const std::string& key) { seen.push_back("end " + key); };
+  const nlohmann::json doc = parse_json_strict(
+      R"({"a": [1, {"list": [9]}], "list": [{"x": [1, {"y": 2}]}, 3, [4, [5]], "s"], "b": 2})",
+      "in.json", streamed);
+  EXPECT_EQ(doc, nlohmann::json::parse(R"({"a": [1, {"list": [9]}], "list": [], "b": 2})"));
+  EXPECT_EQ(seen, (std::vector<std::string>{"list0={\"x\":[1,{\"y\":2}]}", "list1=3",
+                                            "list2=[4,[5]]", "list3=\"s\"", "end list"}));
+  // The checks still apply inside streamed elements.
+  EXPECT_THROW(parse_json_strict(R"({"list": [{"k": 1, "k": 2}]})", "in.json", streamed),
+               JsonInputError);
+  EXPECT_THROW(parse_json_strict("{\"list\": [" + nested(64) + "]}", "in.json", streamed),
+               JsonInputError);
+}
+
+TEST(StrictJsonGraphs, ListsInAnyOrderGiveTheSameGraph) {
+  const FmeaGraph g = load_preset("paper-true");
+  nlohmann::json doc = graph_to_json(g);
+  // links first, then effects, modes, causes: read as if in the usual order.
+  std::string text = "{\"links\": " + doc["links"].dump() + ", \"effects\": " +
+                     doc["effects"].dump() + ", \"name\": " + doc["name"].dump() +
+                     ", \"modes\": " + doc["modes"].dump() + ", \"causes\": " +
+                     doc["causes"].dump() + "}";
+  EXPECT_EQ(parse_graph(text), g);
+  // A problem in each list is reported list by list, top level first.
+  const std::string bad = R"({"links": [{"from": "c", "to": "zz", "p": 1}], "modes": [{"id": "m"}],
+      "causes": [{"id": "c", "colour": 1}], "effects": [{"id": "e", "severity": 1}], "x": 1})";
+  try {
+    parse_graph(bad, "b.json");
+    FAIL() << "accepted";
+  } catch (const GraphError& e) {
+    ASSERT_EQ(e.problems().size(), 3u) << e.what();
+    EXPECT_THAT(e.problems()[0], HasSubstr("top level: unknown key \"x\""));
+    EXPECT_THAT(e.problems()[1], HasSubstr("causes[0]: unknown key \"colour\""));
+    EXPECT_THAT(e.problems()[2], HasSubstr("links[0] (c -> zz): unknown id \"zz\""));
+  }
+}
+
 TEST(StrictJsonGraphs, FindIsByIdAndTablesMatchTheGraph) {
   const FmeaGraph g = wide_graph(2000);
   for (int c : {0, 1, 999, 1999}) {
