@@ -2,6 +2,7 @@
 
 #include "fmea/env/metrics.hpp"
 #include "fmea/env/world.hpp"
+#include "fmea/semantics/json_io.hpp"
 
 #include <cairo-pdf.h>
 #include <cairo-svg.h>
@@ -62,6 +63,12 @@ bool is_covered(const Scene& s, int x, int y) {
 
 bool alive(const Scene& s, std::size_t agent) {
   return s.alive.empty() || agent >= s.alive.size() || s.alive[agent];
+}
+
+// cairo's write callback: appends to the std::string in `closure`.
+cairo_status_t append_bytes(void* closure, const unsigned char* data, unsigned int length) {
+  static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
+  return CAIRO_STATUS_SUCCESS;
 }
 
 struct SurfaceDeleter {
@@ -277,13 +284,16 @@ void render_image(const Scene& scene, const std::string& path, const RenderOptio
   const int height = static_cast<int>(
       24.0 + title_h + std::max<double>(scene.map.height * options.cell_size, legend_h));
 
+  // Drawn into memory, then written like every other file (temporary file and rename, the
+  // replaced file's mode kept, errno on failure): a failed render never leaves half an image.
+  std::string bytes;
   std::unique_ptr<cairo_surface_t, SurfaceDeleter> surface;
   if (ext == ".png") {
     surface.reset(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, width, height));
   } else if (ext == ".svg") {
-    surface.reset(cairo_svg_surface_create(path.c_str(), width, height));
+    surface.reset(cairo_svg_surface_create_for_stream(append_bytes, &bytes, width, height));
   } else if (ext == ".pdf") {
-    surface.reset(cairo_pdf_surface_create(path.c_str(), width, height));
+    surface.reset(cairo_pdf_surface_create_for_stream(append_bytes, &bytes, width, height));
   } else {
     throw std::invalid_argument("render: '" + path + "' has extension '" + ext +
                                 "', expected .png, .svg or .pdf");
@@ -304,14 +314,25 @@ void render_image(const Scene& scene, const std::string& path, const RenderOptio
   }
   cairo_status_t status = CAIRO_STATUS_SUCCESS;
   if (ext == ".png") {
-    status = cairo_surface_write_to_png(surface.get(), path.c_str());
+    status = cairo_surface_write_to_png_stream(surface.get(), append_bytes, &bytes);
   } else {
     cairo_surface_finish(surface.get());
     status = cairo_surface_status(surface.get());
   }
   if (status != CAIRO_STATUS_SUCCESS) {
-    throw std::runtime_error("render: cannot write '" + path + "': " +
+    throw std::runtime_error("render: cannot encode '" + path + "': " +
                              cairo_status_to_string(status));
+  }
+  // Unlike data files, an image is not given folders it lacks (a typo in --out stays an error).
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty() && !std::filesystem::is_directory(parent)) {
+    throw std::runtime_error("render: cannot write '" + path + "': folder '" + parent.string() +
+                             "' does not exist");
+  }
+  try {
+    semantics::write_file_atomic(path, bytes);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(std::string("render: ") + e.what());
   }
 }
 

@@ -92,6 +92,21 @@ TEST(RenderImage, WritesPngSvgAndPdf) {
   for (const auto& p : {png, svg, pdf}) std::filesystem::remove(p);
   EXPECT_THROW(render_image(s, (dir / "x.bmp").string(), o), std::invalid_argument);
   EXPECT_THROW(render_image(s, "/no/such/dir/x.png", o), std::runtime_error);
+  // Written through write_file_atomic: a folder named like an image is refused and kept, and a
+  // replaced image keeps its mode.
+  const auto folder = dir / "fmea_render_test_folder.png";
+  std::filesystem::create_directories(folder);
+  EXPECT_THAT([&] { render_image(s, folder.string(), o); },
+              ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("is a directory")));
+  EXPECT_TRUE(std::filesystem::is_directory(folder));
+  std::filesystem::remove(folder);
+  render_image(s, png, o);
+  std::filesystem::permissions(png, std::filesystem::perms::owner_read |
+                                        std::filesystem::perms::owner_write);
+  render_image(s, png, o);
+  EXPECT_EQ(std::filesystem::status(png).permissions() & std::filesystem::perms::all,
+            std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+  std::filesystem::remove(png);
 }
 
 TEST(HazardColor, DarkensWithSeverity) {
