@@ -35,6 +35,13 @@ std::string refusal(const std::string& text, const StrictJsonLimits& limits = {}
   return "";
 }
 
+// "c" + std::to_string(i), spelled so that GCC 12 does not warn (-Wrestrict, PR 105329).
+std::string node_id(const char* prefix, int i) {
+  std::string id = prefix;
+  id += std::to_string(i);
+  return id;
+}
+
 std::string nested(std::size_t depth) {
   return std::string(depth, '[') + std::string(depth, ']');
 }
@@ -54,7 +61,7 @@ TEST(StrictJson, RefusesDuplicateKeysNamingKeyAndLine) {
               HasSubstr("duplicate key \"k\""));
   // A big object (beyond the small linear set) too.
   std::string big = "{";
-  for (int i = 0; i < 40; ++i) big += "\"k" + std::to_string(i) + "\": 0, ";
+  for (int i = 0; i < 40; ++i) big.append("\"").append(node_id("k", i)).append("\": 0, ");
   EXPECT_NO_THROW(parse_json_strict(big + "\"last\": 1}", "in.json"));
   EXPECT_THAT(refusal(big + "\"k7\": 1}"), HasSubstr("duplicate key \"k7\""));
 }
@@ -211,13 +218,13 @@ TEST(StrictJsonGraphs, EventLinesRefuseDuplicateKeysAndNul) {
 FmeaGraph wide_graph(int n) {
   FmeaGraph g("wide");
   std::vector<NodeRef> modes, effects;
-  for (int e = 0; e < 5; ++e) effects.push_back(g.effect("e" + std::to_string(e), 0.1 * e));
+  for (int e = 0; e < 5; ++e) effects.push_back(g.effect(node_id("e", e), 0.1 * e));
   for (int m = 0; m < 10; ++m) {
-    modes.push_back(g.mode("m" + std::to_string(m)));
+    modes.push_back(g.mode(node_id("m", m)));
     modes.back().leads_to(effects[m % 5], 1.0);
   }
   for (int c = 0; c < n; ++c) {
-    g.cause("c" + std::to_string(c)).leads_to(modes[c % 10], 0.5).leads_to(modes[(c + 1) % 10], 0.5);
+    g.cause(node_id("c", c)).leads_to(modes[c % 10], 0.5).leads_to(modes[(c + 1) % 10], 0.5);
   }
   return g;
 }
@@ -269,9 +276,9 @@ TEST(StrictJsonGraphs, ListsInAnyOrderGiveTheSameGraph) {
 TEST(StrictJsonGraphs, FindIsByIdAndTablesMatchTheGraph) {
   const FmeaGraph g = wide_graph(2000);
   for (int c : {0, 1, 999, 1999}) {
-    const auto v = g.find("c" + std::to_string(c));
+    const auto v = g.find(node_id("c", c));
     ASSERT_TRUE(v.has_value());
-    EXPECT_EQ(g.node(*v).id, "c" + std::to_string(c));
+    EXPECT_EQ(g.node(*v).id, node_id("c", c));
   }
   EXPECT_FALSE(g.find("c2000").has_value());
   EXPECT_FALSE(g.find("").has_value());
@@ -290,12 +297,12 @@ TEST(StrictJsonGraphs, DenseTablesOfAHugeSparseGraphAreRefusedWithTheSize) {
   FmeaGraph g("sparse");
   const int n = 9000;
   std::vector<NodeRef> modes, effects;
-  for (int i = 0; i < n; ++i) effects.push_back(g.effect("e" + std::to_string(i), 1.0));
+  for (int i = 0; i < n; ++i) effects.push_back(g.effect(node_id("e", i), 1.0));
   for (int i = 0; i < n; ++i) {
-    modes.push_back(g.mode("m" + std::to_string(i)));
+    modes.push_back(g.mode(node_id("m", i)));
     modes.back().leads_to(effects[i], 1.0);
   }
-  for (int i = 0; i < n; ++i) g.cause("c" + std::to_string(i)).leads_to(modes[i], 1.0);
+  for (int i = 0; i < n; ++i) g.cause(node_id("c", i)).leads_to(modes[i], 1.0);
   EXPECT_NO_THROW(g.validate());
   EXPECT_THAT([&] { tables_from_graph(g); },
               ::testing::ThrowsMessage<GraphError>(HasSubstr("GiB, more than the limit")));
