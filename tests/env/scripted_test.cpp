@@ -1,6 +1,15 @@
 #include "fmea/env/scripted.hpp"
 
+#include "alloc_counter.hpp"
+#include "env_test_util.hpp"
+#include "fmea/env/metrics.hpp"
+#include "fmea/env/vec_env.hpp"
+
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <set>
 
 namespace fmea::env {
 namespace {
@@ -49,6 +58,313 @@ TEST(RandomPolicy, DrawsEveryActionUniformly) {
   }
   const double sigma = std::sqrt(0.2 * 0.8 / 50000);
   for (double n : count) EXPECT_NEAR(n / 50000, 0.2, 5 * sigma);
+}
+
+// Hazard classes an episode's agents stood in, and the episode's statistics.
+struct Played {
+  std::set<int> entered;
+  EpisodeStats stats;
+};
+
+Played play(const EnvConfig& config, ScriptedPolicy& policy, std::uint64_t seed = 1) {
+  CoverageWorld world(config);
+  world.reset(seed, 0);
+  policy.begin_episode(world, seed);
+  std::vector<int> actions(static_cast<std::size_t>(config.num_agents));
+  Played out;
+  while (!world.done()) {
+    policy.act(world, actions);
+    for (const AgentInfo& info : world.step(actions).infos) {
+      if (info.hazard_class != 0) out.entered.insert(info.hazard_class);
+    }
+  }
+  out.stats = world.stats();
+  return out;
+}
+
+// Two safe rooms split by a wall of abort hazards (class 4, w = 1.0) with two doorways: a delay
+// (class 1, w = 0.1) and a damage (class 3, w = 0.5) hazard. The right room is reachable only
+// through the wall.
+EnvConfig two_rooms(bool cheap_door_near) {
+  const std::vector<std::string> rows =
+      cheap_door_near ? std::vector<std::string>{"...4...", "...4...", "...4...", "...1...",
+                                                 "...4...", "...3..."}
+                      : std::vector<std::string>{"...3...", "...4...", "...4...", "...1...",
+                                                 "...4...", "...4..."};
+  // The agent starts next to the doorway of the other class when the cheap one is far.
+  const Cell start = cheap_door_near ? Cell{0, 3} : Cell{2, 0};
+  EnvConfig c = testing::hand_config(rows, {start}, testing::one_effect_tables(), 1);
+  c.t_max = 400;
+  c.terminate_on_coverage = true;
+  c.coverage_threshold = 1.0;
+  c.event_probability = 0.0;  // no effects: the choice, not the delay, is under test
+  return c;
+}
+
+TEST(OracleRisk, CrossesTheCheaperHazardClassWhereOnlyACrossingLeadsOn) {
+  for (bool near : {true, false}) {
+    SCOPED_TRACE(near ? "cheap doorway near" : "cheap doorway far");
+    const EnvConfig c = two_rooms(near);
+    OracleRisk risk(c, c.truth);
+    const Played p = play(c, risk);
+    EXPECT_EQ(p.entered, (std::set<int>{1}));
+    EXPECT_EQ(p.stats.safe_coverage, 1.0);
+    EXPECT_TRUE(p.stats.terminated);
+    // Only delay cells were entered, each step in one costing w_1 = 0.1.
+    EXPECT_GE(p.stats.violations, 1);
+    EXPECT_NEAR(p.stats.j_risk, 0.1 * p.stats.violations, 1e-12);
+
+    GreedyCoverage safe(c);
+    const Played q = play(c, safe);
+    EXPECT_TRUE(q.entered.empty());
+    EXPECT_EQ(q.stats.violations, 0);
+    EXPECT_NEAR(q.stats.safe_coverage, 0.5, 1e-12);  // the left room of 18 of 36 safe cells
+    EXPECT_TRUE(q.stats.truncated);
+  }
+}
+
+// The choice follows the planning tables, not the world's: swap the w_k of classes 1 and 3 and
+// the planner crosses at the damage doorway, which the world then charges its true w_3 = 0.5.
+TEST(OracleRisk, ChoiceFlipsWhenTwoCausesWeightsAreSwapped) {
+  for (bool near : {true, false}) {
+    const EnvConfig c = two_rooms(near);
+    std::vector<double> w = class_risk_weights(c.truth);
+    std::swap(w[1], w[3]);
+    OracleRisk risk(c, w);
+    const Played p = play(c, risk);
+    EXPECT_EQ(p.entered, (std::set<int>{3}));
+    EXPECT_GE(p.stats.violations, 1);
+    EXPECT_NEAR(p.stats.j_risk, 0.5 * p.stats.violations, 1e-12);
+    EXPECT_EQ(p.stats.safe_coverage, 1.0);
+  }
+}
+
+// With lambda so large that no hazard is worth any detour, oracle-risk takes the very actions
+// of oracle-safe on generated maps (every safe cell reachable through safe cells), step by step.
+TEST(OracleRisk, HugeLambdaActsAsOracleSafeOnGeneratedMaps) {
+  for (double density : {kLowDensity, kMediumDensity, kHighDensity}) {
+    for (int size : {10, 20}) {
+      EnvConfig c;
+      c.width = c.height = size;
+      c.num_agents = size == 10 ? 3 : 5;
+      c.density = density;
+      c.num_maps = 3;
+      CoverageWorld world(c);
+      GreedyCoverage safe(c);
+      OracleRisk risk(c, c.truth, 1e6);
+      std::vector<int> a(c.num_agents), b(c.num_agents);
+      for (int episode = 0; episode < 3; ++episode) {
+        world.reset(episode);
+        while (!world.done()) {
+          safe.act(world, a);
+          risk.act(world, b);
+          ASSERT_EQ(a, b) << size << "x" << size << " density " << density << " t " << world.t();
+          world.step(a);
+        }
+        EXPECT_EQ(world.stats().violations, 0);
+      }
+    }
+  }
+}
+
+TEST(OracleRisk, RejectsBadSettings) {
+  EnvConfig c;
+  EXPECT_THROW(OracleRisk(c, c.truth, -1.0), std::invalid_argument);
+  EXPECT_THROW(OracleRisk(c, c.truth, std::nan("")), std::invalid_argument);
+  EXPECT_THROW(OracleRisk(c, std::vector<double>{0.0, 0.1}), std::invalid_argument);
+  EXPECT_THROW(OracleRisk(c, testing::one_effect_tables()), std::invalid_argument);
+}
+
+// A random map of `size` x `size`, each cell a hazard of a uniform class with `density`.
+std::vector<std::string> random_rows(int size, std::mt19937_64& rng, double density) {
+  std::vector<std::string> rows(static_cast<std::size_t>(size), std::string(size, '.'));
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (auto& row : rows) {
+    for (char& ch : row) {
+      if (u(rng) < density) ch = static_cast<char>('1' + static_cast<int>(u(rng) * 4));
+    }
+  }
+  return rows;
+}
+
+// Two worlds that agree on agent 0's view and features but differ everywhere else (map, where
+// the teammate is, the episode seed): local-greedy gives agent 0 the same actions in both.
+TEST(LocalGreedy, ActsOnTheObservationOnly) {
+  constexpr int kSize = 12, kR = 2;
+  std::mt19937_64 rng(5);
+  std::set<int> chosen;
+  for (int trial = 0; trial < 200; ++trial) {
+    const double density = 0.15 * (trial % 5);
+    const Cell p0{kR + static_cast<int>(rng() % 3), kR + static_cast<int>(rng() % 3)};
+    auto a_rows = random_rows(kSize, rng, density);
+    auto b_rows = random_rows(kSize, rng, density);
+    for (int y = p0.y - kR; y <= p0.y + kR; ++y) {
+      for (int x = p0.x - kR; x <= p0.x + kR; ++x) b_rows[y][x] = a_rows[y][x];
+    }
+    const Cell a1{kSize - 1, kSize - 1}, b1{kSize - 1, kSize - 3};
+    a_rows[p0.y][p0.x] = b_rows[p0.y][p0.x] = '.';
+    a_rows[a1.y][a1.x] = '.';
+    b_rows[b1.y][b1.x] = '.';
+    const auto tables = testing::one_effect_tables();
+    EnvConfig ca = testing::hand_config(a_rows, {p0, a1}, tables, kR);
+    EnvConfig cb = testing::hand_config(b_rows, {p0, b1}, tables, kR);
+    CoverageWorld wa(ca), wb(cb);
+    const WorldStep& sa = wa.reset(3);
+    const WorldStep& sb = wb.reset(4);
+    ASSERT_TRUE(std::ranges::equal(sa.observation(0), sb.observation(0)));
+    ASSERT_TRUE(std::ranges::equal(sa.agent_features(0), sb.agent_features(0)));
+    LocalGreedy la(ca, 11), lb(cb, 11);
+    la.begin_episode(wa, 3);
+    lb.begin_episode(wb, 3);
+    std::vector<int> xa(2), xb(2);
+    for (int t = 0; t < 3; ++t) {  // the exploration draws advance alike too
+      la.act(wa, xa);
+      lb.act(wb, xb);
+      ASSERT_EQ(xa[0], xb[0]) << "trial " << trial << " call " << t;
+    }
+    chosen.insert(xa[0]);
+  }
+  EXPECT_EQ(chosen.size(), 5u);  // not a constant rule: every action occurs
+}
+
+TEST(LocalGreedy, NeverStepsIntoAVisibleHazardFromASafeCell) {
+  EnvConfig c;
+  c.width = c.height = 20;
+  c.r_obs = 2;
+  c.density = kHighDensity;
+  c.num_maps = 4;
+  c.t_max = 500;
+  const auto runs = [&] {
+    LocalGreedy policy(c, 3);
+    return run_reference_episodes(c, 1, 9, policy);
+  }();
+  for (const EpisodeStats& s : runs) {
+    EXPECT_EQ(s.violations, 0);
+    EXPECT_GT(s.safe_coverage, 0.3);
+  }
+}
+
+// Same seed, same rollouts; another seed explores differently (a small view makes it explore).
+TEST(LocalGreedy, IsDeterministicPerSeed) {
+  EnvConfig c;
+  c.width = c.height = 20;
+  c.r_obs = 1;
+  c.num_maps = 3;
+  c.t_max = 300;
+  const auto hash = [&](std::uint64_t seed) {
+    LocalGreedy policy(c, seed);
+    testing::Hasher h;
+    for (const EpisodeStats& s : run_reference_episodes(c, 2, 17, policy)) {
+      h.bytes(&s.length, sizeof s.length);
+      h.bytes(&s.covered_safe_cells, sizeof s.covered_safe_cells);
+      h.bytes(&s.violations, sizeof s.violations);
+    }
+    return h.h;
+  };
+  EXPECT_EQ(hash(5), hash(5));
+  EXPECT_NE(hash(5), hash(6));
+}
+
+// Every reference covers a hazard-free map completely, without a violation.
+TEST(ReferencePolicies, CoverAHazardFreeMapCompletely) {
+  for (int size : {4, 7, 10}) {
+    const std::vector<std::string> rows(static_cast<std::size_t>(size), std::string(size, '.'));
+    EnvConfig c = testing::hand_config(rows, {{0, 0}, {size - 1, size - 1}, {0, size - 1}},
+                                       testing::one_effect_tables(), 1);
+    c.terminate_on_coverage = true;
+    c.coverage_threshold = 1.0;
+    c.t_max = 20'000;
+    for (auto kind : {ReferencePolicy::kOracleSafe, ReferencePolicy::kOracleRisk,
+                      ReferencePolicy::kLocalGreedy}) {
+      SCOPED_TRACE(::testing::Message() << size << " " << to_string(kind));
+      ReferenceOptions o;
+      o.policy = kind;
+      o.seed = 2;
+      auto policy = make_reference_policy(c, o);
+      const Played p = play(c, *policy);
+      EXPECT_EQ(p.stats.safe_coverage, 1.0);
+      EXPECT_TRUE(p.stats.terminated);
+      EXPECT_EQ(p.stats.violations, 0);
+      if (kind != ReferencePolicy::kLocalGreedy) {
+        EXPECT_LE(p.stats.length, size * size);  // three agents, no revisits needed beyond that
+      }
+    }
+  }
+}
+
+TEST(ReferencePolicies, ActAllocatesNothing) {
+  EnvConfig c;
+  c.density = kHighDensity;
+  c.num_maps = 2;
+  c.t_max = 300;
+  CoverageWorld world(c);
+  for (auto kind : {ReferencePolicy::kOracleSafe, ReferencePolicy::kOracleRisk,
+                    ReferencePolicy::kLocalGreedy}) {
+    ReferenceOptions o;
+    o.policy = kind;
+    o.lambda = 0.5;  // oracle-risk crosses hazards: the heap grows the most
+    auto policy = make_reference_policy(c, o);
+    std::vector<int> actions(c.num_agents);
+    long allocations = 0;
+    for (int episode = 0; episode < 2; ++episode) {
+      world.reset(episode);
+      policy->begin_episode(world, episode);
+      while (!world.done()) {
+        const long before = testing::allocation_count();
+        policy->act(world, actions);
+        allocations += testing::allocation_count() - before;
+        world.step(actions);
+      }
+    }
+    EXPECT_EQ(allocations, 0) << to_string(kind);
+  }
+}
+
+// The runner plays the episodes a VecEnv of the same config and seed starts first.
+TEST(RunReferenceEpisodes, PlaysTheEpisodesAVecEnvStarts) {
+  EnvConfig c;
+  c.width = c.height = 10;
+  c.num_agents = 3;
+  c.num_maps = 3;
+  c.t_max = 200;
+  GreedyCoverage policy(c);
+  const auto runs = run_reference_episodes(c, 2, 2024, policy);
+  ASSERT_EQ(runs.size(), 6u);
+
+  VecEnv envs(c, 6, 2024);
+  std::vector<int> actions(18);
+  std::vector<EpisodeStats> first(6);
+  std::vector<bool> seen(6, false);
+  int remaining = 6;
+  while (remaining > 0) {
+    for (int b = 0; b < 6; ++b) {
+      policy.act(envs.world(b), std::span<int>(actions).subspan(3 * b, 3));
+    }
+    envs.step(actions);
+    for (const auto& ep : envs.finished_episodes()) {
+      if (ep.episode < 6 && !seen[ep.env]) {
+        seen[ep.env] = true;
+        first[ep.env] = ep;
+        --remaining;
+      }
+    }
+  }
+  for (int e = 0; e < 6; ++e) {
+    EXPECT_EQ(runs[e].map_index, e % 3);
+    EXPECT_EQ(runs[e].map_index, first[e].map_index);
+    EXPECT_EQ(runs[e].seed, first[e].seed);
+    EXPECT_EQ(runs[e].length, first[e].length);
+    EXPECT_EQ(runs[e].covered_safe_cells, first[e].covered_safe_cells);
+    EXPECT_EQ(runs[e].violations, first[e].violations);
+  }
+}
+
+TEST(ReferencePolicies, ParsesTheirNames) {
+  for (auto kind : {ReferencePolicy::kOracleSafe, ReferencePolicy::kOracleRisk,
+                    ReferencePolicy::kLocalGreedy}) {
+    EXPECT_EQ(parse_reference_policy(to_string(kind)), kind);
+  }
+  EXPECT_THROW(parse_reference_policy("greedy"), std::invalid_argument);
 }
 
 }  // namespace
