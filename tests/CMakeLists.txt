@@ -18,3 +18,10 @@ endif()
 # fmeanet -> fmeanet-learn hand-off).
 add_test(NAME cli.end_to_end COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(cli.end_to_end PROPERTIES TIMEOUT 600)
+
+# `fmeanet eval --policy`: the reference policies through the front end, without a checkpoint.
+if(FMEA_BUILD_POLICY)
+  add_test(NAME cli.eval_reference
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_reference_test.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(cli.eval_reference PROPERTIES TIMEOUT 300)
+endif()

@@ -29,7 +29,8 @@ void register_learn_commands(CLI::App& app) {
   // Listed for --help; the arguments are parsed by fmeanet-learn.
   app.add_subcommand("train", "Train a policy (runs fmeanet-learn train; see fmeanet train --help)")
       ->prefix_command();
-  app.add_subcommand("eval", "Evaluate a checkpoint on a suite (runs fmeanet-learn eval)")
+  app.add_subcommand("eval",
+                     "Evaluate a checkpoint or a reference policy on a suite (fmeanet-learn)")
       ->prefix_command();
   app.add_subcommand("reproduce", "Reproduce the paper's tables and figures (fmeanet-learn)")
       ->prefix_command();

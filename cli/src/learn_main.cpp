@@ -1,6 +1,7 @@
 // `fmeanet-learn`: the LibTorch half of the command line (train, eval). Users type
 // `fmeanet train ...`; the front end hands these commands to this binary, so that the commands
 // that need no networks never load LibTorch.
+#include "fmea/env/scripted.hpp"
 #include "fmea/experiments/demo.hpp"
 #include "fmea/experiments/reproduce.hpp"
 #include "fmea/policy/distributed.hpp"
@@ -41,6 +42,13 @@ struct EvalArgs {
   std::string checkpoint;
   policy::EvalOptions options;
   std::string out;
+  // A reference policy instead of a checkpoint's network, in the world of --config / --set (as
+  // train builds it) or of the checkpoint's config.json.
+  std::string policy;
+  std::string tables;
+  std::optional<double> lambda;
+  std::string config_file;
+  std::vector<std::string> sets;
 };
 
 policy::TrainConfig build_config(const TrainArgs& a) {
@@ -128,10 +136,7 @@ void run_train(const TrainArgs& a) {
             << last.true_risk << "; checkpoint " << c.out << "/checkpoint\n";
 }
 
-void run_eval(EvalArgs a) {
-  auto trainer = policy::Trainer::resume(a.checkpoint);
-  const auto result = policy::evaluate(trainer->network(), trainer->config(),
-                                       trainer->semantics().current(), a.options);
+void print_eval(const policy::EvalResult& result) {
   std::cout << "suite " << result.suite << " (" << result.episodes.size() << " episodes), method "
             << result.method << "\n"
             << std::fixed << std::setprecision(2) << "  safe coverage  "
@@ -140,8 +145,69 @@ void run_eval(EvalArgs a) {
             << "\n"
             << "  true risk      " << result.true_risk.mean << " +- " << result.true_risk.std
             << "\n"
-            << std::setprecision(4) << "  tables: KL to start " << result.calibration.kl_to_prior
-            << ", max error to truth " << result.calibration.max_error_to_truth << "\n";
+            << "  length         " << result.length.mean << " +- " << result.length.std << "\n"
+            << std::setprecision(4);
+  if (result.reference) {
+    if (result.reference->policy == env::ReferencePolicy::kOracleRisk) {
+      std::cout << "  planning tables " << result.reference->tables << " (lambda "
+                << std::defaultfloat << result.reference->lambda << std::fixed
+                << "), max error to truth "
+                << result.calibration.max_error_to_truth << "\n";
+    }
+  } else {
+    std::cout << "  tables: KL to start " << result.calibration.kl_to_prior
+              << ", max error to truth " << result.calibration.max_error_to_truth << "\n";
+  }
+}
+
+// The world a reference policy plays: the checkpoint's config, or the one train would build
+// from --config and --set.
+policy::TrainConfig reference_world(const EvalArgs& a) {
+  if (!a.checkpoint.empty()) {
+    if (!a.config_file.empty() || !a.sets.empty()) {
+      throw std::invalid_argument("--config / --set cannot be combined with --checkpoint: the "
+                                  "world is the checkpoint's (" + a.checkpoint + "/config.json)");
+    }
+    return policy::load_config_file(a.checkpoint + "/config.json");
+  }
+  TrainArgs train;
+  train.config_file = a.config_file;
+  train.sets = a.sets;
+  return build_config(train);
+}
+
+void run_eval(EvalArgs a) {
+  policy::EvalResult result;
+  if (!a.policy.empty()) {
+    const auto policy = env::parse_reference_policy(a.policy);
+    if (a.options.greedy) {
+      throw std::invalid_argument("--greedy applies to a checkpoint's network, not to the "
+                                  "reference policy " + a.policy);
+    }
+    if (policy != env::ReferencePolicy::kOracleRisk && (!a.tables.empty() || a.lambda)) {
+      throw std::invalid_argument("--tables and --lambda apply to oracle-risk only, not to " +
+                                  a.policy);
+    }
+    result = policy::evaluate_reference(reference_world(a), policy, a.tables,
+                                        a.lambda.value_or(env::kDefaultRiskLambda), a.options);
+  } else {
+    if (a.checkpoint.empty()) {
+      throw std::invalid_argument("eval needs --checkpoint DIR (a trained policy) or --policy "
+                                  "oracle-safe|oracle-risk|local-greedy (a reference policy)");
+    }
+    for (const auto& [given, flag] :
+         {std::pair{!a.tables.empty(), "--tables"}, {a.lambda.has_value(), "--lambda"},
+          {!a.config_file.empty(), "--config"}, {!a.sets.empty(), "--set"}}) {
+      if (given) {
+        throw std::invalid_argument(std::string(flag) + " applies to --policy only; a "
+                                    "checkpoint is evaluated in the world it was trained in");
+      }
+    }
+    auto trainer = policy::Trainer::resume(a.checkpoint);
+    result = policy::evaluate(trainer->network(), trainer->config(),
+                              trainer->semantics().current(), a.options);
+  }
+  print_eval(result);
   if (!a.out.empty()) {
     semantics::write_file_atomic(a.out, policy::eval_result_to_json(result));
     std::cout << "wrote " << a.out << "\n";
@@ -198,21 +264,36 @@ int main(int argc, char** argv) {
   train->callback([train_args] { run_train(*train_args); });
 
   auto eval_args = std::make_shared<EvalArgs>();
-  auto* eval = app.add_subcommand("eval", "Evaluate a checkpoint on a suite, policy frozen");
+  auto* eval = app.add_subcommand(
+      "eval", "Evaluate a checkpoint (policy frozen) or a reference policy on a suite");
   eval->add_option("--checkpoint", eval_args->checkpoint, "checkpoint folder")
-      ->required()
       ->check(CLI::ExistingDirectory);
+  eval->add_option("--policy", eval_args->policy,
+                   "a reference policy instead of a checkpoint: oracle-safe, oracle-risk or "
+                   "local-greedy (docs/env.md)");
+  eval->add_option("--tables", eval_args->tables,
+                   "oracle-risk: tables whose w_k it plans with (file or preset; default the "
+                   "world's truth, in PM the prior)");
+  eval->add_option("--lambda", eval_args->lambda,
+                   "oracle-risk: steps of detour worth one unit of expected severity (default 50)");
+  eval->add_option("--config", eval_args->config_file,
+                   "--policy: training config JSON whose world is played (as train reads it)")
+      ->check(CLI::ExistingFile);
+  eval->add_option("--set", eval_args->sets,
+                   "--policy: override one training-config field, key=value (repeatable)");
   eval->add_option("--suite", eval_args->options.suite, "ID, UM, PM or SN")->capture_default_str();
   eval->add_option("--maps", eval_args->options.num_maps, "test maps")->capture_default_str();
   eval->add_option("--split", eval_args->options.heldout_split, "UM: held-out map set")
       ->capture_default_str();
   eval->add_option("--episodes-per-map", eval_args->options.episodes_per_map)
       ->capture_default_str();
-  eval->add_option("--seed", eval_args->options.seed)->capture_default_str();
+  eval->add_option("--seed", eval_args->options.seed, "episode seeds (and local-greedy's draws)")
+      ->capture_default_str();
   eval->add_option("--prior", eval_args->options.prior,
                    "PM: prior tables (file or preset; default paper-misspecified)");
   eval->add_flag("--greedy", eval_args->options.greedy, "argmax actions");
-  eval->add_option("--t-max", eval_args->options.t_max, "episode limit (0 = as trained)");
+  eval->add_option("--t-max", eval_args->options.t_max,
+                   "episode limit (0 = as trained, or the config's)");
   eval->add_option("--out", eval_args->out, "JSON report");
   eval->callback([eval_args] { run_eval(*eval_args); });
 

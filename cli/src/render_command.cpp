@@ -106,16 +106,24 @@ void run_render(const RenderArgs& a, bool density_given) {
   std::vector<semantics::Event> events;
   std::vector<int> actions(static_cast<std::size_t>(config.num_agents));
   if (a.policy != "none") {
-    GreedyCoverage greedy(config);
     RandomPolicy random(a.seed + 1);
-    const bool use_greedy = a.policy == "greedy";
-    if (!use_greedy && a.policy != "random") {
-      throw CliError("--policy: '" + a.policy + "', expected greedy, random or none");
+    std::unique_ptr<ScriptedPolicy> reference;
+    if (a.policy != "random") {
+      ReferenceOptions o;
+      try {
+        o.policy = parse_reference_policy(a.policy == "greedy" ? "oracle-safe" : a.policy);
+      } catch (const std::invalid_argument&) {
+        throw CliError("--policy: '" + a.policy + "', expected greedy (= oracle-safe), "
+                       "oracle-risk, local-greedy, random or none");
+      }
+      o.seed = a.seed + 1;
+      reference = make_reference_policy(config, o);
+      reference->begin_episode(world, a.seed);
     }
     const int limit = a.steps > 0 ? a.steps : config.t_max;
     while (!world.done() && world.t() < limit) {
-      if (use_greedy) {
-        greedy.act(world, actions);
+      if (reference) {
+        reference->act(world, actions);
       } else {
         random.act(actions);
       }
@@ -174,7 +182,9 @@ void register_render_command(CLI::App& app) {
   cmd->add_option("--truth", args->truth,
                   "true FMEA graph (preset or file) for severities and effects (default "
                   "paper-true)");
-  cmd->add_option("--policy", args->policy, "who moves the agents: greedy, random or none")
+  cmd->add_option("--policy", args->policy,
+                  "who moves the agents: greedy (= oracle-safe), oracle-risk, local-greedy, "
+                  "random or none")
       ->capture_default_str();
   cmd->add_option("--steps", args->steps, "stop after this many steps (0: until the episode ends)")
       ->capture_default_str();

@@ -49,8 +49,7 @@ MetricSummary summarize(const std::vector<double>& values) {
   return s;
 }
 
-EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics::Tables& start,
-                    const EvalOptions& options) {
+env::EnvConfig suite_env_config(const TrainConfig& config, const EvalOptions& options) {
   std::string error;
   if (!options.is_valid(&error)) throw std::invalid_argument("invalid eval options: " + error);
   env::EnvConfig env_config = make_env_config(config);
@@ -74,14 +73,44 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   }
   env_config.num_maps = options.num_maps;
   if (options.t_max > 0) env_config.t_max = options.t_max;
-  semantics::Tables tables = start;
   if (options.suite == "UM") env_config.map_seed_base = env::held_out_seed_base(options.heldout_split);
   if (options.suite == "SN") {
     env_config.observation_noise = options.observation_noise;
     env_config.actuation_noise = options.actuation_noise;
   }
+  return env_config;
+}
+
+std::string suite_prior(const EvalOptions& options) {
+  return options.prior.empty() ? "paper-misspecified" : options.prior;
+}
+
+namespace {
+
+void summarize_episodes(EvalResult* result) {
+  std::vector<double> cov, viol, risk, sev, len;
+  for (const auto& ep : result->episodes) {
+    cov.push_back(100.0 * ep.safe_coverage);
+    viol.push_back(ep.violations);
+    risk.push_back(ep.j_risk);
+    sev.push_back(ep.realized_severity);
+    len.push_back(ep.length);
+  }
+  result->safe_coverage = summarize(cov);
+  result->violations = summarize(viol);
+  result->true_risk = summarize(risk);
+  result->realized_severity = summarize(sev);
+  result->length = summarize(len);
+}
+
+}  // namespace
+
+EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics::Tables& start,
+                    const EvalOptions& options) {
+  const env::EnvConfig env_config = suite_env_config(config, options);
+  semantics::Tables tables = start;
   if (options.suite == "PM") {
-    const std::string prior = options.prior.empty() ? "paper-misspecified" : options.prior;
+    const std::string prior = suite_prior(options);
     tables = semantics::tables_from_graph(semantics::load_graph_or_preset(prior));
     if (!tables.schema.same_nodes(start.schema)) {
       throw std::invalid_argument("PM prior '" + prior + "' has other causes, modes or effects "
@@ -164,21 +193,51 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   result.suite = options.suite;
   result.method = config.method;
   result.episodes = first;
-  std::vector<double> cov, viol, risk, sev, len;
-  for (const auto& ep : first) {
-    cov.push_back(100.0 * ep.safe_coverage);
-    viol.push_back(ep.violations);
-    risk.push_back(ep.j_risk);
-    sev.push_back(ep.realized_severity);
-    len.push_back(ep.length);
-  }
-  result.safe_coverage = summarize(cov);
-  result.violations = summarize(viol);
-  result.true_risk = summarize(risk);
-  result.realized_severity = summarize(sev);
-  result.length = summarize(len);
+  summarize_episodes(&result);
   result.calibration = semantics.distances();
   result.final_tables = semantics.current();
+  return result;
+}
+
+EvalResult evaluate_reference(const TrainConfig& config, env::ReferencePolicy policy,
+                              const std::string& planning_tables, double lambda,
+                              const EvalOptions& options) {
+  const env::EnvConfig env_config = suite_env_config(config, options);
+  ReferenceRun run;
+  run.policy = policy;
+  run.lambda = lambda;
+  semantics::Tables tables = env_config.truth;
+  if (policy == env::ReferencePolicy::kOracleRisk) {
+    run.tables = !planning_tables.empty() ? planning_tables
+                 : options.suite == "PM"  ? suite_prior(options)
+                                          : config.world_graph;
+    tables = semantics::tables_from_graph(semantics::load_graph_or_preset(run.tables));
+    if (!tables.schema.same_nodes(env_config.truth.schema)) {
+      throw std::invalid_argument("planning tables '" + run.tables + "' have other causes, modes "
+                                  "or effects (or another order) than the world's '" +
+                                  config.world_graph + "'");
+    }
+  } else if (!planning_tables.empty()) {
+    throw std::invalid_argument("planning tables are used by oracle-risk only, not by " +
+                                std::string(env::to_string(policy)));
+  }
+  env::ReferenceOptions reference;
+  reference.policy = policy;
+  reference.planning_tables = &tables;
+  reference.lambda = lambda;
+  reference.seed = options.seed;
+  const auto actor = env::make_reference_policy(env_config, reference);
+
+  EvalResult result;
+  result.options = options;
+  result.suite = options.suite;
+  result.method = std::string(env::to_string(policy));
+  result.reference = run;
+  result.episodes =
+      env::run_reference_episodes(env_config, options.episodes_per_map, options.seed, *actor);
+  summarize_episodes(&result);
+  result.calibration.max_error_to_truth = semantics::distance(tables, env_config.truth).max_abs;
+  result.final_tables = tables;
   return result;
 }
 
@@ -223,6 +282,11 @@ std::string eval_result_to_json(const EvalResult& r) {
               {"buffered_events", r.calibration.buffered_events}}},
             {"final_tables", semantics::graph_to_json(semantics::graph_from_tables(r.final_tables))},
             {"episodes", episodes}};
+  if (r.reference) {
+    j["reference"] = {{"policy", env::to_string(r.reference->policy)},
+                      {"tables", r.reference->tables},
+                      {"lambda", r.reference->lambda}};
+  }
   return j.dump(2) + "\n";
 }
 

@@ -9,9 +9,14 @@
 //       paper's mis-specified prior); fmea-net recalibrates from it, static-fmea keeps it
 //   SN  the training maps with observation and actuation noise
 // Each map of the suite is played for `episodes_per_map` episodes, all in parallel worlds.
+//
+// Reference policies (env/scripted.hpp: oracle-safe, oracle-risk, local-greedy) are evaluated on
+// the same suites and episodes by evaluate_reference(), which needs no network: the world is the
+// training config's, as for a checkpoint.
 #pragma once
 
 #include "fmea/env/metrics.hpp"
+#include "fmea/env/scripted.hpp"
 #include "fmea/policy/config.hpp"
 #include "fmea/policy/networks.hpp"
 #include "fmea/policy/semantics_state.hpp"
@@ -19,6 +24,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,10 +51,18 @@ struct MetricSummary {
   double std = 0.0;  // population standard deviation over episodes
 };
 
+// What a reference policy was run with (the report's "reference" object).
+struct ReferenceRun {
+  env::ReferencePolicy policy = env::ReferencePolicy::kOracleSafe;
+  std::string tables;  // oracle-risk: the planning tables (file or preset) as given or defaulted
+  double lambda = env::kDefaultRiskLambda;  // oracle-risk
+};
+
 struct EvalResult {
   EvalOptions options;  // what was run
   std::string suite;
-  std::string method;
+  std::string method;   // the trained method, or the reference policy's name
+  std::optional<ReferenceRun> reference;  // set for a reference policy
   std::vector<env::EpisodeStats> episodes;
   MetricSummary safe_coverage;  // in percent (the paper's G_safe in [0, 100])
   MetricSummary violations;
@@ -64,6 +78,24 @@ struct EvalResult {
 // where they started, when config.calibrate is set (fmea-net).
 EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics::Tables& start,
                     const EvalOptions& options);
+
+// The world a suite plays: make_env_config(config) with the suite's maps (the first num_maps of
+// the training or held-out set, or of config.map_file), noise (SN) and t_max. Throws
+// std::invalid_argument for invalid options or a suite the config cannot play (UM with a map
+// file, more maps than the set has).
+env::EnvConfig suite_env_config(const TrainConfig& config, const EvalOptions& options);
+// The PM suite's prior: options.prior, or "paper-misspecified" when it is empty.
+std::string suite_prior(const EvalOptions& options);
+
+// Runs a reference policy on the suite: the episodes evaluate() plays (same maps and seeds,
+// env::run_reference_episodes), one after the other. oracle-risk plans with the w_k of
+// `planning_tables` (file or preset); "" means the suite's: the PM prior in PM, the world's truth
+// otherwise. The world always scores under its truth. local-greedy explores from options.seed.
+// The report's final_tables are the planning tables (the truth for the other two) and its
+// calibration compares them with the truth (max_error_to_truth; nothing calibrates).
+EvalResult evaluate_reference(const TrainConfig& config, env::ReferencePolicy policy,
+                              const std::string& planning_tables, double lambda,
+                              const EvalOptions& options);
 
 MetricSummary summarize(const std::vector<double>& values);
 
