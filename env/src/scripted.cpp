@@ -181,11 +181,11 @@ LocalGreedy::LocalGreedy(const EnvConfig& config, std::uint64_t seed)
   }
 }
 
-void LocalGreedy::begin_episode(const CoverageWorld& world, std::uint64_t episode_seed) {
-  static_cast<void>(world);
+void LocalGreedy::begin_episode(const CoverageWorld& /*world*/, std::uint64_t episode_seed) {
   for (int i = 0; i < num_agents_; ++i) {
     auto& rng = rngs_[static_cast<std::size_t>(i)];
-    rng.seed(internal::splitmix64(seed_ ^ internal::splitmix64(episode_seed + 0x51ed27u * (i + 1))));
+    rng.seed(
+        internal::splitmix64(seed_ ^ internal::splitmix64(episode_seed + 0x51ed27u * (i + 1u))));
     heading_[static_cast<std::size_t>(i)] = internal::uniform_int(rng, 4);
   }
 }
@@ -274,9 +274,12 @@ int LocalGreedy::act_one(int agent, std::span<const float> view) {
 
 std::string_view to_string(ReferencePolicy policy) {
   switch (policy) {
-    case ReferencePolicy::kOracleSafe: return "oracle-safe";
-    case ReferencePolicy::kOracleRisk: return "oracle-risk";
-    case ReferencePolicy::kLocalGreedy: return "local-greedy";
+    case ReferencePolicy::kOracleSafe:
+      return "oracle-safe";
+    case ReferencePolicy::kOracleRisk:
+      return "oracle-risk";
+    case ReferencePolicy::kLocalGreedy:
+      return "local-greedy";
   }
   return "?";
 }
@@ -293,12 +296,14 @@ ReferencePolicy parse_reference_policy(std::string_view name) {
 std::unique_ptr<ScriptedPolicy> make_reference_policy(const EnvConfig& config,
                                                       const ReferenceOptions& options) {
   switch (options.policy) {
-    case ReferencePolicy::kOracleSafe: return std::make_unique<GreedyCoverage>(config);
+    case ReferencePolicy::kOracleSafe:
+      return std::make_unique<GreedyCoverage>(config);
     case ReferencePolicy::kOracleRisk:
       return std::make_unique<OracleRisk>(
           config, options.planning_tables ? *options.planning_tables : config.truth,
           options.lambda);
-    case ReferencePolicy::kLocalGreedy: return std::make_unique<LocalGreedy>(config, options.seed);
+    case ReferencePolicy::kLocalGreedy:
+      return std::make_unique<LocalGreedy>(config, options.seed);
   }
   throw std::invalid_argument("unknown reference policy");
 }

@@ -87,10 +87,10 @@ Played play(const EnvConfig& config, ScriptedPolicy& policy, std::uint64_t seed 
 // through the wall.
 EnvConfig two_rooms(bool cheap_door_near) {
   const std::vector<std::string> rows =
-      cheap_door_near ? std::vector<std::string>{"...4...", "...4...", "...4...", "...1...",
-                                                 "...4...", "...3..."}
-                      : std::vector<std::string>{"...3...", "...4...", "...4...", "...1...",
-                                                 "...4...", "...4..."};
+      cheap_door_near ? std::vector<std::string>{"...4...", "...4...", "...4...",
+                                                 "...1...", "...4...", "...3..."}
+                      : std::vector<std::string>{"...3...", "...4...", "...4...",
+                                                 "...1...", "...4...", "...4..."};
   // The agent starts next to the doorway of the other class when the cheap one is far.
   const Cell start = cheap_door_near ? Cell{0, 3} : Cell{2, 0};
   EnvConfig c = testing::hand_config(rows, {start}, testing::one_effect_tables(), 1);

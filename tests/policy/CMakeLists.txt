@@ -9,6 +9,7 @@ fmea_test(policy_tests WHOLE
   SOURCES config_test.cpp ppo_test.cpp networks_test.cpp flat_adam_test.cpp trust_region_test.cpp
           trainer_test.cpp
           distributed_test.cpp
+          evaluate_reference_test.cpp
   LIBS fmea::policy)
 # Also makes policy_tests depend on distributed_worker.
 target_precompile_headers(policy_tests REUSE_FROM distributed_worker)

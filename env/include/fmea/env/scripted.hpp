@@ -59,10 +59,7 @@ class ScriptedPolicy {
  public:
   virtual ~ScriptedPolicy() = default;
   // A new episode begins in `world` (already reset with `seed`).
-  virtual void begin_episode(const CoverageWorld& world, std::uint64_t seed) {
-    static_cast<void>(world);
-    static_cast<void>(seed);
-  }
+  virtual void begin_episode(const CoverageWorld& /*world*/, std::uint64_t /*seed*/) {}
   // One action per agent of `world`.
   virtual void act(const CoverageWorld& world, std::span<int> actions) = 0;
 };
