@@ -33,3 +33,10 @@ add_test(NAME cli.reliability
           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_reliability_work
           -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_reliability_test.cmake)
 set_tests_properties(cli.reliability PROPERTIES TIMEOUT 300)
+
+# `fmeanet eval --policy`: the reference policies through the front end, without a checkpoint.
+if(FMEA_BUILD_POLICY)
+  add_test(NAME cli.eval_reference
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_reference_test.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(cli.eval_reference PROPERTIES TIMEOUT 300)
+endif()
