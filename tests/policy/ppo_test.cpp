@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -123,6 +124,52 @@ TEST(NormalizeMasked, ZeroMeanUnitVarianceOnLiveEntries) {
   EXPECT_NEAR(masked_mean(y, m).item<double>(), 0.0, 1e-6);
   EXPECT_NEAR(masked_mean(y.pow(2), m).item<double>(), 1.0, 1e-5);
   EXPECT_EQ(y[3].item<float>(), 0.0f);
+}
+
+TEST(MinibatchSchedule, EvenBatchesOverAPermutationWithoutARemainder) {
+  // The quick setting: 8 worlds x 128 steps, minibatch 1024 samples / N = 3 -> 341 world steps.
+  // The earlier cut gave 341, 341, 341, 1; now 342, 341, 341.
+  std::mt19937_64 rng(7);
+  const auto batches = minibatch_schedule(1024, 341, rng);
+  ASSERT_EQ(batches.size(), 3u);
+  EXPECT_EQ(batches[0].size(), 342u);
+  EXPECT_EQ(batches[1].size(), 341u);
+  EXPECT_EQ(batches[2].size(), 341u);
+  std::vector<std::int64_t> all;
+  for (const auto& b : batches) all.insert(all.end(), b.begin(), b.end());
+  std::vector<std::int64_t> sorted = all;
+  std::sort(sorted.begin(), sorted.end());
+  for (std::int64_t i = 0; i < 1024; ++i) ASSERT_EQ(sorted[static_cast<std::size_t>(i)], i);
+  EXPECT_FALSE(std::is_sorted(all.begin(), all.end()));  // shuffled
+  // Same generator state, same schedule; the permutation is std::shuffle's of 0..n-1.
+  std::mt19937_64 a(3), b(3);
+  EXPECT_EQ(minibatch_schedule(100, 30, a), minibatch_schedule(100, 30, b));
+  for (auto [units, target] : {std::pair{5, 64}, {64, 64}, {100, 30}, {7, 2}, {1, 1}}) {
+    std::mt19937_64 g(1);
+    const auto s = minibatch_schedule(units, target, g);
+    std::size_t lo = 1u << 30, hi = 0, total = 0;
+    for (const auto& batch : s) {
+      lo = std::min(lo, batch.size());
+      hi = std::max(hi, batch.size());
+      total += batch.size();
+    }
+    EXPECT_EQ(total, static_cast<std::size_t>(units)) << units << "/" << target;
+    EXPECT_LE(hi - lo, 1u) << units << "/" << target;
+    EXPECT_GE(lo, 1u) << units << "/" << target;
+  }
+}
+
+TEST(ExplainedVariance, HandValuesAndTheMask) {
+  const std::vector<float> ret = {1, 2, 3, 4, 100};
+  const std::vector<float> perfect = {1, 2, 3, 4, -5};
+  const std::vector<float> mean = {2.5f, 2.5f, 2.5f, 2.5f, 0};
+  const std::vector<float> off = {2, 2, 4, 4, 0};  // residuals -1, 0, -1, 0: Var 0.25 of Var 1.25
+  const std::vector<float> mask = {1, 1, 1, 1, 0};
+  EXPECT_NEAR(explained_variance(perfect.data(), ret.data(), mask.data(), 5), 1.0, 1e-12);
+  EXPECT_NEAR(explained_variance(mean.data(), ret.data(), mask.data(), 5), 0.0, 1e-12);
+  EXPECT_NEAR(explained_variance(off.data(), ret.data(), mask.data(), 5), 1.0 - 0.25 / 1.25, 1e-9);
+  const std::vector<float> none = {0, 0, 0, 0, 0};
+  EXPECT_TRUE(std::isnan(explained_variance(off.data(), ret.data(), none.data(), 5)));
 }
 
 }  // namespace
