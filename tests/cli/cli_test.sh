@@ -13,22 +13,7 @@ if [[ "$learn" != required && "$learn" != absent ]]; then
 fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-passed=0
-failed=0
-check() {  # check NAME EXPECTED_EXIT PATTERN -- command...
-  local name=$1 expected=$2 pattern=$3
-  shift 4
-  local out rc
-  out=$("$@" 2>&1)
-  rc=$?
-  if [[ $rc -ne $expected ]]; then
-    echo "FAIL $name: exit $rc, expected $expected"; echo "$out" | tail -5; failed=$((failed + 1))
-  elif [[ -n "$pattern" ]] && ! grep -qE -- "$pattern" <<<"$out"; then
-    echo "FAIL $name: output lacks /$pattern/"; echo "$out" | tail -5; failed=$((failed + 1))
-  else
-    echo "ok   $name"; passed=$((passed + 1))
-  fi
-}
+source "$(dirname "${BASH_SOURCE[0]}")/check.sh"
 
 check validate-preset 0 "ok \(6 causes, 5 modes, 4 effects, 50 links\)" -- "$bin" graph validate paper-true
 check show 0 "FMEA worksheet" -- "$bin" graph show paper-misspecified

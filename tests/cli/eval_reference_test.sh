@@ -10,22 +10,7 @@ if [[ ! -x "$1/cli/fmeanet-learn" ]]; then
 fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-passed=0
-failed=0
-check() {  # check NAME EXPECTED_EXIT PATTERN -- command...
-  local name=$1 expected=$2 pattern=$3
-  shift 4
-  local out rc
-  out=$("$@" 2>&1)
-  rc=$?
-  if [[ $rc -ne $expected ]]; then
-    echo "FAIL $name: exit $rc, expected $expected"; echo "$out" | tail -5; failed=$((failed + 1))
-  elif [[ -n "$pattern" ]] && ! grep -qE -- "$pattern" <<<"$out"; then
-    echo "FAIL $name: output lacks /$pattern/"; echo "$out" | tail -5; failed=$((failed + 1))
-  else
-    echo "ok   $name"; passed=$((passed + 1))
-  fi
-}
+source "$(dirname "${BASH_SOURCE[0]}")/check.sh"
 
 quick=(--set width=10 --set height=10 --set num_agents=3 --set t_max=200 --maps 4)
 check oracle-safe 0 "suite ID \(4 episodes\), method oracle-safe" -- \
