@@ -214,7 +214,9 @@ bool TrainConfig::is_valid(std::string* error) const {
     return fail("gamma, gae_lambda and cost_gamma must be in [0, 1]");
   }
   if (!(clip > 0.0) || !(value_clip > 0.0)) return fail("clip and value_clip must be > 0");
-  if (!(entropy_coef >= 0.0)) return fail("entropy_coef must be >= 0, got " + to_text(entropy_coef));
+  if (!(entropy_coef >= 0.0)) {
+    return fail("entropy_coef must be >= 0, got " + to_text(entropy_coef));
+  }
   if (!(value_coef > 0.0)) return fail("value_coef must be > 0, got " + to_text(value_coef));
   if (!(max_grad_norm > 0.0)) {
     return fail("max_grad_norm must be > 0, got " + to_text(max_grad_norm));

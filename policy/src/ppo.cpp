@@ -95,8 +95,8 @@ std::vector<std::vector<std::int64_t>> minibatch_schedule(std::int64_t units, st
   std::vector<std::int64_t> order(static_cast<std::size_t>(units));
   std::iota(order.begin(), order.end(), 0);
   std::shuffle(order.begin(), order.end(), rng);
-  const std::int64_t n =
-      std::max<std::int64_t>(1, std::min(units, (units + target / 2) / std::max<std::int64_t>(1, target)));
+  const std::int64_t per = std::max<std::int64_t>(1, target);
+  const std::int64_t n = std::max<std::int64_t>(1, std::min(units, (units + per / 2) / per));
   std::vector<std::vector<std::int64_t>> batches;
   batches.reserve(static_cast<std::size_t>(n));
   std::int64_t start = 0;

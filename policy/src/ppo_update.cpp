@@ -51,7 +51,8 @@ void Trainer::update(IterationLog* log) {
     const auto sums = explained_variance_sums(r.value.data(), r.returns.data(), r.alive.data(), tk);
     std::vector<double> all(sums.begin(), sums.end());
     if (comm_->size() > 1) comm_->allreduce_sum(&all);
-    log->explained_variance = explained_variance_from_sums({all[0], all[1], all[2], all[3], all[4]});
+    log->explained_variance =
+        explained_variance_from_sums({all[0], all[1], all[2], all[3], all[4]});
   }
   std::vector<float> target(tk), cost_target(tk);
   for (std::int64_t i = 0; i < tk; ++i) {
@@ -86,7 +87,9 @@ void Trainer::update(IterationLog* log) {
 
   // Advantage: reward advantage, minus lambda * cost advantage for MAPPO-Lagrangian.
   auto advantage = adv_all.clone();
-  if (config_.constraint == ConstraintKind::kLagrangian) advantage = advantage - lagrange_ * cadv_all;
+  if (config_.constraint == ConstraintKind::kLagrangian) {
+    advantage = advantage - lagrange_ * cadv_all;
+  }
   if (config_.normalize_advantages) {
     const auto flat = advantage.view({-1});
     const auto mask = alive_all.reshape({-1});

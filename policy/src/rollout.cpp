@@ -60,12 +60,12 @@ void Trainer::collect(IterationLog* log) {
 
   const bool gru = config_.actor_gru;
   const int H = config_.hidden;
-  // `hidden`, `starts`: the GRU actor's state and episode starts, as act() takes them
-  // (undefined: feedforward actor, or only the values are wanted).
   const int B = config_.num_envs;
   const bool central = shape_.centralized_critic;
   const int SG = layout.state_grid_size(), SF = layout.state_features;
-  // `grid`, `state`: the B worlds' global state (read by the centralized critic only).
+  // `grid`, `state`: the B worlds' global state (read by the centralized critic only);
+  // `hidden`, `starts`: the GRU actor's state and episode starts, as act() takes them
+  // (undefined: feedforward actor, or only the values are wanted).
   auto evaluate_values = [&](const float* view, const float* feats, const float* alive,
                              const float* grid, const float* state, float* value_out,
                              float* cost_out, PolicyOutput* out,
@@ -116,8 +116,8 @@ void Trainer::collect(IterationLog* log) {
     PolicyOutput out;
     evaluate_values(&r.view[off * obs], &r.features[off * F], &r.alive[off],
                     central ? &r.state_grid[world_off * SG] : nullptr,
-                    central ? &r.state_features[world_off * SF] : nullptr, &r.norm_value[off], cost_critic ? &r.norm_cost_value[off] : nullptr, &out,
-                    hidden, starts);
+                    central ? &r.state_features[world_off * SF] : nullptr, &r.norm_value[off],
+                    cost_critic ? &r.norm_cost_value[off] : nullptr, &out, hidden, starts);
     if (gru) actor_state_ = out.hidden;
     const auto log_probs = log_softmax_last(out.action_logits).contiguous();
     const auto risk_t = out.risk.contiguous();
@@ -180,7 +180,8 @@ void Trainer::collect(IterationLog* log) {
       }
       evaluate_values(envs_->final_observations().data(), envs_->final_features().data(),
                       final_alive.data(), envs_->final_state_grid().data(),
-                      envs_->final_state_features().data(), v.data(), cost_critic ? c.data() : nullptr, nullptr);
+                      envs_->final_state_features().data(), v.data(),
+                      cost_critic ? c.data() : nullptr, nullptr);
       for (int k = 0; k < K; ++k) {
         const int b = k / N;
         // An agent that aborted on this step ended its stream: no bootstrap.
@@ -219,7 +220,8 @@ void Trainer::collect(IterationLog* log) {
     std::vector<float> v(K), c(K);
     evaluate_values(envs_->observations().data(), envs_->features().data(),
                     envs_->alive().data(), envs_->state_grid().data(),
-                    envs_->state_features().data(), v.data(), cost_critic ? c.data() : nullptr, nullptr);
+                    envs_->state_features().data(), v.data(), cost_critic ? c.data() : nullptr,
+                    nullptr);
     for (int k = 0; k < K; ++k) {
       r.value[off + k] = to_value(value_norm_, v[k]);
       r.cost_value[off + k] = to_value(cost_norm_, c[k]);

@@ -89,7 +89,8 @@ TEST(TrainConfig, IntegersOutOfRangeAndBadNumbersAreRefusedNotWrapped) {
     }
   };
   // 4294967298 = 2^32 + 2 would become 2 as an int; -1 would become 2^64 - 1 as a seed.
-  refused({{"num_agents", 4294967298ull}}, "cfg.json: key 'num_agents': 4294967298 is out of range");
+  refused({{"num_agents", 4294967298ull}},
+          "cfg.json: key 'num_agents': 4294967298 is out of range");
   refused({{"seed", -1}}, "key 'seed': -1 is out of range");
   refused({{"total_agent_steps", 18446744073709551615ull}}, "out of range");
   apply_json(&c, {{"seed", 18446744073709551615ull}, {"num_agents", 2147483647}}, "cfg.json");

@@ -252,7 +252,8 @@ TEST(ActorCritic, ShapesForEveryConfiguration) {
         EXPECT_EQ(out.risk.sizes(), (std::vector<int64_t>{w * n, targets}));
         EXPECT_EQ(out.features.size(1), 128 + 12 + s.context_size());
         auto alive = torch::ones({w * n});
-        EXPECT_EQ(net->value(out.features, alive, n, {}, {}).sizes(), (std::vector<int64_t>{w * n}));
+        EXPECT_EQ(net->value(out.features, alive, n, {}, {}).sizes(),
+                  (std::vector<int64_t>{w * n}));
         EXPECT_EQ(net->value(out.features, alive, n, {}, {}, true).sizes(),
                   (std::vector<int64_t>{w * n}));
       }

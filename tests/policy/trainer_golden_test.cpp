@@ -33,7 +33,8 @@ std::string cpu_model() {
   while (std::getline(in, line)) {
     if (line.rfind("model name", 0) == 0) {
       const auto colon = line.find(':');
-      return colon == std::string::npos ? "" : line.substr(line.find_first_not_of(" \t", colon + 1));
+      if (colon == std::string::npos) return "";
+      return line.substr(line.find_first_not_of(" \t", colon + 1));
     }
   }
   return "";
