@@ -142,12 +142,16 @@ ReproducePreset reproduce_preset(const std::string& name) {
     p.size = 10;
     p.num_agents = 3;
     p.t_max = 200;
-    p.agent_steps = 150'000;
+    // 600k agent-steps with actor_lr 1e-3: where today's learner covers like the reference
+    // planners on this world (docs/RESULTS.md, "The learner of issue 12"); at 150k nothing had
+    // learned the task.
+    p.agent_steps = 600'000;
     p.eval_maps = 5;
     p.episodes_per_map = 2;
     p.scale_grid = {{10, 3}, {10, 5}, {15, 3}, {15, 5}};
-    p.sets = {"num_envs=8", "checkpoint_every=10"};
-    p.description = "10x10, N=3, medium density, T_max 200, 150,000 agent-steps per run";
+    p.sets = {"num_envs=8", "checkpoint_every=10", "actor_lr=0.001"};
+    p.description = "10x10, N=3, medium density, T_max 200, 600,000 agent-steps per run, "
+                    "actor_lr 1e-3";
   } else if (name == "paper") {
     p.size = 20;
     p.num_agents = 5;
