@@ -4,11 +4,17 @@
 #include "fmea/policy/trainer.hpp"
 
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/strict_json.hpp"
 
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include <array>
+#include <cmath>
 #include <cstring>
+#include <limits>
+#include <optional>
+#include <random>
 #include <filesystem>
 #include <sstream>
 
@@ -33,6 +39,67 @@ std::string env_state_file(int rank) {
 // The GRU actor's state of rank R's streams in a checkpoint.
 std::string actor_state_file(int rank) {
   return rank == 0 ? "actor_state.bin" : "actor_state.rank" + std::to_string(rank) + ".bin";
+}
+
+// The contents of state.json, checked.
+struct CheckpointState {
+  int iteration = 0;
+  std::int64_t agent_steps = 0;
+  std::mt19937_64 rng;
+  std::array<double, 3> value_norm{}, cost_norm{};  // count, mean, M2
+  double lagrange = 0.0;
+  int world_size = 1;
+};
+
+// Reads state.json strictly (duplicate keys, depth, size: semantics/strict_json.hpp) and checks
+// every field; std::runtime_error names the file, the field and what was expected.
+CheckpointState read_checkpoint_state(const std::string& path) {
+  const auto state = semantics::parse_json_strict(semantics::read_input_file(path, 1 << 20), path);
+  auto fail = [&](const std::string& key, const std::string& expected) -> void {
+    throw std::runtime_error(path + ": '" + key + "' must be " + expected +
+                             (state.contains(key) ? ", got " + semantics::describe_json(state[key])
+                                                  : " (missing)"));
+  };
+  if (!state.is_object()) throw std::runtime_error(path + ": expected a JSON object");
+  CheckpointState out;
+  const auto int_field = [&](const char* key, std::int64_t max) {
+    const auto v = state.contains(key) ? semantics::json_int_in(state[key], 0, max) : std::nullopt;
+    if (!v) fail(key, "an integer in [0, " + std::to_string(max) + "]");
+    return *v;
+  };
+  out.iteration = static_cast<int>(int_field("iteration", std::numeric_limits<int>::max()));
+  out.agent_steps = int_field("agent_steps", std::numeric_limits<std::int64_t>::max());
+  if (!state.contains("rng") || !state["rng"].is_string()) fail("rng", "the generator's state");
+  {
+    std::istringstream in(state["rng"].get<std::string>());
+    in >> out.rng;
+    // The standard stream form of mt19937_64 is 312 numbers and a position; anything else fails
+    // or leaves text behind.
+    in >> std::ws;
+    if (in.fail() || !in.eof()) fail("rng", "the generator's state (312 words and a position)");
+  }
+  const auto normalizer = [&](const char* key, std::array<double, 3>* to) {
+    const auto& v = state.contains(key) ? state[key] : nlohmann::json();
+    bool ok = v.is_array() && v.size() == 3;
+    for (std::size_t i = 0; ok && i < 3; ++i) {
+      ok = v[i].is_number() && std::isfinite(v[i].get<double>());
+      if (ok) (*to)[i] = v[i].get<double>();
+    }
+    ok = ok && (*to)[0] >= 0 && (*to)[2] >= 0;
+    if (!ok) fail(key, "[count >= 0, mean, M2 >= 0] (3 finite numbers)");
+  };
+  normalizer("value_norm", &out.value_norm);
+  normalizer("cost_norm", &out.cost_norm);
+  if (!state.contains("lagrange") || !state["lagrange"].is_number() ||
+      !std::isfinite(state["lagrange"].get<double>()) || state["lagrange"].get<double>() < 0) {
+    fail("lagrange", "a finite number >= 0");
+  }
+  out.lagrange = state["lagrange"].get<double>();
+  if (state.contains("world_size")) {
+    out.world_size = static_cast<int>(int_field("world_size", 1 << 20));
+    if (out.world_size < 1) fail("world_size", "an integer >= 1");
+  }
+  return out;
 }
 
 constexpr char kActorStateMagic[8] = {'F', 'M', 'E', 'A', 'G', 'R', 'U', '1'};
@@ -146,9 +213,11 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
     if (!raw.contains("centralized_critic")) config.centralized_critic = false;
     if (!raw.contains("normalize_reward")) config.normalize_reward = false;
   }
+  // state.json is read and checked whole before anything is loaded: a damaged file is refused,
+  // never half-applied.
+  const CheckpointState saved = read_checkpoint_state(dir + "/state.json");
   auto trainer = std::make_unique<Trainer>(config, std::move(comm));
-  const auto state = nlohmann::json::parse(semantics::read_file(dir + "/state.json"));
-  const int world_size = state.value("world_size", 1);
+  const int world_size = saved.world_size;
   if (world_size != trainer->comm_->size()) {
     throw std::runtime_error(dir + ": checkpoint of a run with " + std::to_string(world_size) +
                              " processes; resume it with as many (this run has " +
@@ -169,14 +238,12 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
     }
     trainer->load_actor_state(semantics::read_file(file), file);
   }
-  trainer->iteration_ = state.at("iteration").get<int>();
-  trainer->agent_steps_ = state.at("agent_steps").get<std::int64_t>();
-  std::istringstream(state.at("rng").get<std::string>()) >> trainer->rng_;
-  const auto vn = state.at("value_norm");
-  trainer->value_norm_.set_state(vn[0].get<double>(), vn[1].get<double>(), vn[2].get<double>());
-  const auto cn = state.at("cost_norm");
-  trainer->cost_norm_.set_state(cn[0].get<double>(), cn[1].get<double>(), cn[2].get<double>());
-  trainer->lagrange_ = state.at("lagrange").get<double>();
+  trainer->iteration_ = saved.iteration;
+  trainer->agent_steps_ = saved.agent_steps;
+  trainer->rng_ = saved.rng;
+  trainer->value_norm_.set_state(saved.value_norm[0], saved.value_norm[1], saved.value_norm[2]);
+  trainer->cost_norm_.set_state(saved.cost_norm[0], saved.cost_norm[1], saved.cost_norm[2]);
+  trainer->lagrange_ = saved.lagrange;
   trainer->net_->fmea->set_tables(trainer->semantics_.current(), config.severity_weights);
   trainer->comm_->broadcast(trainer->net_->parameters());
   if (trainer->comm_->rank() == 0) trainer->trim_logs();

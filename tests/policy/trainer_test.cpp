@@ -7,10 +7,12 @@
 #include "tiny_world.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 
 namespace fmea::policy {
@@ -179,6 +181,45 @@ TEST(Trainer, EvaluationGivesTheNetworkBackUnchanged) {
   eval.num_maps = 21;
   EXPECT_THROW(evaluate(trainer.network(), trainer.config(), trainer.semantics().current(), eval),
                std::invalid_argument);
+}
+
+// A damaged state.json is refused, naming the file and the field, before anything is loaded
+// (issue 14: "value_norm": [] crashed eval and resume; iteration -5 and a garbage RNG loaded).
+TEST(Trainer, DamagedCheckpointStateIsRefusedNamingTheField) {
+  auto config = tiny("task-only", 4, "ckpt-state");
+  Trainer trainer(config);
+  trainer.iterate();
+  const std::string dir = config.out + "/ckpt";
+  trainer.save_checkpoint(dir);
+  const std::string good = semantics::read_file(dir + "/state.json");
+  EXPECT_NO_THROW(Trainer::resume(dir));
+  auto refused = [&](const std::string& text, const std::string& expect) {
+    std::ofstream(dir + "/state.json", std::ios::trunc) << text;
+    try {
+      Trainer::resume(dir);
+      ADD_FAILURE() << "accepted: " << text.substr(0, 200);
+    } catch (const std::exception& e) {
+      EXPECT_NE(std::string(e.what()).find(expect), std::string::npos) << e.what();
+    }
+  };
+  auto with = [&](const std::string& key, const nlohmann::json& value) {
+    auto j = nlohmann::json::parse(good);
+    j[key] = value;
+    return j.dump();
+  };
+  const std::string file = dir + "/state.json: ";
+  refused(with("value_norm", nlohmann::json::array()), file + "'value_norm' must be [count");
+  refused(with("cost_norm", {1, 2}), file + "'cost_norm' must be");
+  refused(with("iteration", -5), file + "'iteration' must be an integer in [0, ");
+  refused(with("agent_steps", 1.5), file + "'agent_steps' must be");
+  refused(with("rng", "12 34 garbage"), file + "'rng' must be the generator's state");
+  refused(with("lagrange", -1), file + "'lagrange' must be a finite number >= 0");
+  refused(with("world_size", 0), file + "'world_size'");
+  refused("{\"iteration\": 1, \"iteration\": 2}", "duplicate key");
+  refused("[1, 2]", "expected a JSON object");
+  // The good file still loads afterwards.
+  std::ofstream(dir + "/state.json", std::ios::trunc) << good;
+  EXPECT_EQ(Trainer::resume(dir)->iteration(), 1);
 }
 
 TEST(Trainer, CheckpointFolderIsCompleteAndRejectsAPartialOne) {
