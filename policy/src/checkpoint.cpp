@@ -74,9 +74,13 @@ CheckpointState read_checkpoint_state(const std::string& path) {
     std::istringstream in(state["rng"].get<std::string>());
     in >> out.rng;
     // The standard stream form of mt19937_64 is 312 numbers and a position; anything else fails
-    // or leaves text behind.
-    in >> std::ws;
-    if (in.fail() || !in.eof()) fail("rng", "the generator's state (312 words and a position)");
+    // or leaves text behind. (std::ws on a stream already at its end would set failbit.)
+    bool ok = !in.fail();
+    if (ok && !in.eof()) {
+      in >> std::ws;
+      ok = in.eof();
+    }
+    if (!ok) fail("rng", "the generator's state (312 words and a position)");
   }
   const auto normalizer = [&](const char* key, std::array<double, 3>* to) {
     const auto& v = state.contains(key) ? state[key] : nlohmann::json();
