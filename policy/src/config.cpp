@@ -236,7 +236,7 @@ bool TrainConfig::is_valid(std::string* error) const {
                 to_text(rollout_steps) + ")");
   }
   if (actor_gru && constraint == ConstraintKind::kTrustRegion) {
-    return fail("actor_gru is not available with the trust-region constraint (macpo: its "
+    return fail("actor_gru is not available with method macpo (constraint trust-region: its "
                 "per-agent trust-region step acts on feedforward heads)");
   }
   if (!(beta >= 0.0) || !(penalty_beta >= 0.0)) return fail("beta and penalty_beta must be >= 0");
