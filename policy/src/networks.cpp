@@ -134,11 +134,12 @@ ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
     assert(s.state_channels > 0 && s.state_height > 0 && s.state_width > 0);
     const auto halve = [](int n) { return (n + 1) / 2; };  // 3x3, stride 2, padding 1
     const int cells = halve(halve(s.state_height)) * halve(halve(s.state_width));
+    // Strided from the first layer: a full-resolution first convolution cost as much as all the
+    // agents' encoders together and halved training speed on 20x20 (docs/training.md).
     auto state_encoder = [&] {
       return nn::Sequential(
-          nn::Conv2d(nn::Conv2dOptions(s.state_channels, 32, 3).padding(1)), nn::ReLU(),
-          nn::Conv2d(nn::Conv2dOptions(32, 32, 3).stride(2).padding(1)), nn::ReLU(),
-          nn::Conv2d(nn::Conv2dOptions(32, 32, 3).stride(2).padding(1)), nn::ReLU(),
+          nn::Conv2d(nn::Conv2dOptions(s.state_channels, 32, 3).stride(2).padding(1)),
+          nn::ReLU(), nn::Conv2d(nn::Conv2dOptions(32, 32, 3).stride(2).padding(1)), nn::ReLU(),
           nn::Flatten(), nn::Linear(32 * cells, 128), nn::ReLU());
     };
     critic_state = register_module("critic_state", state_encoder());
@@ -285,7 +286,11 @@ torch::Tensor ActorCriticImpl::value(const torch::Tensor& features, const torch:
   if (shape_.centralized_critic) {
     assert(state_grid.defined() && state_grid.size(0) == w && state_features.size(0) == w);
     auto& encoder = cost ? cost_critic_state : critic_state;
-    shared_in = torch::cat({encoder->forward(state_grid), state_features}, 1);
+    // Channels-last: oneDNN's convolutions take it without reordering (as in encode()).
+    shared_in = torch::cat(
+        {encoder->forward(state_grid.contiguous(torch::MemoryFormat::ChannelsLast)),
+         state_features},
+        1);
   } else {
     const auto a = alive.view({w, num_agents, 1}).to(torch::kFloat32);
     shared_in = (f * a).sum(1) / a.sum(1).clamp_min(1.0);
