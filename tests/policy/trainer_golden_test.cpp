@@ -23,8 +23,8 @@ namespace fmea::policy {
 namespace {
 
 // Recorded with LibTorch 1.13.1: `at_2901b7a` at that commit (before the trainer was split into
-// files), `now` when the learner changed (view centre, centralized critic, normalized reward,
-// even minibatches).
+// files), `now` when the learner changed (view centre, centralized critic with the strided state
+// encoder, normalized reward, even minibatches).
 constexpr const char* kRecordedCpu = "AMD EPYC";
 
 std::string cpu_model() {
@@ -81,11 +81,11 @@ std::vector<Case> cases() {
   auto scalar = tiny_world("scalar-penalty");
   scalar.per_target_belief = false;
   return {
-      {"fmea-net", fmea_net, 3, 2384238883302036835ull, 12255284258432579445ull},
-      {"gru", gru, 2, 1728116897439617765ull, 3736289982858199435ull},
-      {"mappo-lagrangian", lagrangian, 3, 2670498658299919494ull, 12794135349572734558ull},
-      {"macpo", tiny_world("macpo"), 2, 9227836545916265125ull, 9032369856757778567ull},
-      {"scalar-penalty", scalar, 2, 1139251648465654624ull, 10987942785022998074ull},
+      {"fmea-net", fmea_net, 3, 2384238883302036835ull, 13782675570163845010ull},
+      {"gru", gru, 2, 1728116897439617765ull, 2508179502004587681ull},
+      {"mappo-lagrangian", lagrangian, 3, 2670498658299919494ull, 6291042980648960966ull},
+      {"macpo", tiny_world("macpo"), 2, 9227836545916265125ull, 1453199169672517502ull},
+      {"scalar-penalty", scalar, 2, 1139251648465654624ull, 5706201326208916095ull},
   };
 }
 

@@ -18,8 +18,7 @@
 //   critics:      centralized (`centralized_critic`, MAPPO's CTDE critic): per agent
 //                 [x_i, g_i, s, state features] -> 3 x FC(hidden, ReLU) -> value, with s the
 //                 world's global state grid [K + 2, H, W] (vec_env.hpp) through
-//                 Conv(32, 3x3, pad 1) ReLU, 2 x [Conv(32, 3x3, stride 2, pad 1) ReLU], FC(128)
-//                 ReLU, once per world;
+//                 2 x [Conv(32, 3x3, stride 2, pad 1) ReLU], FC(128) ReLU, once per world;
 //                 pooled (the earlier form, kept for comparison): per agent
 //                 [x_i, g_i, mean_j x_j, mean_j g_j] -> 3 x FC(hidden, ReLU) -> value (mean over
 //                 the live agents of the same world).
