@@ -2,6 +2,7 @@
 
 #include "fmea/env/config.hpp"
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/strict_json.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -351,15 +352,15 @@ void apply_json(TrainConfig* config, const nlohmann::json& object, const std::st
           }
           if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
             // get<T>() of an integer out of T's range wraps (4294967298 as an int is 2).
-            const bool fits =
-                value.is_number_unsigned()
-                    ? value.get<std::uint64_t>() <=
-                          static_cast<std::uint64_t>(std::numeric_limits<T>::max())
-                    : std::is_signed_v<T> &&
-                          value.get<std::int64_t>() >=
-                              static_cast<std::int64_t>(std::numeric_limits<T>::min()) &&
-                          value.get<std::int64_t>() <=
-                              static_cast<std::int64_t>(std::numeric_limits<T>::max());
+            bool fits = false;
+            if constexpr (std::is_unsigned_v<T>) {
+              static_assert(std::is_same_v<T, std::uint64_t>);
+              fits = semantics::json_uint64(value).has_value();
+            } else {
+              fits = semantics::json_int_in(value, std::numeric_limits<T>::min(),
+                                            std::numeric_limits<T>::max())
+                         .has_value();
+            }
             if (!fits) {
               throw std::invalid_argument(source + ": key '" + key + "': " + value.dump() +
                                           " is out of range (expected an integer in [" +
