@@ -4,28 +4,7 @@
 file(REMOVE_RECURSE "${WORK}")
 file(MAKE_DIRECTORY "${WORK}")
 
-function(run expected_rc out_var)
-  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err
-                  TIMEOUT 60)
-  if(NOT rc EQUAL expected_rc)
-    message(FATAL_ERROR "exit code ${rc}, expected ${expected_rc}: ${ARGN}\n${out}\n${err}")
-  endif()
-  set(${out_var} "${out}${err}" PARENT_SCOPE)
-endfunction()
-
-function(expect_in text pattern)
-  string(FIND "${text}" "${pattern}" at)
-  if(at EQUAL -1)
-    message(FATAL_ERROR "expected to find '${pattern}' in:\n${text}")
-  endif()
-endfunction()
-
-function(expect_not_in text pattern)
-  string(FIND "${text}" "${pattern}" at)
-  if(NOT at EQUAL -1)
-    message(FATAL_ERROR "did not expect '${pattern}' in:\n${text}")
-  endif()
-endfunction()
+include(${CMAKE_CURRENT_LIST_DIR}/../cmake/cli_checks.cmake)
 
 # --- CLI values: trailing garbage, NaN, negative counts -------------------------------------
 run(1 out ${FMEANET} graph query paper-true --belief slippery_terrain=1abc)
