@@ -4,11 +4,13 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 
 fmea_library(experiments
   SOURCES
+    src/curves.cpp
     src/figures.cpp
     src/demo.cpp
     src/job_pool.cpp
     src/reproduce.cpp
     src/reproduce_tables.cpp
+    src/runs.cpp
     src/table_specs.cpp
   EXPORT fmeanetPolicyTargets
   PUBLIC_DEPS fmea::policy

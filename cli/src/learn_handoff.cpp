@@ -14,7 +14,8 @@
 namespace fmea::cli {
 namespace {
 
-constexpr std::string_view kLearnCommands[] = {"train", "eval", "reproduce", "demo"};
+constexpr std::string_view kLearnCommands[] = {"train", "eval", "reproduce", "curves",
+                                               "demo"};
 
 bool is_learn_command(std::string_view name) {
   for (auto c : kLearnCommands) {
@@ -33,6 +34,9 @@ void register_learn_commands(CLI::App& app) {
                      "Evaluate a checkpoint or a reference policy on a suite (fmeanet-learn)")
       ->prefix_command();
   app.add_subcommand("reproduce", "Reproduce the paper's tables and figures (fmeanet-learn)")
+      ->prefix_command();
+  app.add_subcommand("curves", "Learning curves of several methods with the reference planners "
+                               "(fmeanet-learn)")
       ->prefix_command();
   app.add_subcommand("demo", "The main demonstration: FMEA-Net vs Static-FMEA under prior "
                              "mismatch (fmeanet-learn demo)")

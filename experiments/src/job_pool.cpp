@@ -99,7 +99,7 @@ std::vector<JobOutcome> run_jobs(const std::vector<Job>& jobs, int slots,
   auto report = [&] {
     std::ostringstream o;
     const int total = static_cast<int>(jobs.size());
-    o << "[reproduce] " << finished << "/" << total << " jobs done";
+    o << "[jobs] " << finished << "/" << total << " jobs done";
     if (failed) o << ", " << failed << " failed";
     if (skipped) o << ", " << skipped << " skipped";
     o << ", " << running.size() << " running";
@@ -146,7 +146,7 @@ std::vector<JobOutcome> run_jobs(const std::vector<Job>& jobs, int slots,
         outcome[i].state = JobState::kSkipped;
         ++finished;
         ++skipped;
-        progress("[reproduce] skipped " + jobs[i].name + ": a job it needs failed");
+        progress("[jobs] skipped " + jobs[i].name + ": a job it needs failed");
         continue;
       }
       if (!ready) continue;
@@ -195,7 +195,7 @@ std::vector<JobOutcome> run_jobs(const std::vector<Job>& jobs, int slots,
       o.state = JobState::kFailed;
       o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
       ++failed;
-      progress("[reproduce] FAILED " + jobs[i].name + " (exit " + std::to_string(o.exit_code) +
+      progress("[jobs] FAILED " + jobs[i].name + " (exit " + std::to_string(o.exit_code) +
                " after " + duration_text(o.seconds) + "); its log: " + jobs[i].log);
       changed = true;
     }

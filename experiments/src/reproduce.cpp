@@ -1,6 +1,7 @@
 #include "fmea/experiments/reproduce.hpp"
 
 #include "job_pool.hpp"
+#include "runs.hpp"
 #include "table_specs.hpp"
 
 #include "fmea/semantics/corruption.hpp"
@@ -22,70 +23,16 @@ namespace fmea::experiments {
 namespace {
 
 namespace fs = std::filesystem;
+using internal::RunStatus;
 using internal::TableSpec;
-
-// Fields that may differ between a run on disk and the plan without making it another run.
-bool ignored_field(const std::string& key) {
-  return key == "out" || key == "threads" || key == "log_every" || key == "checkpoint_every";
-}
-
-nlohmann::json read_json(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot read " + path);
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(path + ": not valid JSON (" + e.what() + ")");
-  }
-}
-
-// The first field where the run on disk differs from the plan's, "" when none does. A field
-// missing on disk (a run trained before the field existed) had its default value.
-std::string config_difference(const nlohmann::json& disk, const nlohmann::json& plan) {
-  const nlohmann::json defaults = policy::config_to_json(policy::TrainConfig());
-  for (auto it = plan.begin(); it != plan.end(); ++it) {
-    if (ignored_field(it.key())) continue;
-    if (!disk.contains(it.key())) {
-      if (defaults.contains(it.key()) && defaults[it.key()] == it.value()) continue;
-      return it.key() + " (missing on disk, " + it.value().dump() + " planned)";
-    }
-    if (disk[it.key()] != it.value()) {
-      return it.key() + ": " + disk[it.key()].dump() + " on disk, " + it.value().dump() +
-             " planned";
-    }
-  }
-  return "";
-}
-
-enum class RunStatus { kMissing, kPartial, kDone };
-
-// Throws std::runtime_error naming the file and field when the folder holds another run.
-RunStatus run_status(const TrainJob& job) {
-  const std::string state = job.dir + "/checkpoint/state.json";
-  if (!fs::exists(state)) return RunStatus::kMissing;
-  const auto disk = read_json(job.dir + "/checkpoint/config.json");
-  const std::string diff = config_difference(disk, policy::config_to_json(job.config));
-  if (!diff.empty()) {
-    throw std::runtime_error(job.dir + " holds a run trained with other settings (" + diff +
-                             "); use another --out or remove that folder");
-  }
-  const auto steps = read_json(state).at("agent_steps").get<std::int64_t>();
-  return steps >= job.config.total_agent_steps ? RunStatus::kDone : RunStatus::kPartial;
-}
+using internal::read_json;
+using internal::run_status;
+using internal::train_argv;
 
 bool eval_done(const EvalJob& job) {
   if (!fs::exists(job.path)) return false;
   const auto report = read_json(job.path);
   return report.contains("options") && report["options"] == policy::eval_options_to_json(job.options);
-}
-
-std::vector<std::string> train_argv(const std::string& exe, const TrainJob& job,
-                                    RunStatus status, int threads) {
-  if (status == RunStatus::kPartial) {
-    return {exe, "train", "--resume", job.dir + "/checkpoint"};
-  }
-  return {exe, "train", "--config", job.dir + "/request.json", "--out", job.dir,
-          "--set", "threads=" + std::to_string(threads)};
 }
 
 std::vector<std::string> eval_argv(const std::string& exe, const TrainJob& run,
@@ -99,6 +46,12 @@ std::vector<std::string> eval_argv(const std::string& exe, const TrainJob& run,
   if (!o.prior.empty()) {
     a.push_back("--prior");
     a.push_back(o.prior);
+  }
+  if (o.suite == "PM") {
+    for (const auto& s : {std::string("--deployment"), o.deployment,
+                          std::string("--deployment-rounds"), std::to_string(o.deployment_rounds)}) {
+      a.push_back(s);
+    }
   }
   return a;
 }
@@ -283,8 +236,7 @@ int run_reproduce(const ReproduceOptions& options) {
       std::to_string(plan.eval.size()) + " evaluations");
   write_corrupted_priors(options.out);
 
-  const int cores = std::max(1u, std::thread::hardware_concurrency());
-  const int threads = options.threads > 0 ? options.threads : std::max(1, cores / options.jobs);
+  const int threads = internal::threads_per_job(options.threads, options.jobs);
   // Each run's evaluations right after it: the pool starts ready jobs in index order, so a
   // finished run is evaluated before the next runs start and results arrive table by table.
   std::vector<std::vector<const EvalJob*>> evals_of(plan.train.size());
@@ -299,9 +251,7 @@ int run_reproduce(const ReproduceOptions& options) {
     if (status == RunStatus::kDone) {
       ++reused;
     } else {
-      fs::create_directories(t.dir);
-      semantics::write_file_atomic(t.dir + "/request.json",
-                                   policy::config_to_json(t.config).dump(2) + "\n");
+      internal::write_request(t);
       deps.push_back(static_cast<int>(jobs.size()));
       jobs.push_back({"train " + t.dir.substr(options.out.size() + 1),
                       train_argv(options.learn_exe, t, status, threads), t.dir + "/train.log",
@@ -332,8 +282,7 @@ int run_reproduce(const ReproduceOptions& options) {
   }
 
   // The children are single-process runs: they must not join this process's rendezvous.
-  const auto outcomes = internal::run_jobs(
-      jobs, options.jobs, {"RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT"}, say);
+  const auto outcomes = internal::run_jobs(jobs, options.jobs, internal::child_unset_env(), say);
   int failed = 0, skipped = 0;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     if (outcomes[i].state == internal::JobState::kFailed) {

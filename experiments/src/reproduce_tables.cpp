@@ -5,11 +5,14 @@
 
 #include "table_specs.hpp"
 
+#include "fmea/env/config.hpp"
+#include "fmea/env/scripted.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -111,6 +114,59 @@ struct Written {
   bool complete = true;
 };
 
+// The reference planners (issue 12) in the world of each group of a row: what the world allows
+// with the full map (oracle-safe, and oracle-risk planning with the world's true w_k) and with one
+// agent's view (local-greedy). They play the suite's test episodes; nothing is trained.
+struct ReferenceRow {
+  std::vector<std::string> labels;
+  std::vector<policy::EvalResult> groups;  // one per group of the table's rows
+};
+
+// What makes two rows' reference rows the same: the worlds and episodes their groups play (the
+// PM prior does not matter: the references plan with the truth).
+std::string world_key(const internal::Row& row) {
+  std::string key;
+  for (const auto& g : row.groups) {
+    policy::EvalOptions e = g.eval;
+    e.prior.clear();
+    key += env::env_config_to_json(policy::suite_env_config(g.train, e)) + "|" +
+           policy::eval_options_to_json(e).dump() + "\n";
+  }
+  return key;
+}
+
+std::vector<ReferenceRow> reference_rows(const internal::TableSpec& spec) {
+  static const env::ReferencePolicy policies[] = {env::ReferencePolicy::kOracleSafe,
+                                                  env::ReferencePolicy::kOracleRisk,
+                                                  env::ReferencePolicy::kLocalGreedy};
+  std::vector<ReferenceRow> out;
+  std::vector<std::string> seen;
+  for (const auto& row : spec.rows) {
+    const std::string key = world_key(row);
+    if (std::find(seen.begin(), seen.end(), key) != seen.end()) continue;
+    seen.push_back(key);
+    for (const auto p : policies) {
+      const std::string name = std::string(env::to_string(p)) + " (reference)";
+      ReferenceRow r;
+      const std::size_t n = spec.label_columns.size();
+      const std::size_t world = static_cast<std::size_t>(spec.world_labels);
+      r.labels.assign(n, "—");
+      for (std::size_t i = 0; i < world && i < n; ++i) r.labels[i] = row.labels[i];
+      if (world < n) {
+        r.labels[world] = name;
+      } else {
+        r.labels[n - 1] += " · " + name;
+      }
+      for (const auto& g : row.groups) {
+        r.groups.push_back(policy::evaluate_reference(g.train, p, g.train.world_graph,
+                                                      env::kDefaultRiskLambda, g.eval));
+      }
+      out.push_back(std::move(r));
+    }
+  }
+  return out;
+}
+
 // Tables II-VI and IX.
 Written write_metric_table(const internal::TableSpec& spec, const ReproduceOptions& o,
                            const ReproducePreset& preset) {
@@ -121,7 +177,11 @@ Written write_metric_table(const internal::TableSpec& spec, const ReproduceOptio
      << "Preset `" << preset.name << "` (" << preset.description << "), " << o.seeds
      << " training seed(s), " << preset.eval_maps << " test maps x " << preset.episodes_per_map
      << " episode(s) per seed. Protocol: " << spec.protocol
-     << ". Cells: ours, mean ± std over seeds; the paper's value below it.\n\n";
+     << ". Cells: ours, mean ± std over seeds; the paper's value below it. Reference rows: "
+        "planners that train nothing (oracle-safe and oracle-risk see the whole map, oracle-risk "
+        "plans with the world's true w_k and lambda "
+     << fixed(env::kDefaultRiskLambda, 0)
+     << "; local-greedy sees one agent's view), mean ± std over the same test episodes.\n\n";
   // Header.
   std::vector<std::string> header = spec.label_columns, csv_header = spec.label_columns;
   for (const auto& g : spec.rows.front().groups) {
@@ -162,6 +222,22 @@ Written write_metric_table(const internal::TableSpec& spec, const ReproduceOptio
         } else {
           csv_cells.push_back("");
           csv_cells.push_back("");
+        }
+      }
+    }
+    md << "| " << join(cells, " | ") << " |\n";
+    cv << join(csv_cells, ",") << "\n";
+  }
+  // The CSV's seeds column is 0 for a reference row: its std is over test episodes.
+  for (const auto& ref : reference_rows(spec)) {
+    std::vector<std::string> cells = ref.labels, csv_cells;
+    for (const auto& l : ref.labels) csv_cells.push_back(csv(l));
+    for (const auto& r : ref.groups) {
+      for (const policy::MetricSummary* m : {&r.safe_coverage, &r.violations, &r.true_risk}) {
+        cells.push_back(pm(m->mean, m->std));
+        for (const auto& v : {fixed(m->mean, 4), fixed(m->std, 4), std::string("0"),
+                              std::string(""), std::string("")}) {
+          csv_cells.push_back(v);
         }
       }
     }

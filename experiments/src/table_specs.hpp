@@ -40,6 +40,9 @@ struct TableSpec {
   std::string protocol;
   std::vector<std::string> label_columns;
   std::vector<Row> rows;
+  // Leading label columns that name the world a row plays (Table IV: map and N, Table V: the
+  // density); the reference planners' rows copy them.
+  int world_labels = 0;
 };
 
 // Tables II-VI and IX. (VII and VIII are tables of tables; see calibration_runs.)

@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <set>
 #include <sstream>
 
@@ -197,7 +198,7 @@ TEST(ReproduceTables, MeanAndSampleStdOverSeedsBesideThePaper) {
   const auto incomplete = write_tables(plan, o, 1.0);
   EXPECT_EQ(incomplete, (std::vector<std::string>{"II"}));
   const auto rows = read_csv(o.out + "/table_II.csv");
-  ASSERT_EQ(rows.size(), 6u);  // header + 5 methods
+  ASSERT_EQ(rows.size(), 9u);  // header + 5 methods + 3 reference planners
   EXPECT_EQ(rows[0][0], "Method");
   EXPECT_EQ(rows[0][1], "G_safe mean");
   EXPECT_EQ(rows[0][4], "G_safe paper mean");
@@ -213,6 +214,27 @@ TEST(ReproduceTables, MeanAndSampleStdOverSeedsBesideThePaper) {
   EXPECT_EQ(rows[4][0], "Static-FMEA");
   EXPECT_EQ(rows[4][1], "50.0000");
   EXPECT_EQ(rows[4][3], "1");
+  // The reference planners play the same test episodes, trained on nothing (seeds 0), and the
+  // table holds what evaluate_reference gives for them.
+  const auto spec = internal::table_spec("II", plan.preset, o);
+  const auto& g = spec.rows.front().groups.front();
+  const std::vector<std::pair<std::string, env::ReferencePolicy>> refs = {
+      {"oracle-safe (reference)", env::ReferencePolicy::kOracleSafe},
+      {"oracle-risk (reference)", env::ReferencePolicy::kOracleRisk},
+      {"local-greedy (reference)", env::ReferencePolicy::kLocalGreedy}};
+  for (std::size_t i = 0; i < refs.size(); ++i) {
+    const auto& row = rows[6 + i];
+    EXPECT_EQ(row[0], refs[i].first);
+    const auto r = policy::evaluate_reference(g.train, refs[i].second, g.train.world_graph,
+                                              env::kDefaultRiskLambda, g.eval);
+    std::ostringstream want;
+    want << std::fixed << std::setprecision(4) << r.safe_coverage.mean;
+    EXPECT_EQ(row[1], want.str()) << refs[i].first;
+    EXPECT_EQ(row[3], "0") << refs[i].first;
+    EXPECT_EQ(row[4], "") << refs[i].first;  // no paper value
+  }
+  // The oracle covers what a method must reach: the reference is not an empty row.
+  EXPECT_GT(std::stod(rows[6][1]), 80.0);
   std::ifstream md(o.out + "/table_II.md");
   std::stringstream text;
   text << md.rdbuf();

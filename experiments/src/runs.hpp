@@ -1,0 +1,38 @@
+// Training runs on disk, shared by `fmeanet reproduce` and `fmeanet curves`: whether a planned
+// run is missing, partial or done (and that the folder holds this run, not another), and the
+// command line that trains or resumes it.
+#pragma once
+
+#include "fmea/experiments/reproduce.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+namespace fmea::experiments::internal {
+
+// Throws std::runtime_error naming the file when it cannot be read or is not JSON.
+nlohmann::json read_json(const std::string& path);
+
+enum class RunStatus { kMissing, kPartial, kDone };
+
+// Throws std::runtime_error naming the file and field when the folder holds another run.
+RunStatus run_status(const TrainJob& job);
+
+// `fmeanet-learn train` for a missing run (writes nothing: the caller writes DIR/request.json
+// first, see write_request), `train --resume` for a partial one.
+std::vector<std::string> train_argv(const std::string& exe, const TrainJob& job,
+                                    RunStatus status, int threads);
+
+// Creates the run's folder and writes DIR/request.json, the config train_argv starts it from.
+void write_request(const TrainJob& job);
+
+// LibTorch threads per job: `threads` when set, else the cores shared by `jobs` (at least 1).
+int threads_per_job(int threads, int jobs);
+
+// Environment variables the children of a reproduction must not inherit: they are
+// single-process runs and must not join this process's rendezvous.
+const std::vector<std::string>& child_unset_env();
+
+}  // namespace fmea::experiments::internal
