@@ -2,6 +2,7 @@
 // `fmeanet train ...`; the front end hands these commands to this binary, so that the commands
 // that need no networks never load LibTorch.
 #include "fmea/env/scripted.hpp"
+#include "fmea/experiments/curves.hpp"
 #include "fmea/experiments/demo.hpp"
 #include "fmea/experiments/reproduce.hpp"
 #include "fmea/policy/distributed.hpp"
@@ -155,8 +156,18 @@ void print_eval(const policy::EvalResult& result) {
                 << result.calibration.max_error_to_truth << "\n";
     }
   } else {
-    std::cout << "  tables: KL to start " << result.calibration.kl_to_prior
-              << ", max error to truth " << result.calibration.max_error_to_truth << "\n";
+    std::cout << "  deployed with " << result.deployed_tables << "; tables: KL to start "
+              << result.calibration.kl_to_prior << ", max error to truth "
+              << result.calibration.max_error_to_truth << "\n";
+  }
+  if (result.rounds.size() > 1) {
+    std::cout << "  round  coverage  violations  true risk  max error to truth\n";
+    for (const auto& r : result.rounds) {
+      std::cout << "  " << std::setw(5) << r.round << std::setprecision(2) << std::setw(10)
+                << r.safe_coverage << std::setw(12) << r.violations << std::setw(11)
+                << r.true_risk << std::setprecision(4) << std::setw(20) << r.max_error_to_truth
+                << "\n";
+    }
   }
 }
 
@@ -188,6 +199,11 @@ void run_eval(EvalArgs a) {
       throw std::invalid_argument("--tables and --lambda apply to oracle-risk only, not to " +
                                   a.policy);
     }
+    if (a.options.deployment_rounds != 1 || a.options.calib_max_step != 0.0 ||
+        a.options.deployment != "trained") {
+      throw std::invalid_argument("--deployment, --deployment-rounds and --calib-max-step apply "
+                                  "to a checkpoint; a reference policy does not calibrate");
+    }
     result = policy::evaluate_reference(reference_world(a), policy, a.tables,
                                         a.lambda.value_or(env::kDefaultRiskLambda), a.options);
   } else {
@@ -204,6 +220,13 @@ void run_eval(EvalArgs a) {
       }
     }
     auto trainer = policy::Trainer::resume(a.checkpoint);
+    const auto& c = trainer->config();
+    if (a.options.suite == "PM" && a.options.deployment == "trained" &&
+        c.prior_graph == c.world_graph) {
+      std::cerr << "fmeanet eval: note: this checkpoint was trained with the world's own tables ("
+                << c.world_graph << "); PM with --deployment trained then deploys them, which "
+                << "tests no mismatch (use --deployment shift --prior P)\n";
+    }
     result = policy::evaluate(trainer->network(), trainer->config(),
                               trainer->semantics().current(), a.options);
   }
@@ -291,6 +314,19 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   eval->add_option("--prior", eval_args->options.prior,
                    "PM: prior tables (file or preset; default paper-misspecified)");
+  eval->add_option("--deployment", eval_args->options.deployment,
+                   "PM: 'trained' (deploy the tables the method ended training with) or 'shift' "
+                   "(replace them by --prior at deployment); docs/reproduce.md")
+      ->capture_default_str();
+  eval->add_option("--deployment-rounds", eval_args->options.deployment_rounds,
+                   "rounds of every map, calibration carried across them (nothing reset)")
+      ->capture_default_str();
+  eval->add_option("--calibrate-every", eval_args->options.calibrate_every,
+                   "fmea-net: steps between test-time calibration updates")
+      ->capture_default_str();
+  eval->add_option("--calib-max-step", eval_args->options.calib_max_step,
+                   "fmea-net: bound of one test-time calibration step (0 = as trained)")
+      ->capture_default_str();
   eval->add_flag("--greedy", eval_args->options.greedy, "argmax actions");
   eval->add_option("--t-max", eval_args->options.t_max,
                    "episode limit (0 = as trained, or the config's)");
@@ -337,6 +373,44 @@ int main(int argc, char** argv) {
     repro->command_line = "fmeanet";
     for (int i = 1; i < argc; ++i) repro->command_line += std::string(" ") + argv[i];
     const int rc = experiments::run_reproduce(*repro);
+    if (rc != 0) std::exit(rc);
+  });
+
+  auto curves_options = std::make_shared<experiments::CurvesOptions>();
+  auto* curves = app.add_subcommand(
+      "curves", "Train methods for several seeds; plot safe coverage and violations against "
+                "agent-steps with the reference planners as lines (OUT/curves_*.png, .csv, .md)");
+  curves->add_option("--preset", curves_options->preset, "tiny, quick or paper")
+      ->capture_default_str();
+  curves->add_option("--methods", curves_options->methods, "methods, comma-separated")
+      ->delimiter(',')
+      ->capture_default_str();
+  curves->add_option("--seeds", curves_options->seeds, "training seeds 1..K")
+      ->capture_default_str();
+  curves->add_option("--out", curves_options->out,
+                     "output folder (runs in OUT/runs, as reproduce lays them out)")
+      ->capture_default_str();
+  curves->add_option("--jobs", curves_options->jobs, "runs at once (processes)")
+      ->capture_default_str();
+  curves->add_option("--threads", curves_options->threads,
+                     "LibTorch threads per run (0 = cores / jobs)")
+      ->capture_default_str();
+  curves->add_option("--set", curves_options->sets,
+                     "key=value for every training run (repeatable)");
+  curves->add_option("--reference-maps", curves_options->reference_maps,
+                     "ID maps the reference planners play (0 = the preset's eval maps)")
+      ->capture_default_str();
+  curves->add_option("--lambda", curves_options->lambda, "oracle-risk's weight of w_k")
+      ->capture_default_str();
+  curves->add_option("--smooth", curves_options->smooth,
+                     "logged iterations in the trailing mean (1 = none)")
+      ->capture_default_str();
+  curves->add_flag("--dry-run", curves_options->dry_run, "print the runs, train nothing");
+  curves->callback([curves_options, argc, argv] {
+    curves_options->learn_exe = std::filesystem::read_symlink("/proc/self/exe").string();
+    curves_options->command_line = "fmeanet";
+    for (int i = 1; i < argc; ++i) curves_options->command_line += std::string(" ") + argv[i];
+    const int rc = experiments::run_curves(*curves_options);
     if (rc != 0) std::exit(rc);
   });
 

@@ -170,7 +170,8 @@ std::string run_demo(const DemoOptions& o) {
     policy::EvalOptions e;
     e.suite = "PM";
     e.num_maps = o.eval_maps;
-    // PM: both start from the mis-specified prior; fmea-net recalibrates from it at test time.
+    // PM, deployment "trained": each deploys the tables it ended training with (static-fmea the
+    // mis-specified prior, fmea-net its calibrated tables, still calibrating).
     const auto r = policy::evaluate(trainers[i]->network(), trainers[i]->config(),
                                     trainers[i]->semantics().current(), e);
     semantics::write_file_atomic(o.out + "/eval-" + methods[i] + ".json",

@@ -73,9 +73,10 @@ TableSpec table_iii(const ReproducePreset& p, const ReproduceOptions& o) {
        cell(88.43, 1.37, 1.18, 0.13, 0.99, 0.41), cell(84.92, 1.73, 1.82, 0.18, 1.43, 0.58)}};
   TableSpec t{"III", "Main results across evaluation suites",
               "ID, UM (held-out split 0) and SN (observation and actuation noise 0.1, policy "
-              "frozen): trained with the true prior (paper-true); PM: trained with and restarted "
-              "from the mis-specified prior (fmea-net recalibrates at test time, static-fmea "
-              "keeps it)",
+              "frozen): trained with the true prior (paper-true); PM: trained with the "
+              "mis-specified prior and deployed with the tables each method ended training with "
+              "(deployment 'trained': fmea-net its calibrated tables, still calibrating; "
+              "static-fmea the prior)",
               {"Method"}, {}};
   for (std::size_t i = 0; i < main_methods().size(); ++i) {
     const auto& m = main_methods()[i];
@@ -106,7 +107,7 @@ TableSpec table_iv(const ReproducePreset& p, const ReproduceOptions& o) {
   TableSpec t{"IV", "Scalability of our method",
               "fmea-net trained with the mis-specified prior at each map size and team size; "
               "evaluated on held-out maps (split 2)",
-              {"Map", "N"}, {}};
+              {"Map", "N"}, {}, 2};
   for (const auto& [side, n] : p.scale_grid) {
     auto c = base_config("fmea-net", p, o);
     c.width = c.height = side;
@@ -134,7 +135,7 @@ TableSpec table_v(const ReproducePreset& p, const ReproduceOptions& o) {
   TableSpec t{"V", "Hazard density sweep",
               "trained with the mis-specified prior at each density; evaluated on held-out maps "
               "(split 3) of that density",
-              {"Density", "Method"}, {}};
+              {"Density", "Method"}, {}, 1};
   for (std::size_t d = 0; d < densities.size(); ++d) {
     for (std::size_t m = 0; m < methods.size(); ++m) {
       auto c = base_config(methods[m], p, o);
@@ -156,7 +157,8 @@ TableSpec table_vi(const ReproducePreset& p, const ReproduceOptions& o) {
       cell(82.08, 1.96, 3.64, 0.30, 1.31, 0.46), cell(80.41, 2.05, 4.06, 0.34, 1.47, 0.51),
       cell(77.93, 2.27, 4.78, 0.40, 1.76, 0.62)};
   TableSpec t{"VI", "Sensitivity to symbolic-prior corruption for our method",
-              "fmea-net trained with, and restarted at test time from, the truth corrupted by each "
+              "fmea-net trained with the truth corrupted by each operator, deployed with the "
+              "tables it ended training with (PM, deployment 'trained'); the corruption by each "
               "operator (semantics::corrupt, seed 7, defaults: 3 flipped rows, severity factors "
               "in [1/4, 4], full derangements); PM suite",
               {"Mismatch type"}, {}};
@@ -178,7 +180,8 @@ TableSpec table_ix(const ReproducePreset& p, const ReproduceOptions& o) {
       cell(83.20, 1.70, 3.10, 0.28, 1.18, 0.42), cell(85.10, 1.62, 2.55, 0.23, 1.02, 0.36),
       cell(86.80, 1.55, 2.10, 0.20, 0.87, 0.31), cell(88.00, 1.48, 1.75, 0.18, 0.75, 0.21)};
   TableSpec t{"IX", "Ablation study (high hazard density)",
-              "high density, trained with and restarted from the mis-specified prior (PM suite); "
+              "high density, trained with the mis-specified prior and deployed with the tables "
+              "each method ended training with (PM suite, deployment 'trained'); "
               "rows: cause belief only (ablation-no-tables), tables without severity "
               "(ablation-no-severity), tables with severity (static-fmea), with online "
               "calibration (fmea-net)",

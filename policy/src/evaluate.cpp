@@ -10,6 +10,7 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <random>
 #include <stdexcept>
 
 namespace fmea::policy {
@@ -34,6 +35,23 @@ bool EvalOptions::is_valid(std::string* error) const {
   }
   if (calibrate_every < 1 || t_max < 0) {
     *error = "calibrate_every must be >= 1 and t_max >= 0";
+    return false;
+  }
+  if (!(calib_max_step >= 0.0 && calib_max_step <= 1.0)) {
+    *error = "calib_max_step must be in [0, 1] (0 = as trained), got " +
+             std::to_string(calib_max_step);
+    return false;
+  }
+  if (deployment != "trained" && deployment != "shift") {
+    *error = "deployment must be 'trained' or 'shift', got '" + deployment + "'";
+    return false;
+  }
+  if (deployment == "shift" && suite != "PM") {
+    *error = "deployment 'shift' replaces the tables by a prior: suite PM only, got " + suite;
+    return false;
+  }
+  if (deployment_rounds < 1 || deployment_rounds > 100000) {
+    *error = "deployment_rounds must be in [1, 100000], got " + std::to_string(deployment_rounds);
     return false;
   }
   return true;
@@ -105,41 +123,23 @@ void summarize_episodes(EvalResult* result) {
 
 }  // namespace
 
-EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics::Tables& start,
-                    const EvalOptions& options) {
-  const env::EnvConfig env_config = suite_env_config(config, options);
-  semantics::Tables tables = start;
-  if (options.suite == "PM") {
-    const std::string prior = suite_prior(options);
-    tables = semantics::tables_from_graph(semantics::load_graph_or_preset(prior));
-    if (!tables.schema.same_nodes(start.schema)) {
-      throw std::invalid_argument("PM prior '" + prior + "' has other causes, modes or effects "
-                                  "than the trained method's tables");
-    }
-  }
-  SemanticsState semantics(tables, env_config.truth, config);
+namespace {
 
-  const int num_envs = options.num_maps * options.episodes_per_map;
-  env::VecEnvOptions vec_options;
-  vec_options.final_observations = false;
-  vec_options.state = false;
-  env::VecEnv envs(env_config, num_envs, options.seed, vec_options);
+// One round: every world of `envs` plays its first episode with the network frozen; the events of
+// those episodes feed `semantics` (fmea-net), whose tables the network reads after each update.
+// `step` counts the deployment's steps across rounds (calibration every options.calibrate_every).
+std::vector<env::EpisodeStats> play_round(ActorCritic& net, const TrainConfig& config,
+                                          const EvalOptions& options, env::VecEnv& envs,
+                                          SemanticsState& semantics, std::mt19937_64& rng,
+                                          long long* step) {
+  const int num_envs = envs.num_envs();
   const int N = envs.num_agents();
   const int K = num_envs * N;
   const auto& layout = envs.layout();
-
-  // The caller's network is used as it is and given back unchanged: tables and mode restored.
-  const bool was_training = net->is_training();
-  const auto saved_w_cm = net->fmea->w_cm.clone(), saved_w_me = net->fmea->w_me.clone(),
-             saved_severity = net->fmea->severity.clone();
-  net->eval();
-  net->fmea->set_tables(semantics.current(), config.severity_weights);
-  std::mt19937_64 rng(options.seed ^ 0x9e3779b97f4a7c15ull);
   std::vector<int> actions(K, static_cast<int>(env::Action::kStay));
   std::vector<bool> finished(num_envs, false);
   std::vector<env::EpisodeStats> first(num_envs);
   int remaining = num_envs;
-  int step = 0;
   // GRU actor: each agent's state; act() zeroes it where an episode begins (starts = 1).
   const bool gru = net->shape().actor_gru;
   torch::Tensor hidden;
@@ -159,7 +159,7 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
     }
     envs.step(actions);
     for (int k = 0; k < K; ++k) starts[k] = envs.done()[k / N] > 0.0f ? 1.0f : 0.0f;
-    ++step;
+    ++*step;
     // Only the first episode of each world counts; its events feed test-time calibration.
     if (semantics.calibrating()) {
       std::vector<semantics::Event> events;
@@ -167,7 +167,7 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
         if (e.episode < num_envs) events.push_back(e);
       }
       semantics.observe(events);
-      if (step % options.calibrate_every == 0 && semantics.update().changed) {
+      if (*step % options.calibrate_every == 0 && semantics.update().changed) {
         net->fmea->set_tables(semantics.current(), config.severity_weights);
       }
     }
@@ -179,6 +179,70 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
       }
     }
   }
+  return first;
+}
+
+double mean_of(const std::vector<env::EpisodeStats>& episodes,
+               double (*field)(const env::EpisodeStats&)) {
+  double s = 0.0;
+  for (const auto& e : episodes) s += field(e);
+  return episodes.empty() ? 0.0 : s / static_cast<double>(episodes.size());
+}
+
+}  // namespace
+
+EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics::Tables& start,
+                    const EvalOptions& options) {
+  const env::EnvConfig env_config = suite_env_config(config, options);
+  semantics::Tables tables = start;
+  std::string deployed = "the tables it ended training with";
+  if (options.deployment == "shift") {
+    const std::string prior = suite_prior(options);
+    tables = semantics::tables_from_graph(semantics::load_graph_or_preset(prior));
+    if (!tables.schema.same_nodes(start.schema)) {
+      throw std::invalid_argument("PM prior '" + prior + "' has other causes, modes or effects "
+                                  "than the trained method's tables");
+    }
+    deployed = prior;
+  }
+  TrainConfig deploy_config = config;
+  if (options.calib_max_step > 0.0) deploy_config.calib_max_step = options.calib_max_step;
+  SemanticsState semantics(tables, env_config.truth, deploy_config);
+
+  const int num_envs = options.num_maps * options.episodes_per_map;
+  env::VecEnvOptions vec_options;
+  vec_options.final_observations = false;
+  vec_options.state = false;
+
+  // The caller's network is used as it is and given back unchanged: tables and mode restored.
+  const bool was_training = net->is_training();
+  const auto saved_w_cm = net->fmea->w_cm.clone(), saved_w_me = net->fmea->w_me.clone(),
+             saved_severity = net->fmea->severity.clone();
+  net->eval();
+  net->fmea->set_tables(semantics.current(), config.severity_weights);
+  std::mt19937_64 rng(options.seed ^ 0x9e3779b97f4a7c15ull);
+
+  EvalResult result;
+  long long step = 0;
+  for (int round = 0; round < options.deployment_rounds; ++round) {
+    // Round r plays the same maps with episode seed options.seed + r (round 0: as before rounds).
+    env::VecEnv envs(env_config, num_envs, options.seed + static_cast<std::uint64_t>(round),
+                     vec_options);
+    const auto episodes = play_round(net, config, options, envs, semantics, rng, &step);
+    const auto d = semantics::distance(semantics.current(), env_config.truth);
+    DeploymentRound r;
+    r.round = round;
+    r.safe_coverage = 100.0 * mean_of(episodes, [](const env::EpisodeStats& e) -> double {
+      return e.safe_coverage;
+    });
+    r.violations =
+        mean_of(episodes, [](const env::EpisodeStats& e) -> double { return e.violations; });
+    r.true_risk = mean_of(episodes, [](const env::EpisodeStats& e) -> double { return e.j_risk; });
+    r.max_error_to_truth = d.max_abs;
+    r.total_kl_to_truth = d.total_kl;
+    result.rounds.push_back(r);
+    result.episodes.insert(result.episodes.end(), episodes.begin(), episodes.end());
+  }
 
   {
     torch::NoGradGuard no_grad;
@@ -188,11 +252,10 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   }
   net->train(was_training);
 
-  EvalResult result;
   result.options = options;
   result.suite = options.suite;
   result.method = config.method;
-  result.episodes = first;
+  result.deployed_tables = deployed;
   summarize_episodes(&result);
   result.calibration = semantics.distances();
   result.final_tables = semantics.current();
@@ -252,7 +315,10 @@ nlohmann::json eval_options_to_json(const EvalOptions& o) {
           {"observation_noise", o.observation_noise},
           {"actuation_noise", o.actuation_noise},
           {"calibrate_every", o.calibrate_every},
-          {"t_max", o.t_max}};
+          {"calib_max_step", o.calib_max_step},
+          {"t_max", o.t_max},
+          {"deployment", o.deployment},
+          {"deployment_rounds", o.deployment_rounds}};
 }
 
 std::string eval_result_to_json(const EvalResult& r) {
@@ -282,6 +348,18 @@ std::string eval_result_to_json(const EvalResult& r) {
               {"buffered_events", r.calibration.buffered_events}}},
             {"final_tables", semantics::graph_to_json(semantics::graph_from_tables(r.final_tables))},
             {"episodes", episodes}};
+  if (!r.rounds.empty()) {
+    json rounds = json::array();
+    for (const auto& d : r.rounds) {
+      rounds.push_back({{"round", d.round}, {"safe_coverage_percent", d.safe_coverage},
+                        {"violations", d.violations}, {"true_risk", d.true_risk},
+                        {"max_error_to_truth", d.max_error_to_truth},
+                        {"total_kl_to_truth", d.total_kl_to_truth}});
+    }
+    j["deployment"] = {{"protocol", r.options.deployment},
+                       {"deployed_tables", r.deployed_tables},
+                       {"rounds", rounds}};
+  }
   if (r.reference) {
     j["reference"] = {{"policy", env::to_string(r.reference->policy)},
                       {"tables", r.reference->tables},

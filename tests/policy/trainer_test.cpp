@@ -173,6 +173,7 @@ TEST(Trainer, EvaluationGivesTheNetworkBackUnchanged) {
   const auto before = trainer.network()->fmea->w_cm.clone();
   EvalOptions eval;
   eval.suite = "PM";  // runs with the mis-specified prior in the FMEA layer
+  eval.deployment = "shift";
   eval.num_maps = 2;
   evaluate(trainer.network(), trainer.config(), trainer.semantics().current(), eval);
   EXPECT_TRUE(torch::equal(trainer.network()->fmea->w_cm, before));
@@ -181,6 +182,53 @@ TEST(Trainer, EvaluationGivesTheNetworkBackUnchanged) {
   eval.num_maps = 21;
   EXPECT_THROW(evaluate(trainer.network(), trainer.config(), trainer.semantics().current(), eval),
                std::invalid_argument);
+}
+
+bool same_tables(const semantics::Tables& a, const semantics::Tables& b) {
+  return semantics::distance(a, b).max_abs == 0.0;
+}
+
+// The two PM deployment protocols (issue 13): "trained" deploys the tables the method ended
+// training with, "shift" replaces them by the prior; a deployment of several rounds carries the
+// tables and the calibration buffer from round to round.
+TEST(Trainer, DeploymentProtocolsDeployTheTablesTheySay) {
+  auto config = tiny("static-fmea", 8, "deploy");
+  config.prior_graph = "paper-true";
+  Trainer trainer(config);
+  const auto truth = preset("paper-true"), mis = preset("paper-misspecified");
+  EvalOptions eval;
+  eval.suite = "PM";
+  eval.num_maps = 2;
+  const auto trained = evaluate(trainer.network(), trainer.config(), truth, eval);
+  EXPECT_EQ(trained.deployed_tables, "the tables it ended training with");
+  EXPECT_TRUE(same_tables(trained.final_tables, truth));  // static-fmea keeps them
+  eval.deployment = "shift";
+  eval.prior = "paper-misspecified";
+  const auto shifted = evaluate(trainer.network(), trainer.config(), truth, eval);
+  EXPECT_EQ(shifted.deployed_tables, "paper-misspecified");
+  EXPECT_TRUE(same_tables(shifted.final_tables, mis));
+  EXPECT_DOUBLE_EQ(shifted.calibration.max_error_to_truth, semantics::distance(mis, truth).max_abs);
+  EXPECT_EQ(nlohmann::json::parse(eval_result_to_json(shifted))["deployment"]["protocol"], "shift");
+
+  // fmea-net calibrates across rounds: round 0 of a 2-round deployment is the 1-round deployment,
+  // and the buffer holds both rounds' events at the end.
+  auto net_config = tiny("fmea-net", 8, "deploy-net");
+  net_config.prior_graph = "paper-true";
+  Trainer net(net_config);
+  const auto one = evaluate(net.network(), net.config(), truth, eval);
+  eval.deployment_rounds = 2;
+  const auto two = evaluate(net.network(), net.config(), truth, eval);
+  ASSERT_EQ(one.rounds.size(), 1u);
+  ASSERT_EQ(two.rounds.size(), 2u);
+  EXPECT_EQ(two.episodes.size(), 2 * one.episodes.size());
+  EXPECT_DOUBLE_EQ(two.rounds[0].safe_coverage, one.rounds[0].safe_coverage);
+  EXPECT_DOUBLE_EQ(two.rounds[0].max_error_to_truth, one.rounds[0].max_error_to_truth);
+  EXPECT_GT(one.calibration.buffered_events, 0);
+  EXPECT_GT(two.calibration.buffered_events, one.calibration.buffered_events);
+  EXPECT_FALSE(same_tables(one.final_tables, mis));  // it calibrated away from the prior
+
+  eval.suite = "ID";  // "shift" is a PM protocol
+  EXPECT_THROW(evaluate(net.network(), net.config(), truth, eval), std::invalid_argument);
 }
 
 // A damaged state.json is refused, naming the file and the field, before anything is loaded

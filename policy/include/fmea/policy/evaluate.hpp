@@ -5,10 +5,18 @@
 // Suites (Table I):
 //   ID  the training maps (seed base 123), no noise
 //   UM  held-out maps (held-out split `heldout_split`, default 0), no noise
-//   PM  the training maps, with the method's tables replaced at test time by `prior` (default the
-//       paper's mis-specified prior); fmea-net recalibrates from it, static-fmea keeps it
+//   PM  the training maps under a mis-specified prior, by one of two deployment protocols
+//       (docs/reproduce.md):
+//         "trained"  mis-specified from the start: the method was trained with the wrong prior
+//                    and deploys the tables it ended training with (fmea-net: its calibrated
+//                    tables, still calibrating; static-fmea: the prior it was given)
+//         "shift"    the method was trained with the right prior; at deployment its tables are
+//                    replaced by `prior` (default the paper's mis-specified prior); fmea-net
+//                    recalibrates from it, static-fmea keeps it
 //   SN  the training maps with observation and actuation noise
-// Each map of the suite is played for `episodes_per_map` episodes, all in parallel worlds.
+// Each map of the suite is played for `episodes_per_map` episodes, all in parallel worlds; that
+// is one round of a deployment of `deployment_rounds` rounds, played one after the other with
+// the tables (and fmea-net's calibration buffer) carried from round to round, nothing reset.
 //
 // Reference policies (env/scripted.hpp: oracle-safe, oracle-risk, local-greedy) are evaluated on
 // the same suites and episodes by evaluate_reference(), which needs no network: the world is the
@@ -41,7 +49,10 @@ struct EvalOptions {
   double observation_noise = 0.1;    // SN
   double actuation_noise = 0.1;      // SN
   int calibrate_every = 64;          // steps between test-time calibration updates (fmea-net)
+  double calib_max_step = 0.0;       // test-time bound of one calibration step (0 = as trained)
   int t_max = 0;                     // 0 = the training config's
+  std::string deployment = "trained";  // PM: "trained" or "shift" (above); others: "trained"
+  int deployment_rounds = 1;           // rounds of every map, calibration carried across them
 
   bool is_valid(std::string* error) const;
 };
@@ -58,12 +69,24 @@ struct ReferenceRun {
   double lambda = env::kDefaultRiskLambda;  // oracle-risk
 };
 
+// One round of a deployment: its episodes' means and the tables' error at its end.
+struct DeploymentRound {
+  int round = 0;
+  double safe_coverage = 0.0;  // percent
+  double violations = 0.0;
+  double true_risk = 0.0;
+  double max_error_to_truth = 0.0;  // of the tables the method holds at the round's end
+  double total_kl_to_truth = 0.0;
+};
+
 struct EvalResult {
   EvalOptions options;  // what was run
   std::string suite;
   std::string method;   // the trained method, or the reference policy's name
   std::optional<ReferenceRun> reference;  // set for a reference policy
-  std::vector<env::EpisodeStats> episodes;
+  std::vector<env::EpisodeStats> episodes;  // round by round
+  std::vector<DeploymentRound> rounds;      // one per deployment round
+  std::string deployed_tables;              // where the tables it started from came from
   MetricSummary safe_coverage;  // in percent (the paper's G_safe in [0, 100])
   MetricSummary violations;
   MetricSummary true_risk;      // J_risk
@@ -73,9 +96,10 @@ struct EvalResult {
   semantics::Tables final_tables;
 };
 
-// Runs the suite with the network frozen. `start` are the tables the method starts from (the
-// checkpoint's tables; replaced by the PM prior in that suite); they keep calibrating, anchored to
-// where they started, when config.calibrate is set (fmea-net).
+// Runs the suite with the network frozen. `start` are the tables the method ended training with
+// (the checkpoint's); PM with deployment "shift" replaces them by the prior. They keep
+// calibrating, anchored to where the deployment started, when config.calibrate is set
+// (fmea-net).
 EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics::Tables& start,
                     const EvalOptions& options);
 
