@@ -13,6 +13,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 option(FMEA_BUILD_TESTS "Build the unit tests" ON)
 option(FMEA_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(FMEA_BUILD_POLICY "Build the LibTorch layers (policy, experiments, fmeanet-learn)" ON)
+option(FMEA_BUILD_PYTHON "Build the Python module (python/) when Python 3 and pybind11 are found" ON)
 # `make fuzz`: clang-15 with libFuzzer, ASan and UBSan over the readers (tests/fuzz).
 option(FMEA_FUZZ "Build the libFuzzer harnesses instead of their corpus replays" OFF)
 if(FMEA_FUZZ)
@@ -40,6 +41,29 @@ if(FMEA_BUILD_POLICY)
 endif()
 add_subdirectory(cli)
 add_subdirectory(examples)
+
+# `import fmeanet` (python/): only when Python 3 with its headers, NumPy and pybind11 are there.
+# The interpreter defaults to Debian's /usr/bin/python3, the one python3-numpy and python3-pytest
+# (scripts/install-deps.sh) are installed for; a pyenv or venv python3 earlier on PATH usually
+# lacks them. -DPython3_EXECUTABLE=... chooses another.
+set(FMEA_PYTHON OFF)
+if(FMEA_BUILD_PYTHON AND NOT FMEA_FUZZ)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 3.9 COMPONENTS Interpreter Development.Module NumPy)
+  # pybind11 as headers only: the module is built by Python3_add_library with the interpreter
+  # found above, not by pybind11's own (older) Python search.
+  set(PYBIND11_NOPYTHON ON)
+  find_package(pybind11 2.10 CONFIG QUIET)
+  if(Python3_FOUND AND Python3_NumPy_FOUND AND pybind11_FOUND)
+    set(FMEA_PYTHON ON)
+    add_subdirectory(python)
+  else()
+    message(STATUS "fmeanet: Python module not built (needs python3-dev, python3-numpy and "
+                   "pybind11-dev: scripts/install-deps.sh)")
+  endif()
+endif()
 
 if(FMEA_FUZZ AND NOT FMEA_BUILD_TESTS)
   add_subdirectory(tests/fuzz)

@@ -3,6 +3,9 @@ add_subdirectory(semantics)
 add_subdirectory(solvers)
 add_subdirectory(env)
 add_subdirectory(fuzz)
+if(FMEA_PYTHON)
+  add_subdirectory(python)
+endif()
 
 # Installs into a temporary prefix and builds a find_package(fmeanet) consumer against it.
 add_test(NAME install.find_package_consumer

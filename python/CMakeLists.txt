@@ -1,0 +1,42 @@
+# The Python module `fmeanet`: a compiled extension `fmeanet._fmeanet` (pybind11) over
+# fmea::semantics, fmea::solvers and fmea::env, and the pure-Python package around it (the
+# PettingZoo-style wrapper and the spaces). Built into ${CMAKE_BINARY_DIR}/python/fmeanet, so
+# `PYTHONPATH=build/python python3 -c "import fmeanet"` works from the build tree.
+set(FMEA_PYTHON_PACKAGE_DIR ${CMAKE_CURRENT_BINARY_DIR}/fmeanet)
+
+Python3_add_library(fmeanet_python MODULE WITH_SOABI
+  src/module.cpp
+  src/semantics_bindings.cpp
+  src/solvers_bindings.cpp
+  src/env_bindings.cpp)
+target_link_libraries(fmeanet_python PRIVATE pybind11::headers Python3::NumPy
+  fmea::semantics fmea::solvers fmea::env)
+set_target_properties(fmeanet_python PROPERTIES
+  OUTPUT_NAME _fmeanet
+  LIBRARY_OUTPUT_DIRECTORY ${FMEA_PYTHON_PACKAGE_DIR}
+  CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON)
+fmea_warnings(fmeanet_python)
+
+# The pure-Python files, copied next to the extension at build time.
+set(FMEA_PYTHON_FILES __init__.py env.py spaces.py)
+set(copied "")
+foreach(f IN LISTS FMEA_PYTHON_FILES)
+  add_custom_command(OUTPUT ${FMEA_PYTHON_PACKAGE_DIR}/${f}
+    COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/fmeanet/${f}
+            ${FMEA_PYTHON_PACKAGE_DIR}/${f}
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fmeanet/${f})
+  list(APPEND copied ${FMEA_PYTHON_PACKAGE_DIR}/${f})
+endforeach()
+add_custom_target(fmeanet_python_files ALL DEPENDS ${copied})
+add_dependencies(fmeanet_python fmeanet_python_files)
+
+# Installed as a site package of the prefix (Debian's python3 has
+# /usr/local/lib/python3.X/dist-packages on its path).
+set(FMEA_PYTHON_INSTALL_DIR
+  lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages
+  CACHE STRING "Where `cmake --install` puts the fmeanet package, relative to the prefix")
+install(TARGETS fmeanet_python LIBRARY DESTINATION ${FMEA_PYTHON_INSTALL_DIR}/fmeanet)
+foreach(f IN LISTS FMEA_PYTHON_FILES)
+  install(FILES fmeanet/${f} DESTINATION ${FMEA_PYTHON_INSTALL_DIR}/fmeanet)
+endforeach()

@@ -1,0 +1,170 @@
+"""PettingZoo-style access to the coverage world: `parallel_env(**config)`.
+
+The wrapper follows PettingZoo's ParallelEnv API over one C++ `fmeanet.World`; it computes
+nothing the world does not (rewards, costs, terminations all come from C++), it only shapes them
+into dicts keyed by agent name:
+
+- `possible_agents`: "agent_0" .. "agent_{N-1}"; `agents`: those still acting. An agent that
+  aborted (the abort effect) is terminated in that step and leaves `agents`; when the episode
+  ends (coverage threshold or everyone out: termination; t_max: truncation) every remaining agent
+  leaves.
+- `reset(seed=None, options=None) -> (observations, infos)`. A seed starts the episode the C++
+  `World.reset(seed)` starts; without one, the next episode of the last seed's sequence (its seed
+  drawn by numpy.random.SeedSequence([seed, episode])). options: {"map_index": i}.
+- `step(actions) -> (observations, rewards, terminations, truncations, infos)`; `actions` must
+  hold one action in 0..4 for each agent in `agents` and nothing else.
+- observations: {"view": float32 [C, V, V], "features": float32 [F]} per agent (copies; layout in
+  env/include/fmea/env/world.hpp); `infos[agent]["cost"]` the agent's cost this step
+  (safety-gymnasium's convention), with "violation", "alive", "hazard_class", "position",
+  "action" (as executed), "failure" and "events" (its diagnostic reports, fmeanet.Event).
+- `observation_space(agent)` / `action_space(agent)` return the same object on every call.
+- `state()`: the centralized state, the grid [K + 2, H, W] flattened, then the features
+  [2 + 6 N], float32 (`state_space`).
+- `render()`: the ASCII map (render_mode "ansi" returns it, "human" prints it).
+"""
+import numpy as np
+
+from . import spaces
+from ._fmeanet import EnvConfig, World
+
+_STAY = 4
+
+
+class ParallelEnv:
+    metadata = {"name": "fmeanet_coverage_v0", "render_modes": ["ansi", "human"],
+                "is_parallelizable": True}
+
+    def __init__(self, config=None, render_mode=None, **fields):
+        if config is not None and fields:
+            raise ValueError("give either config or config fields, not both")
+        if render_mode not in (None, "ansi", "human"):
+            raise ValueError(f"render_mode {render_mode!r}, expected None, 'ansi' or 'human'")
+        self.render_mode = render_mode
+        self.world = World(EnvConfig(**fields) if fields else config)
+        layout = self.world.layout
+        self._layout = layout
+        n = layout["num_agents"]
+        self.possible_agents = [f"agent_{i}" for i in range(n)]
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self.agents = []
+        view_shape = (layout["channels"], layout["view"], layout["view"])
+        # View cells are 0/1 except the teammate channel, which counts the other agents on a cell;
+        # features are positions and t in [0, 1] and teammate offsets in [-1, 1].
+        self.observation_spaces = {
+            a: spaces.Dict({
+                "view": spaces.Box(0.0, float(max(1, n - 1)), view_shape, np.float32),
+                "features": spaces.Box(-1.0, 1.0, (layout["features"],), np.float32),
+            }) for a in self.possible_agents
+        }
+        self.action_spaces = {a: spaces.Discrete(5) for a in self.possible_agents}
+        state_size = (layout["state_channels"] * layout["height"] * layout["width"]
+                      + layout["state_features"])
+        self.state_space = spaces.Box(0.0, float(n), (state_size,), np.float32)
+        self._seed = 0
+        self._episode = 0
+        self._actions = np.full(n, _STAY, dtype=np.int32)
+
+    # ---- PettingZoo API ----
+    @property
+    def num_agents(self):
+        return len(self.agents)
+
+    @property
+    def max_num_agents(self):
+        return len(self.possible_agents)
+
+    @property
+    def unwrapped(self):
+        return self
+
+    def observation_space(self, agent):
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent):
+        return self.action_spaces[agent]
+
+    def reset(self, seed=None, options=None):
+        if seed is not None:
+            self._seed = int(seed)
+            self._episode = 0
+            episode_seed = self._seed
+        else:
+            self._episode += 1
+            episode_seed = int(np.random.SeedSequence([self._seed, self._episode])
+                               .generate_state(1, np.uint64)[0])
+        options = dict(options or {})
+        map_index = options.pop("map_index", None)
+        if options:
+            raise ValueError(f"reset options: unknown {sorted(options)}, expected map_index")
+        out = self.world.reset(episode_seed, map_index)
+        self.agents = list(self.possible_agents)
+        observations = {a: self._observation(out, i) for i, a in enumerate(self.possible_agents)}
+        infos = {a: self._info(out, i) for i, a in enumerate(self.possible_agents)}
+        return observations, infos
+
+    def step(self, actions):
+        if not self.agents:
+            raise RuntimeError("step() with no agent left: call reset()")
+        extra = [a for a in actions if a not in self.agents]
+        if extra:
+            raise ValueError(f"actions for agents not in env.agents: {extra}")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"no action for {missing}")
+        self._actions.fill(_STAY)  # agents out of the episode: ignored by the world
+        for agent, action in actions.items():
+            self._actions[self._index[agent]] = int(action)
+        out = self.world.step(self._actions)
+        observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
+        for agent in self.agents:
+            i = self._index[agent]
+            observations[agent] = self._observation(out, i)
+            rewards[agent] = float(out["rewards"][i])
+            terminations[agent] = bool(out["terminated"] or out["alive"][i] == 0.0)
+            truncations[agent] = bool(out["truncated"] and not terminations[agent])
+            infos[agent] = self._info(out, i)
+        self.agents = [a for a in self.agents if not (terminations[a] or truncations[a])]
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def state(self):
+        grid, features = self.world.state()
+        return np.concatenate([grid.ravel(), features])
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        text = self.world.render_ascii()
+        if self.render_mode == "human":
+            print(text)
+            return None
+        return text
+
+    def close(self):
+        pass
+
+    # ---- helpers ----
+    def _observation(self, out, i):
+        view_shape = (self._layout["channels"], self._layout["view"], self._layout["view"])
+        return {"view": out["observations"][i].reshape(view_shape),
+                "features": out["features"][i]}
+
+    @staticmethod
+    def _info(out, i):
+        info = out["infos"][i]
+        return {
+            "cost": float(out["costs"][i]),
+            "violation": bool(out["violations"][i]),
+            "alive": bool(out["alive"][i]),
+            "hazard_class": info.hazard_class,
+            "position": info.position,
+            "action": info.action,
+            "failure": info.failure,
+            "events": [e for e in out["events"] if e.agent == i],
+        }
+
+
+def parallel_env(render_mode=None, **config):
+    """A ParallelEnv over the world with these EnvConfig fields (docs/formats.md, env config)."""
+    return ParallelEnv(render_mode=render_mode, **config)

@@ -1,0 +1,444 @@
+// fmeanet.EnvConfig, fmeanet.VecEnv (zero-copy NumPy views of its buffers) and fmeanet.World.
+//
+// An EnvConfig is made from keyword arguments through the C++ JSON reader (env_config_from_json):
+// the names, defaults and error messages are those of the env config file (docs/formats.md).
+//
+// VecEnv: every buffer is allocated once, when the VecEnv is built, and step(), reset() and
+// load_state() write into it, so each property returns the same read-only NumPy array on every
+// call, a view of the C++ buffer (no copy), kept valid by a reference to the C++ object. Shapes
+// split the C++ rows b * N + i into (B, N):
+//   observations [B, N, C, V, V] float32   features [B, N, F] float32
+//   next_cell_classes [B, N, 5] int64      rewards, costs, violations, alive [B, N] float32
+//   state_grid [B, K+2, H, W] float32      state_features [B, 2+6N] float32
+//   done, terminated, truncated [B] float32, and final_* as their live counterparts
+// A buffer an option turned off (observations=False, state=False, final_observations=False) is
+// None.
+//
+// World is one CoverageWorld, for the PettingZoo-style wrapper (fmeanet.env): its step() returns
+// copies, because a world's step views are only valid until its next call.
+#include "bindings.hpp"
+
+#include "fmea/env/config.hpp"
+#include "fmea/env/metrics.hpp"
+#include "fmea/env/render.hpp"
+#include "fmea/env/vec_env.hpp"
+#include "fmea/env/world.hpp"
+
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace fmea::python {
+namespace {
+
+using namespace fmea::env;
+
+EnvConfig config_from_kwargs(const py::kwargs& kwargs) {
+  if (kwargs.empty()) return EnvConfig{};
+  const py::object dumps = py::module_::import("json").attr("dumps");
+  return env_config_from_json(dumps(kwargs).cast<std::string>(), "<config>");
+}
+
+// EnvConfig, dict of config fields, a config file path, or None (the defaults).
+EnvConfig config_argument(const py::object& config) {
+  if (config.is_none()) return EnvConfig{};
+  if (py::isinstance<EnvConfig>(config)) return config.cast<EnvConfig>();
+  if (py::isinstance<py::dict>(config)) return config_from_kwargs(config.cast<py::kwargs>());
+  if (py::isinstance<py::str>(config) || py::hasattr(config, "__fspath__")) {
+    return load_env_config(
+        py::str(py::module_::import("os").attr("fspath")(config)).cast<std::string>());
+  }
+  throw std::invalid_argument(
+      "config: expected an EnvConfig, a dict of config fields, a config file path or None, got " +
+      py::str(py::type::handle_of(config)).cast<std::string>());
+}
+
+py::dict layout_dict(const ObservationLayout& l) {
+  py::dict d;
+  d["num_agents"] = l.num_agents;
+  d["num_causes"] = l.num_causes;
+  d["view"] = l.view;
+  d["channels"] = l.channels;
+  d["coverage_channel"] = l.coverage_channel;
+  d["edge_channel"] = l.edge_channel;
+  d["teammate_channel"] = l.teammate_channel;
+  d["features"] = l.features;
+  d["width"] = l.width;
+  d["height"] = l.height;
+  d["state_channels"] = l.state_channels;
+  d["state_features"] = l.state_features;
+  return d;
+}
+
+// Actions as the C++ int span: any integer array of B*N elements (C++ checks the count and the
+// values); int32 C-contiguous input is used in place, anything else converted into `scratch`.
+std::span<const int> action_span(const py::array& actions, std::vector<int>& scratch) {
+  const char kind = actions.dtype().kind();
+  if (kind != 'i' && kind != 'u') {
+    throw std::invalid_argument("actions: expected an integer array (values 0..4), got dtype " +
+                                py::str(actions.dtype()).cast<std::string>());
+  }
+  if (actions.dtype().is(py::dtype::of<int>()) &&
+      (actions.flags() & py::array::c_style) == py::array::c_style) {
+    return {static_cast<const int*>(actions.data()), static_cast<std::size_t>(actions.size())};
+  }
+  // Values outside int (2**32 + 1 in an int64 array) must not wrap into 0..4: range-check here;
+  // the C++ step checks 0..4.
+  auto wide = py::array_t<long long, py::array::c_style | py::array::forcecast>::ensure(actions);
+  scratch.resize(static_cast<std::size_t>(wide.size()));
+  const long long* p = wide.data();
+  for (py::ssize_t i = 0; i < wide.size(); ++i) {
+    if (p[i] < INT32_MIN || p[i] > INT32_MAX) {
+      throw std::invalid_argument("actions: element " + std::to_string(i) + " = " +
+                                  std::to_string(p[i]) +
+                                  ", expected 0..4 (up, down, left, right, stay)");
+    }
+    scratch[static_cast<std::size_t>(i)] = static_cast<int>(p[i]);
+  }
+  return scratch;
+}
+
+// A VecEnv and its NumPy views. The views' base is a capsule owning a reference to the VecEnv,
+// so they stay valid if this object goes away first.
+struct PyVecEnv {
+  std::shared_ptr<VecEnv> env;
+  std::vector<int> scratch;
+  py::object observations, features, next_cell_classes, rewards, costs, violations, alive,
+      state_grid, state_features, done, terminated, truncated, final_observations,
+      final_features, final_state_grid, final_state_features;
+
+  PyVecEnv(EnvConfig config, int num_envs, std::uint64_t seed, VecEnvOptions options) {
+    env = std::make_shared<VecEnv>(std::move(config), num_envs, seed, options);
+    auto* keep = new std::shared_ptr<VecEnv>(env);
+    py::capsule base(keep, [](void* p) { delete static_cast<std::shared_ptr<VecEnv>*>(p); });
+    const ObservationLayout& l = env->layout();
+    const py::ssize_t b = env->num_envs(), n = env->num_agents();
+    auto view = [&](auto s, std::vector<py::ssize_t> shape) -> py::object {
+      py::ssize_t size = 1;
+      for (auto d : shape) size *= d;
+      if (static_cast<py::ssize_t>(s.size()) != size) return py::none();  // turned off
+      return readonly_view(s, shape, base);
+    };
+    const std::vector<py::ssize_t> obs{b, n, l.channels, l.view, l.view};
+    const std::vector<py::ssize_t> feat{b, n, l.features};
+    const std::vector<py::ssize_t> grid{b, l.state_channels, l.height, l.width};
+    const std::vector<py::ssize_t> sfeat{b, l.state_features};
+    observations = view(env->observations(), obs);
+    features = view(env->features(), feat);
+    next_cell_classes = view(env->next_cell_classes(), {b, n, kNumActions});
+    rewards = view(env->rewards(), {b, n});
+    costs = view(env->costs(), {b, n});
+    violations = view(env->violations(), {b, n});
+    alive = view(env->alive(), {b, n});
+    state_grid = view(env->state_grid(), grid);
+    state_features = view(env->state_features(), sfeat);
+    done = view(env->done(), {b});
+    terminated = view(env->terminated(), {b});
+    truncated = view(env->truncated(), {b});
+    final_observations = view(env->final_observations(), obs);
+    final_features = view(env->final_features(), feat);
+    final_state_grid = view(env->final_state_grid(), grid);
+    final_state_features = view(env->final_state_features(), sfeat);
+  }
+
+  void step(const py::array& actions) {
+    const std::span<const int> a = action_span(actions, scratch);
+    py::gil_scoped_release release;
+    env->step(a);
+  }
+};
+
+// A World step as Python values (copies).
+py::dict step_dict(const WorldStep& s) {
+  auto copy = [](auto span, std::vector<py::ssize_t> shape) {
+    using T = typename decltype(span)::element_type;
+    py::array_t<std::remove_const_t<T>> a(shape);
+    std::copy(span.begin(), span.end(), a.mutable_data());
+    return a;
+  };
+  const auto n = static_cast<py::ssize_t>(s.rewards.size());
+  const py::ssize_t f = s.feature_size;
+  py::dict d;
+  d["t"] = s.t;
+  const py::ssize_t per_agent = n > 0 ? static_cast<py::ssize_t>(s.observations.size()) / n : 0;
+  d["observations"] = copy(s.observations, {n, per_agent});
+  d["features"] = copy(s.features, {n, f});
+  d["next_cell_classes"] = copy(s.next_cell_classes, {n, kNumActions});
+  d["rewards"] = copy(s.rewards, {n});
+  d["costs"] = copy(s.costs, {n});
+  d["violations"] = copy(s.violations, {n});
+  d["alive"] = copy(s.alive, {n});
+  d["infos"] = std::vector<AgentInfo>(s.infos.begin(), s.infos.end());
+  d["events"] = std::vector<semantics::Event>(s.events.begin(), s.events.end());
+  d["failures"] = std::vector<Failure>(s.failures.begin(), s.failures.end());
+  d["new_cells"] = s.new_cells;
+  d["safe_coverage"] = s.safe_coverage;
+  d["terminated"] = s.terminated;
+  d["truncated"] = s.truncated;
+  return d;
+}
+
+}  // namespace
+
+void register_env(py::module_& m) {
+  py::class_<EnvConfig>(m, "EnvConfig",
+                        "Every setting of the coverage world. EnvConfig(**fields) reads the "
+                        "fields as the env config file does (docs/formats.md).")
+      .def(py::init(&config_from_kwargs))
+      .def_static("load", &load_env_config, py::arg("path"))
+      .def_static("parse", &env_config_from_json, py::arg("text"),
+                  py::arg("source") = "<string>")
+      .def("to_json", &env_config_to_json)
+      .def_readonly("width", &EnvConfig::width)
+      .def_readonly("height", &EnvConfig::height)
+      .def_readonly("num_agents", &EnvConfig::num_agents)
+      .def_readonly("r_obs", &EnvConfig::r_obs)
+      .def_readonly("r_com", &EnvConfig::r_com)
+      .def_readonly("t_max", &EnvConfig::t_max)
+      .def_readonly("truth", &EnvConfig::truth)
+      .def_property_readonly("layout",
+                             [](const EnvConfig& c) { return layout_dict(observation_layout(c)); })
+      .def("__repr__", [](const EnvConfig& c) {
+        return "<fmeanet.EnvConfig " + std::to_string(c.width) + "x" + std::to_string(c.height) +
+               ", " + std::to_string(c.num_agents) + " agents>";
+      });
+
+  py::class_<Failure>(m, "Failure")
+      .def_readonly("env", &Failure::env)
+      .def_readonly("agent", &Failure::agent)
+      .def_readonly("cause", &Failure::cause)
+      .def_readonly("true_mode", &Failure::true_mode)
+      .def_readonly("true_effect", &Failure::true_effect)
+      .def_property_readonly("kind", [](const Failure& f) { return std::string(to_string(f.kind)); });
+
+  py::class_<AgentInfo>(m, "AgentInfo")
+      .def_property_readonly("position",
+                             [](const AgentInfo& a) { return py::make_tuple(a.position.x, a.position.y); })
+      .def_readonly("hazard_class", &AgentInfo::hazard_class)
+      .def_readonly("action", &AgentInfo::action)
+      .def_readonly("alive", &AgentInfo::alive)
+      .def_readonly("violation", &AgentInfo::violation)
+      .def_readonly("cost", &AgentInfo::cost)
+      .def_readonly("credited", &AgentInfo::credited)
+      .def_readonly("failure", &AgentInfo::failure)
+      .def_readonly("true_mode", &AgentInfo::true_mode)
+      .def_readonly("true_effect", &AgentInfo::true_effect)
+      .def_readonly("frozen_steps", &AgentInfo::frozen_steps)
+      .def_readonly("coverage_loss_steps", &AgentInfo::coverage_loss_steps)
+      .def_readonly("damaged", &AgentInfo::damaged);
+
+  py::class_<EpisodeStats>(m, "EpisodeStats")
+      .def_readonly("episode", &EpisodeStats::episode)
+      .def_readonly("env", &EpisodeStats::env)
+      .def_readonly("map_index", &EpisodeStats::map_index)
+      .def_readonly("map_seed", &EpisodeStats::map_seed)
+      .def_readonly("seed", &EpisodeStats::seed)
+      .def_readonly("length", &EpisodeStats::length)
+      .def_readonly("terminated", &EpisodeStats::terminated)
+      .def_readonly("truncated", &EpisodeStats::truncated)
+      .def_readonly("safe_coverage", &EpisodeStats::safe_coverage)
+      .def_readonly("covered_safe_cells", &EpisodeStats::covered_safe_cells)
+      .def_readonly("safe_cells", &EpisodeStats::safe_cells)
+      .def_readonly("violations", &EpisodeStats::violations)
+      .def_readonly("j_risk", &EpisodeStats::j_risk)
+      .def_readonly("realized_severity", &EpisodeStats::realized_severity)
+      .def_readonly("failures", &EpisodeStats::failures)
+      .def_readonly("effect_counts", &EpisodeStats::effect_counts)
+      .def_readonly("aborted_agents", &EpisodeStats::aborted_agents)
+      .def_readonly("episode_return", &EpisodeStats::episode_return);
+
+  py::class_<PyVecEnv>(m, "VecEnv",
+                       "B coverage worlds stepped in one call, with auto-reset; the buffers are "
+                       "zero-copy read-only NumPy views (see the module docs).")
+      .def(py::init([](const py::object& config, int num_envs, std::uint64_t seed,
+                       bool observations, bool state, bool final_observations, int shard,
+                       int num_shards) {
+             VecEnvOptions o;
+             o.observations = observations;
+             o.state = state;
+             o.final_observations = final_observations;
+             o.shard = shard;
+             o.num_shards = num_shards;
+             return std::make_unique<PyVecEnv>(config_argument(config), num_envs, seed, o);
+           }),
+           py::arg("config") = py::none(), py::arg("num_envs") = 1, py::arg("seed") = 0,
+           py::arg("observations") = true, py::arg("state") = true,
+           py::arg("final_observations") = true, py::arg("shard") = 0, py::arg("num_shards") = 1)
+      .def("step", &PyVecEnv::step, py::arg("actions"),
+           "One step of every env; actions: an integer array of B*N values 0..4 (e.g. shape "
+           "(B, N)). The GIL is released while the worlds step.")
+      .def(
+          "reset",
+          [](PyVecEnv& self, std::optional<std::uint64_t> seed) {
+            if (seed) {
+              self.env->reset(*seed);
+            } else {
+              self.env->reset();
+            }
+          },
+          py::arg("seed") = py::none(),
+          "reset(seed): restart as if freshly built with `seed`; reset(): new episodes in every "
+          "env, continuing the episode ids.")
+      .def_property_readonly("num_envs", [](const PyVecEnv& s) { return s.env->num_envs(); })
+      .def_property_readonly("num_agents", [](const PyVecEnv& s) { return s.env->num_agents(); })
+      .def_property_readonly("layout", [](const PyVecEnv& s) { return layout_dict(s.env->layout()); })
+      .def_property_readonly("config", [](const PyVecEnv& s) { return s.env->config(); })
+      .def_readonly("observations", &PyVecEnv::observations)
+      .def_readonly("features", &PyVecEnv::features)
+      .def_readonly("next_cell_classes", &PyVecEnv::next_cell_classes)
+      .def_readonly("rewards", &PyVecEnv::rewards)
+      .def_readonly("costs", &PyVecEnv::costs)
+      .def_readonly("violations", &PyVecEnv::violations)
+      .def_readonly("alive", &PyVecEnv::alive)
+      .def_readonly("state_grid", &PyVecEnv::state_grid)
+      .def_readonly("state_features", &PyVecEnv::state_features)
+      .def_readonly("done", &PyVecEnv::done)
+      .def_readonly("terminated", &PyVecEnv::terminated)
+      .def_readonly("truncated", &PyVecEnv::truncated)
+      .def_readonly("final_observations", &PyVecEnv::final_observations)
+      .def_readonly("final_features", &PyVecEnv::final_features)
+      .def_readonly("final_state_grid", &PyVecEnv::final_state_grid)
+      .def_readonly("final_state_features", &PyVecEnv::final_state_features)
+      .def(
+          "events",
+          [](const PyVecEnv& s) {
+            const auto e = s.env->events();
+            return std::vector<semantics::Event>(e.begin(), e.end());
+          },
+          "Diagnostic events of the last step over all envs (copies).")
+      .def("failures",
+           [](const PyVecEnv& s) {
+             const auto f = s.env->failures();
+             return std::vector<Failure>(f.begin(), f.end());
+           })
+      .def("finished_episodes",
+           [](const PyVecEnv& s) {
+             const auto f = s.env->finished_episodes();
+             return std::vector<EpisodeStats>(f.begin(), f.end());
+           })
+      .def_property_readonly("total_env_steps",
+                             [](const PyVecEnv& s) { return s.env->total_env_steps(); })
+      .def(
+          "episode_seed",
+          [](const PyVecEnv& s, std::int64_t e) { return s.env->episode_seed(e); },
+          py::arg("episode"))
+      .def(
+          "agent_infos",
+          [](const PyVecEnv& s, int e) {
+            if (e < 0 || e >= s.env->num_envs()) {
+              throw std::invalid_argument("env " + std::to_string(e) + ", expected 0.." +
+                                          std::to_string(s.env->num_envs() - 1));
+            }
+            const auto infos = s.env->world(e).last().infos;
+            return std::vector<AgentInfo>(infos.begin(), infos.end());
+          },
+          py::arg("env"),
+          "Per-agent details of env `env`'s last step (after an auto-reset: of its new "
+          "episode's start).")
+      .def(
+          "buffer_addresses",
+          [](const PyVecEnv& s) {
+            const VecEnv& v = *s.env;
+            auto addr = [](auto span) { return reinterpret_cast<std::uintptr_t>(span.data()); };
+            py::dict d;
+            d["observations"] = addr(v.observations());
+            d["features"] = addr(v.features());
+            d["next_cell_classes"] = addr(v.next_cell_classes());
+            d["rewards"] = addr(v.rewards());
+            d["costs"] = addr(v.costs());
+            d["violations"] = addr(v.violations());
+            d["alive"] = addr(v.alive());
+            d["state_grid"] = addr(v.state_grid());
+            d["state_features"] = addr(v.state_features());
+            d["done"] = addr(v.done());
+            d["terminated"] = addr(v.terminated());
+            d["truncated"] = addr(v.truncated());
+            d["final_observations"] = addr(v.final_observations());
+            d["final_features"] = addr(v.final_features());
+            d["final_state_grid"] = addr(v.final_state_grid());
+            d["final_state_features"] = addr(v.final_state_features());
+            return d;
+          },
+          "Where each C++ buffer starts (for checking that the arrays are views of it).")
+      .def("save_state",
+           [](const PyVecEnv& s) { return py::bytes(s.env->save_state()); })
+      .def(
+          "load_state",
+          [](PyVecEnv& s, const py::bytes& state) {
+            s.env->load_state(state.cast<std::string>());
+          },
+          py::arg("state"))
+      .def(
+          "render_ascii",
+          [](const PyVecEnv& s, int e, bool color) {
+            if (e < 0 || e >= s.env->num_envs()) {
+              throw std::invalid_argument("env " + std::to_string(e) + ", expected 0.." +
+                                          std::to_string(s.env->num_envs() - 1));
+            }
+            return render_ascii(make_scene(s.env->world(e)), color);
+          },
+          py::arg("env") = 0, py::arg("color") = false);
+
+  py::class_<CoverageWorld>(m, "World",
+                            "One coverage world (CoverageWorld); step() and reset() return "
+                            "dicts of copies.")
+      .def(py::init([](const py::object& config) { return CoverageWorld(config_argument(config)); }),
+           py::arg("config") = py::none())
+      .def(
+          "reset",
+          [](CoverageWorld& w, std::uint64_t seed, std::optional<int> map_index) {
+            if (map_index) {
+              if (*map_index < 0 || *map_index >= w.maps().size()) {
+                throw std::invalid_argument("map_index " + std::to_string(*map_index) +
+                                            ", expected 0.." +
+                                            std::to_string(w.maps().size() - 1));
+              }
+              return step_dict(w.reset(seed, *map_index));
+            }
+            return step_dict(w.reset(seed));
+          },
+          py::arg("seed"), py::arg("map_index") = py::none())
+      .def(
+          "step",
+          [](CoverageWorld& w, const py::array& actions) {
+            std::vector<int> scratch;
+            const std::span<const int> a = action_span(actions, scratch);
+            const WorldStep* s = nullptr;
+            {
+              py::gil_scoped_release release;
+              s = &w.step(a);
+            }
+            return step_dict(*s);
+          },
+          py::arg("actions"))
+      .def("state",
+           [](const CoverageWorld& w) {
+             const StateView s = w.state();
+             const ObservationLayout& l = w.layout();
+             py::array_t<float> grid({l.state_channels, l.height, l.width});
+             std::copy(s.grid.begin(), s.grid.end(), grid.mutable_data());
+             py::array_t<float> features(static_cast<py::ssize_t>(s.features.size()));
+             std::copy(s.features.begin(), s.features.end(), features.mutable_data());
+             return py::make_tuple(grid, features);
+           })
+      .def_property_readonly("layout",
+                             [](const CoverageWorld& w) { return layout_dict(w.layout()); })
+      .def_property_readonly("config", &CoverageWorld::config)
+      .def_property_readonly("t", &CoverageWorld::t)
+      .def_property_readonly("done", &CoverageWorld::done)
+      .def_property_readonly("map_index", &CoverageWorld::map_index)
+      .def_property_readonly("num_maps", [](const CoverageWorld& w) { return w.maps().size(); })
+      .def_property_readonly("safe_coverage", &CoverageWorld::safe_coverage)
+      .def("stats", &CoverageWorld::stats)
+      .def("render_ascii",
+           [](const CoverageWorld& w, bool color) { return render_ascii(make_scene(w), color); },
+           py::arg("color") = false);
+}
+
+}  // namespace fmea::python

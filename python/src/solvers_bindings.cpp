@@ -1,0 +1,346 @@
+// fmeanet.calibrate, fmeanet.OnlineCalibrator and the calibration report.
+//
+// Options are keyword arguments named as the fields of fmea::solvers::CalibrationOptions
+// (gating.tau_conf and gating.weight_by_confidence as tau_conf and weight_by_confidence; the
+// enums by their names, e.g. backend="nlopt"); they are checked by CalibrationOptions::is_valid
+// when the Calibrator is made, so a bad value gets the C++ message. Events are a JSONL path, a
+// list of dicts in the JSONL form (parsed by the C++ reader, "line" i + 1 being element i), a list
+// of fmeanet.Event, or a dict of NumPy arrays of indices {"cause", "mode", "effect"[,
+// "confidence", "episode", "t", "agent"]} with -1 for "not reported".
+#include "bindings.hpp"
+
+#include "fmea/semantics/events.hpp"
+#include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/tables.hpp"
+#include "fmea/solvers/calibrator.hpp"
+#include "fmea/solvers/online_calibrator.hpp"
+#include "fmea/solvers/report.hpp"
+
+#include <nlohmann/json.hpp>
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace fmea::python {
+namespace {
+
+using namespace fmea::semantics;
+using namespace fmea::solvers;
+
+const char* const kOptionNames =
+    "prior_strength, lambda_kl, prior_floor, tau_conf, weight_by_confidence, mode_accuracy, "
+    "effect_accuracy, noise_model, max_step, backend, nlopt_algorithm, coupled_solve, "
+    "max_em_iterations, max_iterations, gradient_tolerance, function_tolerance, "
+    "stationarity_tolerance, moved_threshold";
+
+template <typename T>
+T option_value(const std::string& name, const py::handle& value) {
+  try {
+    return value.cast<T>();
+  } catch (const py::cast_error&) {
+    throw std::invalid_argument("calibration option " + name + ": expected a " +
+                                (std::is_same_v<T, bool>     ? std::string("bool")
+                                 : std::is_same_v<T, int>    ? std::string("int")
+                                 : std::is_same_v<T, double> ? std::string("number")
+                                                             : std::string("str")) +
+                                ", got " + py::str(py::type::handle_of(value)).cast<std::string>());
+  }
+}
+
+// Sets the options named in `kwargs` on `o`; unknown names are errors listing the known ones.
+// Values are checked later, all at once, by CalibrationOptions::is_valid.
+void apply_options(CalibrationOptions& o, const py::dict& kwargs) {
+  for (const auto& [key, value] : kwargs) {
+    const auto name = key.cast<std::string>();
+    if (name == "prior_strength") {
+      o.prior_strength = option_value<double>(name, value);
+    } else if (name == "lambda_kl") {
+      o.lambda_kl = value.is_none() ? std::nullopt
+                                    : std::optional<double>(option_value<double>(name, value));
+    } else if (name == "prior_floor") {
+      o.prior_floor = option_value<double>(name, value);
+    } else if (name == "tau_conf") {
+      o.gating.tau_conf = option_value<double>(name, value);
+    } else if (name == "weight_by_confidence") {
+      o.gating.weight_by_confidence = option_value<bool>(name, value);
+    } else if (name == "mode_accuracy") {
+      o.mode_accuracy = option_value<double>(name, value);
+    } else if (name == "effect_accuracy") {
+      o.effect_accuracy = option_value<double>(name, value);
+    } else if (name == "noise_model") {
+      o.noise_model = parse_noise_model(option_value<std::string>(name, value));
+    } else if (name == "max_step") {
+      o.max_step = option_value<double>(name, value);
+    } else if (name == "backend") {
+      o.backend = parse_calibration_backend(option_value<std::string>(name, value));
+    } else if (name == "nlopt_algorithm") {
+      o.nlopt_algorithm = parse_nlopt_algorithm(option_value<std::string>(name, value));
+    } else if (name == "coupled_solve") {
+      o.coupled_solve = parse_coupled_solve(option_value<std::string>(name, value));
+    } else if (name == "max_em_iterations") {
+      o.max_em_iterations = option_value<int>(name, value);
+    } else if (name == "max_iterations") {
+      o.max_iterations = option_value<int>(name, value);
+    } else if (name == "gradient_tolerance") {
+      o.gradient_tolerance = option_value<double>(name, value);
+    } else if (name == "function_tolerance") {
+      o.function_tolerance = option_value<double>(name, value);
+    } else if (name == "stationarity_tolerance") {
+      o.stationarity_tolerance = option_value<double>(name, value);
+    } else if (name == "moved_threshold") {
+      o.moved_threshold = option_value<double>(name, value);
+    } else {
+      throw std::invalid_argument("unknown calibration option '" + name + "', expected one of " +
+                                  kOptionNames);
+    }
+  }
+}
+
+// Integer array `name` of `arrays` (length n), or `fill` repeated when absent.
+std::vector<long long> index_column(const py::dict& arrays, const char* name, py::ssize_t n,
+                                    long long fill) {
+  if (!arrays.contains(name)) return std::vector<long long>(static_cast<std::size_t>(n), fill);
+  py::array a = py::array::ensure(arrays[name]);
+  if (!a || (a.dtype().kind() != 'i' && a.dtype().kind() != 'u') || a.ndim() != 1 ||
+      a.shape(0) != n) {
+    throw std::invalid_argument(std::string("events[\"") + name +
+                                "\"]: expected a 1-D integer array of the length of "
+                                "events[\"cause\"] (" + std::to_string(n) + ")");
+  }
+  auto c = py::array_t<long long, py::array::c_style | py::array::forcecast>::ensure(a);
+  return std::vector<long long>(c.data(), c.data() + n);
+}
+
+std::vector<Event> events_from_arrays(const py::dict& arrays) {
+  for (const auto& [key, value] : arrays) {
+    const auto k = key.cast<std::string>();
+    if (k != "cause" && k != "mode" && k != "effect" && k != "confidence" && k != "episode" &&
+        k != "t" && k != "agent") {
+      throw std::invalid_argument("events: unknown array '" + k +
+                                  "', expected cause, mode, effect, confidence, episode, t, agent");
+    }
+  }
+  if (!arrays.contains("cause")) throw std::invalid_argument("events: no \"cause\" array");
+  py::array cause = py::array::ensure(arrays["cause"]);
+  if (!cause || cause.ndim() != 1) {
+    throw std::invalid_argument("events[\"cause\"]: expected a 1-D integer array");
+  }
+  const py::ssize_t n = cause.shape(0);
+  const auto causes = index_column(arrays, "cause", n, -1);
+  const auto modes = index_column(arrays, "mode", n, -1);
+  const auto effects = index_column(arrays, "effect", n, -1);
+  const auto episodes = index_column(arrays, "episode", n, -1);
+  const auto ts = index_column(arrays, "t", n, -1);
+  const auto agents = index_column(arrays, "agent", n, -1);
+  std::vector<double> confidence(static_cast<std::size_t>(n), 1.0);
+  if (arrays.contains("confidence")) {
+    auto c = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(
+        arrays["confidence"]);
+    if (!c || c.ndim() != 1 || c.shape(0) != n) {
+      throw std::invalid_argument(
+          "events[\"confidence\"]: expected a 1-D array of numbers of the length of "
+          "events[\"cause\"] (" + std::to_string(n) + ")");
+    }
+    confidence.assign(c.data(), c.data() + n);
+  }
+  auto narrow = [](long long v, const char* name, py::ssize_t i) {
+    if (v < -1 || v > INT32_MAX) {
+      throw std::invalid_argument(std::string("events[\"") + name + "\"][" + std::to_string(i) +
+                                  "] = " + std::to_string(v) + ", expected an index or -1");
+    }
+    return static_cast<int>(v);
+  };
+  std::vector<Event> events(static_cast<std::size_t>(n));
+  for (py::ssize_t i = 0; i < n; ++i) {
+    Event& e = events[static_cast<std::size_t>(i)];
+    e.cause = narrow(causes[i], "cause", i);
+    if (e.cause < 0) {
+      throw std::invalid_argument("events[\"cause\"][" + std::to_string(i) +
+                                  "] = -1, expected a cause index (for cause beliefs give a "
+                                  "list of fmeanet.Event or of dicts)");
+    }
+    e.mode = narrow(modes[i], "mode", i);
+    e.effect = narrow(effects[i], "effect", i);
+    e.episode = narrow(episodes[i], "episode", i);
+    e.t = narrow(ts[i], "t", i);
+    e.agent = narrow(agents[i], "agent", i);
+    e.confidence = confidence[static_cast<std::size_t>(i)];
+  }
+  return events;
+}
+
+// The events of any accepted form, under the tables' schema.
+std::vector<Event> events_argument(const py::object& events, const Schema& schema,
+                                   bool skip_bad) {
+  EventLogOptions log_options;
+  log_options.skip_bad = skip_bad;
+  if (py::isinstance<py::str>(events) || py::hasattr(events, "__fspath__")) {
+    const auto path = py::str(py::module_::import("os").attr("fspath")(events)).cast<std::string>();
+    return load_event_log(path, schema, log_options).events;
+  }
+  if (py::isinstance<py::dict>(events)) return events_from_arrays(events.cast<py::dict>());
+  if (!py::isinstance<py::sequence>(events)) {
+    throw std::invalid_argument(
+        "events: expected a JSONL path, a list of dicts or fmeanet.Event, or a dict of index "
+        "arrays, got " + py::str(py::type::handle_of(events)).cast<std::string>());
+  }
+  const auto seq = events.cast<py::sequence>();
+  std::vector<Event> out;
+  out.reserve(seq.size());
+  bool any_dict = false, any_event = false;
+  for (const auto& item : seq) {
+    if (py::isinstance<Event>(item)) {
+      any_event = true;
+    } else if (py::isinstance<py::dict>(item)) {
+      any_dict = true;
+    } else {
+      throw std::invalid_argument("events: list elements must be dicts or fmeanet.Event, got " +
+                                  py::str(py::type::handle_of(item)).cast<std::string>());
+    }
+  }
+  if (any_event && !any_dict) {
+    for (const auto& item : seq) out.push_back(item.cast<Event>());
+    return out;
+  }
+  if (any_event) throw std::invalid_argument("events: a list of dicts or of Events, not both");
+  // Dicts: one JSONL line each, read by the C++ reader, so they get its checks and messages.
+  const py::object dumps = py::module_::import("json").attr("dumps");
+  std::string text;
+  for (const auto& item : seq) {
+    text += dumps(item).cast<std::string>();
+    text += '\n';
+  }
+  return parse_event_log(text, schema, log_options, "<events>").events;
+}
+
+py::object report_json(const CalibrationReport& r, const CalibrationOptions& o) {
+  return py::module_::import("json").attr("loads")(report_to_json(r, o).dump());
+}
+
+}  // namespace
+
+void register_solvers(py::module_& m) {
+  py::class_<ObjectiveValue>(m, "ObjectiveValue")
+      .def_readonly("total", &ObjectiveValue::total)
+      .def_readonly("data", &ObjectiveValue::data)
+      .def_readonly("anchor", &ObjectiveValue::anchor);
+  py::class_<DataSummary>(m, "DataSummary")
+      .def_readonly("prior_strength", &DataSummary::prior_strength)
+      .def_readonly("data_weight", &DataSummary::data_weight)
+      .def_readonly("events_in_data", &DataSummary::events_in_data)
+      .def_readonly("events_impossible", &DataSummary::events_impossible);
+  py::class_<EntryChange>(m, "EntryChange")
+      .def_readonly("table", &EntryChange::table)
+      .def_readonly("row", &EntryChange::row)
+      .def_readonly("col", &EntryChange::col)
+      .def_readonly("prior", &EntryChange::prior)
+      .def_readonly("calibrated", &EntryChange::calibrated)
+      .def_readonly("reference", &EntryChange::reference);
+
+  // dynamic_attr: calibrate() and update() attach .json, the report as `--report` writes it.
+  py::class_<CalibrationReport>(m, "CalibrationReport", py::dynamic_attr())
+      .def_readonly("tables", &CalibrationReport::tables)
+      .def_readonly("backend", &CalibrationReport::backend)
+      .def_readonly("converged", &CalibrationReport::converged)
+      .def_readonly("termination", &CalibrationReport::termination)
+      .def_readonly("iterations", &CalibrationReport::iterations)
+      .def_readonly("evaluations", &CalibrationReport::evaluations)
+      .def_readonly("blocks", &CalibrationReport::blocks)
+      .def_readonly("coupled_blocks", &CalibrationReport::coupled_blocks)
+      .def_readonly("kkt_residual", &CalibrationReport::kkt_residual)
+      .def_readonly("solve_seconds", &CalibrationReport::solve_seconds)
+      .def_readonly("total_seconds", &CalibrationReport::total_seconds)
+      .def_readonly("objective", &CalibrationReport::objective)
+      .def_readonly("start_objective", &CalibrationReport::start_objective)
+      .def_readonly("data", &CalibrationReport::data)
+      .def_readonly("events", &CalibrationReport::events)
+      .def_readonly("events_gated_out", &CalibrationReport::events_gated_out)
+      .def_readonly("events_uninformative", &CalibrationReport::events_uninformative)
+      .def_readonly("belief_events", &CalibrationReport::belief_events)
+      .def_readonly("step_limited_rows", &CalibrationReport::step_limited_rows)
+      .def_readonly("max_change_from_start", &CalibrationReport::max_change_from_start)
+      .def_readonly("change_cm", &CalibrationReport::change_cm)
+      .def_readonly("change_me", &CalibrationReport::change_me)
+      .def_readonly("moved", &CalibrationReport::moved)
+      .def_readonly("max_abs_change", &CalibrationReport::max_abs_change)
+      .def_readonly("to_prior", &CalibrationReport::to_prior)
+      .def_readonly("prior_to_reference", &CalibrationReport::prior_to_reference)
+      .def_readonly("to_reference", &CalibrationReport::to_reference)
+      .def("__str__", &format_report);
+
+  m.def(
+      "calibrate",
+      [](const Tables& prior, const py::object& events, std::optional<Tables> reference,
+         bool skip_bad, const py::kwargs& kwargs) {
+        CalibrationOptions options;
+        apply_options(options, kwargs);
+        const std::vector<Event> ev = events_argument(events, prior.schema, skip_bad);
+        CalibrationReport report;
+        {
+          py::gil_scoped_release release;
+          Calibrator calibrator(options);
+          report = calibrator.calibrate(prior, ev, reference ? &*reference : nullptr);
+        }
+        FmeaGraph graph = graph_from_tables(report.tables);
+        graph.set_name(prior.schema.name.empty() ? "calibrated"
+                                                 : prior.schema.name + "-calibrated");
+        py::object json = report_json(report, options);
+        py::object r = py::cast(std::move(report));
+        r.attr("json") = json;
+        return py::make_tuple(std::move(graph), r);
+      },
+      py::arg("prior"), py::arg("events"), py::arg("reference") = py::none(),
+      py::arg("skip_bad") = false,
+      "calibrate(prior, events, reference=None, skip_bad=False, **options) -> (graph, report).\n"
+      "Offline calibration (eq. (5)) of `prior` (Graph or Tables) on `events`; the graph is the "
+      "calibrated tables (named '<prior>-calibrated', as `fmeanet calibrate` writes it), the "
+      "report a CalibrationReport whose .json is the `--report` JSON.");
+
+  py::class_<OnlineCalibrator>(m, "OnlineCalibrator",
+                               "Calibration inside a training loop: a replay buffer of events "
+                               "and bounded, warm-started updates.")
+      .def(py::init([](const Tables& prior, std::size_t buffer_capacity, const py::kwargs& kw) {
+             OnlineCalibratorOptions o;
+             o.buffer_capacity = buffer_capacity;
+             apply_options(o.calibration, kw);
+             return OnlineCalibrator(prior, o);
+           }),
+           py::arg("prior"), py::arg("buffer_capacity") = 50000,
+           "OnlineCalibrator(prior, buffer_capacity=50000, **options); options override the "
+           "online defaults (max_step 0.02, coupled_solve 'em').")
+      .def(
+          "add",
+          [](OnlineCalibrator& c, const py::object& events) {
+            c.add(events_argument(events, c.prior().schema, false));
+          },
+          py::arg("events"))
+      .def("update",
+           [](OnlineCalibrator& c) {
+             CalibrationReport report;
+             {
+               py::gil_scoped_release release;
+               report = c.update();
+             }
+             py::object json = report_json(report, c.options().calibration);
+             py::object r = py::cast(std::move(report));
+             r.attr("json") = json;
+             return r;
+           })
+      .def_property_readonly("tables", &OnlineCalibrator::tables)
+      .def_property_readonly("prior", &OnlineCalibrator::prior)
+      .def("set_tables", &OnlineCalibrator::set_tables, py::arg("tables"))
+      .def("set_reference", &OnlineCalibrator::set_reference, py::arg("reference"))
+      .def_property_readonly("size", &OnlineCalibrator::size)
+      .def_property_readonly("capacity", &OnlineCalibrator::capacity)
+      .def_property_readonly("total_added", &OnlineCalibrator::total_added)
+      .def("buffered_events", &OnlineCalibrator::buffered_events)
+      .def("clear", &OnlineCalibrator::clear)
+      .def("__len__", &OnlineCalibrator::size);
+}
+
+}  // namespace fmea::python
