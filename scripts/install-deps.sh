@@ -4,17 +4,23 @@
 # Optional extras, never installed by `make test` or `make demo`:
 #   --bench (or FMEA_BENCH_DEPS=1)  also python3-torch, for bench/compare_pytorch.py
 #   --fuzz  (or FMEA_FUZZ_DEPS=1)   also clang-15 and libfuzzer-15-dev, for `make fuzz`
+#   --python-examples (or FMEA_PYTHON_EXAMPLE_DEPS=1)  also python3-torch and python3-matplotlib,
+#                                   for examples/python (the PPO loop and the plots)
 set -euo pipefail
 
 bench=0
 fuzz=0
+python_examples=0
 [[ "${FMEA_BENCH_DEPS:-0}" == "1" ]] && bench=1
+[[ "${FMEA_PYTHON_EXAMPLE_DEPS:-0}" == "1" ]] && python_examples=1
 [[ "${FMEA_FUZZ_DEPS:-0}" == "1" ]] && fuzz=1
 for arg in "$@"; do
   case "$arg" in
     --bench) bench=1 ;;
     --fuzz) fuzz=1 ;;
-    *) echo "install-deps: unknown option '$arg' (known: --bench, --fuzz)" >&2; exit 2 ;;
+    --python-examples) python_examples=1 ;;
+    *) echo "install-deps: unknown option '$arg' (known: --bench, --fuzz, --python-examples)" >&2
+       exit 2 ;;
   esac
 done
 
@@ -30,9 +36,12 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcairo2-dev
   libtorch-dev libopenblas0-openmp libgloo-dev
+  # The Python module (python/) and its tests: built and run by `make test` when present.
+  pybind11-dev python3-dev python3-numpy python3-pytest
 )
 if [[ $bench -eq 1 ]]; then packages+=(python3-torch); fi
 if [[ $fuzz -eq 1 ]]; then packages+=(clang-15 libfuzzer-15-dev); fi
+if [[ $python_examples -eq 1 ]]; then packages+=(python3-torch python3-matplotlib); fi
 
 missing=()
 for p in "${packages[@]}"; do
