@@ -13,6 +13,7 @@
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
 #include "fmea/semantics/tables.hpp"
+#include "fmea/solvers/event_statistics.hpp"
 
 #include <pybind11/eigen.h>
 #include <pybind11/operators.h>
@@ -125,6 +126,19 @@ Tables replace_tables(const Tables& t, std::optional<DoubleArray> w_cm,
   const std::string problem = r.check();
   if (!problem.empty()) throw std::invalid_argument("tables: " + problem);
   return r;
+}
+
+// Events built in Python are checked against the schema before the C++ writers index with them
+// (EventStatistics::check: cause, belief, mode, effect, confidence), with its message.
+void check_events(const Tables& t, const std::vector<Event>& events) {
+  const solvers::EventStatistics shape(t.schema);
+  for (std::size_t i = 0; i < events.size(); ++i) {
+    try {
+      shape.check(events[i]);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("events[" + std::to_string(i) + "]: " + e.what());
+    }
+  }
 }
 
 DiagnosticModel diagnostic_model(double mode_accuracy, double effect_accuracy,
@@ -456,7 +470,10 @@ void register_semantics(py::module_& m) {
       });
   m.def(
       "format_event",
-      [](const Tables& t, const Event& e) { return format_event(t.schema, e); },
+      [](const Tables& t, const Event& e) {
+        check_events(t, {e});
+        return format_event(t.schema, e);
+      },
       py::arg("tables"), py::arg("event"), "One JSONL line (docs/formats.md).");
 
   py::class_<EventLog>(m, "EventLog")
@@ -489,6 +506,7 @@ void register_semantics(py::module_& m) {
   m.def(
       "save_event_log",
       [](const std::string& path, const Tables& t, const std::vector<Event>& events) {
+        check_events(t, events);
         save_event_log(path, t.schema, events);
       },
       py::arg("path"), py::arg("tables"), py::arg("events"));

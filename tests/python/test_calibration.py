@@ -136,3 +136,21 @@ def test_online_updates_reach_the_offline_optimum():
     assert small.buffered_events() == events[15:25]
     with pytest.raises(ValueError):
         fmeanet.OnlineCalibrator(PRIOR, buffer_capacity=0)
+
+
+def test_event_log_round_trip_and_checks(tmp_path):
+    events = fmeanet.simulate_events(TRUE, 100, seed=3)
+    belief = fmeanet.Event(cause_belief=np.full(6, 1 / 6), mode=1, confidence=0.8)
+    events.append(belief)
+    path = tmp_path / "e.jsonl"
+    fmeanet.save_event_log(str(path), TRUE, events)
+    assert fmeanet.load_event_log(str(path), TRUE).events == events
+    with pytest.raises(ValueError, match=r"events\[0\]: event: mode 9"):
+        fmeanet.format_event(TRUE, fmeanet.Event(cause=0, mode=9))
+    with pytest.raises(ValueError, match=r"events\[1\]: event: cause 7"):
+        fmeanet.save_event_log(str(path), TRUE, [events[0], fmeanet.Event(cause=7)])
+    assert fmeanet.load_event_log(str(path), TRUE).events == events  # left as it was
+    parsed = fmeanet.parse_event_log(path.read_text(), TRUE, source="mine")
+    assert parsed.lines_read == 101 and parsed.events == events
+    with pytest.raises(ValueError, match="mine:1:"):
+        fmeanet.parse_event_log("{}\n", TRUE, source="mine")
