@@ -36,6 +36,18 @@ py::array readonly_view(std::span<const T> s, const std::vector<py::ssize_t>& sh
   return readonly_view(s.data(), shape, base);
 }
 
+// json.dumps of a Python value (dicts of config fields, events as dicts); NumPy scalars and
+// arrays are written as the numbers and lists they hold.
+inline std::string json_dumps(const py::handle& value) {
+  const py::object dumps = py::module_::import("json").attr("dumps");
+  const py::cpp_function numpy_values([](const py::handle& o) -> py::object {
+    if (py::hasattr(o, "tolist")) return o.attr("tolist")();
+    throw py::type_error("Object of type " + py::str(py::type::handle_of(o)).cast<std::string>() +
+                         " is not JSON serializable");
+  });
+  return dumps(value, py::arg("default") = numpy_values).cast<std::string>();
+}
+
 void register_semantics(py::module_& m);
 void register_solvers(py::module_& m);
 void register_env(py::module_& m);

@@ -41,8 +41,7 @@ using namespace fmea::env;
 
 EnvConfig config_from_kwargs(const py::kwargs& kwargs) {
   if (kwargs.empty()) return EnvConfig{};
-  const py::object dumps = py::module_::import("json").attr("dumps");
-  return env_config_from_json(dumps(kwargs).cast<std::string>(), "<config>");
+  return env_config_from_json(json_dumps(kwargs), "<config>");
 }
 
 // EnvConfig, dict of config fields, a config file path, or None (the defaults).
@@ -110,8 +109,8 @@ struct PyVecEnv {
   std::shared_ptr<VecEnv> env;
   std::vector<int> scratch;
   py::object observations, features, next_cell_classes, rewards, costs, violations, alive,
-      state_grid, state_features, done, terminated, truncated, final_observations,
-      final_features, final_state_grid, final_state_features;
+      state_grid, state_features, done, terminated, truncated, final_observations, final_features,
+      final_state_grid, final_state_features;
 
   PyVecEnv(EnvConfig config, int num_envs, std::uint64_t seed, VecEnvOptions options) {
     env = std::make_shared<VecEnv>(std::move(config), num_envs, seed, options);
@@ -192,8 +191,7 @@ void register_env(py::module_& m) {
                         "fields as the env config file does (docs/formats.md).")
       .def(py::init(&config_from_kwargs))
       .def_static("load", &load_env_config, py::arg("path"))
-      .def_static("parse", &env_config_from_json, py::arg("text"),
-                  py::arg("source") = "<string>")
+      .def_static("parse", &env_config_from_json, py::arg("text"), py::arg("source") = "<string>")
       .def("to_json", &env_config_to_json)
       .def_readonly("width", &EnvConfig::width)
       .def_readonly("height", &EnvConfig::height)
@@ -215,11 +213,12 @@ void register_env(py::module_& m) {
       .def_readonly("cause", &Failure::cause)
       .def_readonly("true_mode", &Failure::true_mode)
       .def_readonly("true_effect", &Failure::true_effect)
-      .def_property_readonly("kind", [](const Failure& f) { return std::string(to_string(f.kind)); });
+      .def_property_readonly("kind",
+                             [](const Failure& f) { return std::string(to_string(f.kind)); });
 
   py::class_<AgentInfo>(m, "AgentInfo")
-      .def_property_readonly("position",
-                             [](const AgentInfo& a) { return py::make_tuple(a.position.x, a.position.y); })
+      .def_property_readonly(
+          "position", [](const AgentInfo& a) { return py::make_tuple(a.position.x, a.position.y); })
       .def_readonly("hazard_class", &AgentInfo::hazard_class)
       .def_readonly("action", &AgentInfo::action)
       .def_readonly("alive", &AgentInfo::alive)
@@ -256,20 +255,20 @@ void register_env(py::module_& m) {
   py::class_<PyVecEnv>(m, "VecEnv",
                        "B coverage worlds stepped in one call, with auto-reset; the buffers are "
                        "zero-copy read-only NumPy views (see the module docs).")
-      .def(py::init([](const py::object& config, int num_envs, std::uint64_t seed,
-                       bool observations, bool state, bool final_observations, int shard,
-                       int num_shards) {
-             VecEnvOptions o;
-             o.observations = observations;
-             o.state = state;
-             o.final_observations = final_observations;
-             o.shard = shard;
-             o.num_shards = num_shards;
-             return std::make_unique<PyVecEnv>(config_argument(config), num_envs, seed, o);
-           }),
-           py::arg("config") = py::none(), py::arg("num_envs") = 1, py::arg("seed") = 0,
-           py::arg("observations") = true, py::arg("state") = true,
-           py::arg("final_observations") = true, py::arg("shard") = 0, py::arg("num_shards") = 1)
+      .def(
+          py::init([](const py::object& config, int num_envs, std::uint64_t seed, bool observations,
+                      bool state, bool final_observations, int shard, int num_shards) {
+            VecEnvOptions o;
+            o.observations = observations;
+            o.state = state;
+            o.final_observations = final_observations;
+            o.shard = shard;
+            o.num_shards = num_shards;
+            return std::make_unique<PyVecEnv>(config_argument(config), num_envs, seed, o);
+          }),
+          py::arg("config") = py::none(), py::arg("num_envs") = 1, py::arg("seed") = 0,
+          py::arg("observations") = true, py::arg("state") = true,
+          py::arg("final_observations") = true, py::arg("shard") = 0, py::arg("num_shards") = 1)
       .def("step", &PyVecEnv::step, py::arg("actions"),
            "One step of every env; actions: an integer array of B*N values 0..4 (e.g. shape "
            "(B, N)). The GIL is released while the worlds step.")
@@ -287,7 +286,8 @@ void register_env(py::module_& m) {
           "env, continuing the episode ids.")
       .def_property_readonly("num_envs", [](const PyVecEnv& s) { return s.env->num_envs(); })
       .def_property_readonly("num_agents", [](const PyVecEnv& s) { return s.env->num_agents(); })
-      .def_property_readonly("layout", [](const PyVecEnv& s) { return layout_dict(s.env->layout()); })
+      .def_property_readonly("layout",
+                             [](const PyVecEnv& s) { return layout_dict(s.env->layout()); })
       .def_property_readonly("config", [](const PyVecEnv& s) { return s.env->config(); })
       .def_readonly("observations", &PyVecEnv::observations)
       .def_readonly("features", &PyVecEnv::features)
@@ -325,8 +325,7 @@ void register_env(py::module_& m) {
       .def_property_readonly("total_env_steps",
                              [](const PyVecEnv& s) { return s.env->total_env_steps(); })
       .def(
-          "episode_seed",
-          [](const PyVecEnv& s, std::int64_t e) { return s.env->episode_seed(e); },
+          "episode_seed", [](const PyVecEnv& s, std::int64_t e) { return s.env->episode_seed(e); },
           py::arg("episode"))
       .def(
           "agent_infos",
@@ -366,13 +365,10 @@ void register_env(py::module_& m) {
             return d;
           },
           "Where each C++ buffer starts (for checking that the arrays are views of it).")
-      .def("save_state",
-           [](const PyVecEnv& s) { return py::bytes(s.env->save_state()); })
+      .def("save_state", [](const PyVecEnv& s) { return py::bytes(s.env->save_state()); })
       .def(
           "load_state",
-          [](PyVecEnv& s, const py::bytes& state) {
-            s.env->load_state(state.cast<std::string>());
-          },
+          [](PyVecEnv& s, const py::bytes& state) { s.env->load_state(state.cast<std::string>()); },
           py::arg("state"))
       .def(
           "render_ascii",
@@ -388,16 +384,16 @@ void register_env(py::module_& m) {
   py::class_<CoverageWorld>(m, "World",
                             "One coverage world (CoverageWorld); step() and reset() return "
                             "dicts of copies.")
-      .def(py::init([](const py::object& config) { return CoverageWorld(config_argument(config)); }),
-           py::arg("config") = py::none())
+      .def(
+          py::init([](const py::object& config) { return CoverageWorld(config_argument(config)); }),
+          py::arg("config") = py::none())
       .def(
           "reset",
           [](CoverageWorld& w, std::uint64_t seed, std::optional<int> map_index) {
             if (map_index) {
               if (*map_index < 0 || *map_index >= w.maps().size()) {
                 throw std::invalid_argument("map_index " + std::to_string(*map_index) +
-                                            ", expected 0.." +
-                                            std::to_string(w.maps().size() - 1));
+                                            ", expected 0.." + std::to_string(w.maps().size() - 1));
               }
               return step_dict(w.reset(seed, *map_index));
             }
@@ -436,9 +432,10 @@ void register_env(py::module_& m) {
       .def_property_readonly("num_maps", [](const CoverageWorld& w) { return w.maps().size(); })
       .def_property_readonly("safe_coverage", &CoverageWorld::safe_coverage)
       .def("stats", &CoverageWorld::stats)
-      .def("render_ascii",
-           [](const CoverageWorld& w, bool color) { return render_ascii(make_scene(w), color); },
-           py::arg("color") = false);
+      .def(
+          "render_ascii",
+          [](const CoverageWorld& w, bool color) { return render_ascii(make_scene(w), color); },
+          py::arg("color") = false);
 }
 
 }  // namespace fmea::python

@@ -38,6 +38,35 @@ std::string shape_text(const py::array& a) {
   return o.str();
 }
 
+// A NodeRef and the graph it belongs to, so that leads_to can refuse a node of another graph
+// (whose vertex index would silently name, or create, a vertex of this one).
+struct Node {
+  FmeaGraph* graph;
+  NodeRef ref;
+};
+
+// A read-only view of one of the Tables' Eigen members (a matrix, or the severity vector as 1-D),
+// owned by the Python Tables object.
+template <auto Member>
+auto table_view() {
+  return [](py::object self) {
+    const auto& m = self.cast<const Tables&>().*Member;
+    using M = std::decay_t<decltype(m)>;
+    if constexpr (M::ColsAtCompileTime == 1) {
+      return readonly_view(m.data(), {m.size()}, self);
+    } else {
+      return readonly_view(m.data(), {m.rows(), m.cols()}, self);
+    }
+  };
+}
+
+std::vector<std::string> ids_of(const FmeaGraph& g, const std::vector<Vertex>& nodes) {
+  std::vector<std::string> ids;
+  ids.reserve(nodes.size());
+  for (Vertex v : nodes) ids.push_back(g.node(v).id);
+  return ids;
+}
+
 using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 // A batch of cause beliefs: (n, |C|) or (|C|,) (one belief).
@@ -46,8 +75,8 @@ Matrix belief_matrix(const DoubleArray& a, int num_causes, const char* what) {
   const bool batch = a.ndim() == 2 && a.shape(1) == num_causes;
   if (!one && !batch) {
     throw std::invalid_argument(std::string(what) + ": expected shape (n, " +
-                                std::to_string(num_causes) + ") or (" +
-                                std::to_string(num_causes) + ",), got " + shape_text(a));
+                                std::to_string(num_causes) + ") or (" + std::to_string(num_causes) +
+                                ",), got " + shape_text(a));
   }
   const py::ssize_t rows = one ? 1 : a.shape(0);
   return Eigen::Map<const Matrix>(a.data(), rows, num_causes);
@@ -62,8 +91,8 @@ Vector cause_distribution(const DoubleArray& a, int num_causes, const char* what
   Vector v = Eigen::Map<const Vector>(a.data(), num_causes);
   for (int c = 0; c < num_causes; ++c) {
     if (!std::isfinite(v[c]) || v[c] < 0.0) {
-      throw std::invalid_argument(std::string(what) + "[" + std::to_string(c) + "] = " +
-                                  std::to_string(v[c]) + ", expected a finite p >= 0");
+      throw std::invalid_argument(std::string(what) + "[" + std::to_string(c) +
+                                  "] = " + std::to_string(v[c]) + ", expected a finite p >= 0");
     }
   }
   if (std::abs(v.sum() - 1.0) > 1e-6) {
@@ -108,8 +137,8 @@ Tables replace_tables(const Tables& t, std::optional<DoubleArray> w_cm,
   auto take = [](const DoubleArray& a, Matrix& into, const char* name) {
     if (a.ndim() != 2 || a.shape(0) != into.rows() || a.shape(1) != into.cols()) {
       throw std::invalid_argument(std::string(name) + ": expected shape (" +
-                                  std::to_string(into.rows()) + ", " +
-                                  std::to_string(into.cols()) + "), got " + shape_text(a));
+                                  std::to_string(into.rows()) + ", " + std::to_string(into.cols()) +
+                                  "), got " + shape_text(a));
     }
     into = Eigen::Map<const Matrix>(a.data(), into.rows(), into.cols());
   };
@@ -117,9 +146,8 @@ Tables replace_tables(const Tables& t, std::optional<DoubleArray> w_cm,
   if (w_me) take(*w_me, r.w_me, "w_me");
   if (severity) {
     if (severity->ndim() != 1 || severity->shape(0) != r.severity.size()) {
-      throw std::invalid_argument("severity: expected shape (" +
-                                  std::to_string(r.severity.size()) + ",), got " +
-                                  shape_text(*severity));
+      throw std::invalid_argument("severity: expected shape (" + std::to_string(r.severity.size()) +
+                                  ",), got " + shape_text(*severity));
     }
     r.severity = Eigen::Map<const Vector>(severity->data(), r.severity.size());
   }
@@ -159,17 +187,22 @@ DiagnosticModel diagnostic_model(double mode_accuracy, double effect_accuracy,
 }  // namespace
 
 void register_semantics(py::module_& m) {
-  py::class_<NodeRef>(m, "Node", "A node of a graph under construction (Graph.cause/mode/effect).")
-      .def_property_readonly("id", &NodeRef::id)
+  py::class_<Node>(m, "Node", "A node of a graph under construction (Graph.cause/mode/effect).")
+      .def_property_readonly("id", [](const Node& n) { return n.ref.id(); })
       .def(
           "leads_to",
-          [](NodeRef& self, const NodeRef& to, double p) {
-            self.leads_to(to, p);
+          [](Node& self, const Node& to, double p) {
+            if (to.graph != self.graph) {
+              throw std::invalid_argument("leads_to: node '" + to.ref.id() +
+                                          "' belongs to another graph than '" + self.ref.id() +
+                                          "'");
+            }
+            self.ref.leads_to(to.ref, p);
             return self;
           },
           py::arg("to"), py::arg("p"), py::keep_alive<0, 1>(),
           "Adds the link self -> to with probability p; returns self, so calls chain.")
-      .def("__repr__", [](const NodeRef& n) { return "<fmeanet.Node '" + n.id() + "'>"; });
+      .def("__repr__", [](const Node& n) { return "<fmeanet.Node '" + n.ref.id() + "'>"; });
 
   py::class_<FmeaGraph>(m, "Graph",
                         "A typed cause -> mode -> effect DAG (fmea::semantics::FmeaGraph).")
@@ -180,18 +213,28 @@ void register_semantics(py::module_& m) {
       .def_static("preset", &load_preset, py::arg("name"))
       .def_static("load_or_preset", &load_graph_or_preset, py::arg("path_or_preset"))
       .def_static("from_tables", &graph_from_tables, py::arg("tables"))
-      .def("save", [](const FmeaGraph& g, const std::string& path) { save_graph(g, path); },
-           py::arg("path"))
+      .def(
+          "save", [](const FmeaGraph& g, const std::string& path) { save_graph(g, path); },
+          py::arg("path"))
       .def("to_json", &graph_to_string, "Pretty-printed JSON text (docs/formats.md).")
       .def("to_dot", &FmeaGraph::to_dot)
-      .def("cause", &FmeaGraph::cause, py::arg("id"), py::arg("label") = "",
-           py::keep_alive<0, 1>())
-      .def("mode", &FmeaGraph::mode, py::arg("id"), py::arg("label") = "", py::keep_alive<0, 1>())
+      .def(
+          "cause",
+          [](FmeaGraph& g, std::string_view id, std::string_view label) {
+            return Node{&g, g.cause(id, label)};
+          },
+          py::arg("id"), py::arg("label") = "", py::keep_alive<0, 1>())
+      .def(
+          "mode",
+          [](FmeaGraph& g, std::string_view id, std::string_view label) {
+            return Node{&g, g.mode(id, label)};
+          },
+          py::arg("id"), py::arg("label") = "", py::keep_alive<0, 1>())
       .def(
           "effect",
           [](FmeaGraph& g, std::string_view id, std::optional<double> severity,
              std::string_view label) {
-            return severity ? g.effect(id, *severity, label) : g.effect(id);
+            return Node{&g, severity ? g.effect(id, *severity, label) : g.effect(id)};
           },
           py::arg("id"), py::arg("severity") = py::none(), py::arg("label") = "",
           py::keep_alive<0, 1>(),
@@ -203,32 +246,17 @@ void register_semantics(py::module_& m) {
           },
           py::arg("from_id"), py::arg("to_id"), py::arg("p"))
       .def(
-          "validate",
-          [](const FmeaGraph& g, double tol) { g.validate(ValidateOptions{tol}); },
+          "validate", [](const FmeaGraph& g, double tol) { g.validate(ValidateOptions{tol}); },
           py::arg("row_sum_tolerance") = 1e-6,
           "Raises GraphError (a ValueError) listing every problem, one per line.")
       .def("normalize_rows", &FmeaGraph::normalize_rows)
       .def_property("name", &FmeaGraph::name, &FmeaGraph::set_name)
       .def_property("source", &FmeaGraph::source, &FmeaGraph::set_source)
       .def_property_readonly("num_links", &FmeaGraph::num_links)
-      .def_property_readonly("cause_ids",
-                             [](const FmeaGraph& g) {
-                               std::vector<std::string> ids;
-                               for (Vertex v : g.causes()) ids.push_back(g.node(v).id);
-                               return ids;
-                             })
-      .def_property_readonly("mode_ids",
-                             [](const FmeaGraph& g) {
-                               std::vector<std::string> ids;
-                               for (Vertex v : g.modes()) ids.push_back(g.node(v).id);
-                               return ids;
-                             })
+      .def_property_readonly("cause_ids", [](const FmeaGraph& g) { return ids_of(g, g.causes()); })
+      .def_property_readonly("mode_ids", [](const FmeaGraph& g) { return ids_of(g, g.modes()); })
       .def_property_readonly("effect_ids",
-                             [](const FmeaGraph& g) {
-                               std::vector<std::string> ids;
-                               for (Vertex v : g.effects()) ids.push_back(g.node(v).id);
-                               return ids;
-                             })
+                             [](const FmeaGraph& g) { return ids_of(g, g.effects()); })
       .def(
           "link_p",
           [](const FmeaGraph& g, std::string_view from, std::string_view to) {
@@ -244,8 +272,8 @@ void register_semantics(py::module_& m) {
       .def("__repr__", [](const FmeaGraph& g) {
         return "<fmeanet.Graph '" + g.name() + "': " + std::to_string(g.causes().size()) +
                " causes, " + std::to_string(g.modes().size()) + " modes, " +
-               std::to_string(g.effects().size()) + " effects, " +
-               std::to_string(g.num_links()) + " links>";
+               std::to_string(g.effects().size()) + " effects, " + std::to_string(g.num_links()) +
+               " links>";
       });
   m.def("preset_names", &preset_names);
 
@@ -253,37 +281,11 @@ void register_semantics(py::module_& m) {
                      "Dense tables w_cm (|C| x |M|), w_me (|M| x |E|), severity (|E|). The "
                      "arrays are read-only views of the C++ matrices (no copy).")
       .def(py::init(&tables_from_graph), py::arg("graph"))
-      .def_property_readonly("w_cm",
-                             [](py::object self) {
-                               const auto& t = self.cast<const Tables&>();
-                               return readonly_view(t.w_cm.data(), {t.w_cm.rows(), t.w_cm.cols()},
-                                                    self);
-                             })
-      .def_property_readonly("w_me",
-                             [](py::object self) {
-                               const auto& t = self.cast<const Tables&>();
-                               return readonly_view(t.w_me.data(), {t.w_me.rows(), t.w_me.cols()},
-                                                    self);
-                             })
-      .def_property_readonly("severity",
-                             [](py::object self) {
-                               const auto& t = self.cast<const Tables&>();
-                               return readonly_view(t.severity.data(), {t.severity.size()}, self);
-                             })
-      .def_property_readonly("cm_support",
-                             [](py::object self) {
-                               const auto& t = self.cast<const Tables&>();
-                               return readonly_view(t.cm_support.data(),
-                                                    {t.cm_support.rows(), t.cm_support.cols()},
-                                                    self);
-                             })
-      .def_property_readonly("me_support",
-                             [](py::object self) {
-                               const auto& t = self.cast<const Tables&>();
-                               return readonly_view(t.me_support.data(),
-                                                    {t.me_support.rows(), t.me_support.cols()},
-                                                    self);
-                             })
+      .def_property_readonly("w_cm", table_view<&Tables::w_cm>())
+      .def_property_readonly("w_me", table_view<&Tables::w_me>())
+      .def_property_readonly("severity", table_view<&Tables::severity>())
+      .def_property_readonly("cm_support", table_view<&Tables::cm_support>())
+      .def_property_readonly("me_support", table_view<&Tables::me_support>())
       .def_property_readonly("name", [](const Tables& t) { return t.schema.name; })
       .def_property_readonly("cause_ids", [](const Tables& t) { return t.schema.cause_ids; })
       .def_property_readonly("mode_ids", [](const Tables& t) { return t.schema.mode_ids; })
@@ -293,8 +295,7 @@ void register_semantics(py::module_& m) {
       .def_property_readonly("num_effects", &Tables::num_effects)
       .def("cause_severity", &Tables::cause_severity,
            "Expected severity of each cause, w_cm @ w_me @ severity (a new array).")
-      .def("check", &Tables::check, py::arg("tol") = 1e-6,
-           "'' if consistent, else what is wrong.")
+      .def("check", &Tables::check, py::arg("tol") = 1e-6, "'' if consistent, else what is wrong.")
       .def("uniform", &uniform_tables, "Same schema and support, rows uniform over the support.")
       .def("to_graph", &graph_from_tables)
       .def("replace", &replace_tables, py::arg("w_cm") = py::none(), py::arg("w_me") = py::none(),
@@ -302,8 +303,8 @@ void register_semantics(py::module_& m) {
            "New tables with the given arrays replaced (copied); ValueError unless they check.")
       .def("to_text", &format_tables, py::arg("precision") = 3)
       .def("__repr__", [](const Tables& t) {
-        return "<fmeanet.Tables '" + t.schema.name + "': " + std::to_string(t.num_causes()) +
-               "x" + std::to_string(t.num_modes()) + "x" + std::to_string(t.num_effects()) + ">";
+        return "<fmeanet.Tables '" + t.schema.name + "': " + std::to_string(t.num_causes()) + "x" +
+               std::to_string(t.num_modes()) + "x" + std::to_string(t.num_effects()) + ">";
       });
   py::implicitly_convertible<FmeaGraph, Tables>();
 

@@ -16,9 +16,9 @@
 #include "fmea/solvers/online_calibrator.hpp"
 #include "fmea/solvers/report.hpp"
 
-#include <nlohmann/json.hpp>
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdint>
 #include <optional>
@@ -60,8 +60,8 @@ void apply_options(CalibrationOptions& o, const py::dict& kwargs) {
     if (name == "prior_strength") {
       o.prior_strength = option_value<double>(name, value);
     } else if (name == "lambda_kl") {
-      o.lambda_kl = value.is_none() ? std::nullopt
-                                    : std::optional<double>(option_value<double>(name, value));
+      o.lambda_kl =
+          value.is_none() ? std::nullopt : std::optional<double>(option_value<double>(name, value));
     } else if (name == "prior_floor") {
       o.prior_floor = option_value<double>(name, value);
     } else if (name == "tau_conf") {
@@ -101,19 +101,20 @@ void apply_options(CalibrationOptions& o, const py::dict& kwargs) {
   }
 }
 
-// Integer array `name` of `arrays` (length n), or `fill` repeated when absent.
-std::vector<long long> index_column(const py::dict& arrays, const char* name, py::ssize_t n,
-                                    long long fill) {
-  if (!arrays.contains(name)) return std::vector<long long>(static_cast<std::size_t>(n), fill);
+using IndexArray = py::array_t<long long, py::array::c_style | py::array::forcecast>;
+
+// Integer array `name` of `arrays` (length n) as int64, or an empty array when absent.
+IndexArray index_column(const py::dict& arrays, const char* name, py::ssize_t n) {
+  if (!arrays.contains(name)) return IndexArray();
   py::array a = py::array::ensure(arrays[name]);
   if (!a || (a.dtype().kind() != 'i' && a.dtype().kind() != 'u') || a.ndim() != 1 ||
       a.shape(0) != n) {
     throw std::invalid_argument(std::string("events[\"") + name +
                                 "\"]: expected a 1-D integer array of the length of "
-                                "events[\"cause\"] (" + std::to_string(n) + ")");
+                                "events[\"cause\"] (" +
+                                std::to_string(n) + ")");
   }
-  auto c = py::array_t<long long, py::array::c_style | py::array::forcecast>::ensure(a);
-  return std::vector<long long>(c.data(), c.data() + n);
+  return IndexArray::ensure(a);
 }
 
 std::vector<Event> events_from_arrays(const py::dict& arrays) {
@@ -131,52 +132,57 @@ std::vector<Event> events_from_arrays(const py::dict& arrays) {
     throw std::invalid_argument("events[\"cause\"]: expected a 1-D integer array");
   }
   const py::ssize_t n = cause.shape(0);
-  const auto causes = index_column(arrays, "cause", n, -1);
-  const auto modes = index_column(arrays, "mode", n, -1);
-  const auto effects = index_column(arrays, "effect", n, -1);
-  const auto episodes = index_column(arrays, "episode", n, -1);
-  const auto ts = index_column(arrays, "t", n, -1);
-  const auto agents = index_column(arrays, "agent", n, -1);
-  std::vector<double> confidence(static_cast<std::size_t>(n), 1.0);
+  const char* const names[] = {"cause", "mode", "effect", "episode", "t", "agent"};
+  IndexArray columns[6];
+  const long long* data[6];
+  for (int k = 0; k < 6; ++k) {
+    columns[k] = index_column(arrays, names[k], n);
+    // A default IndexArray is an empty array, not a null handle: ask the dict.
+    data[k] = arrays.contains(names[k]) ? columns[k].data() : nullptr;  // nullptr: absent, -1
+  }
+  py::array_t<double, py::array::c_style | py::array::forcecast> confidence;
   if (arrays.contains("confidence")) {
-    auto c = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(
+    confidence = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(
         arrays["confidence"]);
-    if (!c || c.ndim() != 1 || c.shape(0) != n) {
+    if (!confidence || confidence.ndim() != 1 || confidence.shape(0) != n) {
       throw std::invalid_argument(
           "events[\"confidence\"]: expected a 1-D array of numbers of the length of "
-          "events[\"cause\"] (" + std::to_string(n) + ")");
+          "events[\"cause\"] (" +
+          std::to_string(n) + ")");
     }
-    confidence.assign(c.data(), c.data() + n);
   }
-  auto narrow = [](long long v, const char* name, py::ssize_t i) {
+  const double* conf = arrays.contains("confidence") ? confidence.data() : nullptr;
+  // The arrays stay referenced above; building the events needs no Python.
+  py::gil_scoped_release release;
+  std::vector<Event> events(static_cast<std::size_t>(n));
+  auto value = [&](int k, py::ssize_t i) -> int {
+    const long long v = data[k] ? data[k][i] : -1;
     if (v < -1 || v > INT32_MAX) {
-      throw std::invalid_argument(std::string("events[\"") + name + "\"][" + std::to_string(i) +
+      throw std::invalid_argument(std::string("events[\"") + names[k] + "\"][" + std::to_string(i) +
                                   "] = " + std::to_string(v) + ", expected an index or -1");
     }
     return static_cast<int>(v);
   };
-  std::vector<Event> events(static_cast<std::size_t>(n));
   for (py::ssize_t i = 0; i < n; ++i) {
     Event& e = events[static_cast<std::size_t>(i)];
-    e.cause = narrow(causes[i], "cause", i);
+    e.cause = value(0, i);
     if (e.cause < 0) {
       throw std::invalid_argument("events[\"cause\"][" + std::to_string(i) +
                                   "] = -1, expected a cause index (for cause beliefs give a "
                                   "list of fmeanet.Event or of dicts)");
     }
-    e.mode = narrow(modes[i], "mode", i);
-    e.effect = narrow(effects[i], "effect", i);
-    e.episode = narrow(episodes[i], "episode", i);
-    e.t = narrow(ts[i], "t", i);
-    e.agent = narrow(agents[i], "agent", i);
-    e.confidence = confidence[static_cast<std::size_t>(i)];
+    e.mode = value(1, i);
+    e.effect = value(2, i);
+    e.episode = value(3, i);
+    e.t = value(4, i);
+    e.agent = value(5, i);
+    e.confidence = conf ? conf[i] : 1.0;
   }
   return events;
 }
 
 // The events of any accepted form, under the tables' schema.
-std::vector<Event> events_argument(const py::object& events, const Schema& schema,
-                                   bool skip_bad) {
+std::vector<Event> events_argument(const py::object& events, const Schema& schema, bool skip_bad) {
   EventLogOptions log_options;
   log_options.skip_bad = skip_bad;
   if (py::isinstance<py::str>(events) || py::hasattr(events, "__fspath__")) {
@@ -187,7 +193,8 @@ std::vector<Event> events_argument(const py::object& events, const Schema& schem
   if (!py::isinstance<py::sequence>(events)) {
     throw std::invalid_argument(
         "events: expected a JSONL path, a list of dicts or fmeanet.Event, or a dict of index "
-        "arrays, got " + py::str(py::type::handle_of(events)).cast<std::string>());
+        "arrays, got " +
+        py::str(py::type::handle_of(events)).cast<std::string>());
   }
   const auto seq = events.cast<py::sequence>();
   std::vector<Event> out;
@@ -209,10 +216,9 @@ std::vector<Event> events_argument(const py::object& events, const Schema& schem
   }
   if (any_event) throw std::invalid_argument("events: a list of dicts or of Events, not both");
   // Dicts: one JSONL line each, read by the C++ reader, so they get its checks and messages.
-  const py::object dumps = py::module_::import("json").attr("dumps");
   std::string text;
   for (const auto& item : seq) {
-    text += dumps(item).cast<std::string>();
+    text += json_dumps(item);
     text += '\n';
   }
   return parse_event_log(text, schema, log_options, "<events>").events;

@@ -33,8 +33,7 @@ void put(std::ofstream& out, const T& value) {
 
 template <typename T>
 void put_span(std::ofstream& out, std::span<const T> s) {
-  out.write(reinterpret_cast<const char*>(s.data()),
-            static_cast<std::streamsize>(s.size_bytes()));
+  out.write(reinterpret_cast<const char*>(s.data()), static_cast<std::streamsize>(s.size_bytes()));
 }
 
 }  // namespace

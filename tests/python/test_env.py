@@ -165,6 +165,9 @@ def test_config_round_trip(tmp_path):
     path.write_text(c.to_json())
     assert fmeanet.EnvConfig.load(str(path)).to_json() == c.to_json()
     assert fmeanet.VecEnv(str(path), 1, 0).num_agents == 3
+    numpy_values = fmeanet.EnvConfig(width=np.int64(10), height=10, density=np.float32(0.25),
+                                     num_agents=3, r_obs=2, t_max=60)
+    assert (numpy_values.width, numpy_values.t_max) == (10, 60)
     np.testing.assert_array_equal(c.truth.w_cm, fmeanet.Graph.preset("paper-true").tables().w_cm)
 
 

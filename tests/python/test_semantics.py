@@ -216,3 +216,11 @@ def test_graph_converts_to_tables_where_tables_are_expected():
     g = fmeanet.Graph.preset("paper-true")
     b = random_belief(2, 6, 5)
     np.testing.assert_array_equal(fmeanet.forward(g, b).risk, fmeanet.forward(g.tables(), b).risk)
+
+
+def test_a_node_of_another_graph_is_refused():
+    g, h = fmeanet.Graph("g"), fmeanet.Graph("h")
+    c = g.cause("c")
+    with pytest.raises(ValueError, match="belongs to another graph"):
+        c.leads_to(h.mode("m"), 1.0)
+    assert g.num_links == 0 and g.mode_ids == []
