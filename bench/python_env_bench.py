@@ -11,7 +11,7 @@ second of the process: on a loaded machine the wall rate also measures the other
 env_bench's own agent_steps/s counter is the CPU-time rate.
 
   PYTHONPATH=build/python python3 bench/python_env_bench.py [--build build] [--repetitions 5]
-      [--seconds 1] [--json out.json]
+       [--json out.json]
 """
 import argparse
 import json
@@ -29,28 +29,27 @@ import fmeanet
 NUM_ENVS = 64
 
 
-def python_rate(seconds, no_abort):
-    """(agent-steps per wall second, per CPU second of this process)."""
+def python_rate(steps, no_abort):
+    """(agent-steps per wall second, per CPU second of this process) over `steps` steps of a
+    fresh VecEnv, as env_bench measures a fresh VecEnv over its iterations: the cost of a step
+    changes as agents abort, so both must cover the same stretch of their episodes."""
     config = {"effects": {"abort_removes_agent": False}} if no_abort else {}
+    rng = np.random.default_rng(1)
+    warm = fmeanet.VecEnv(config, NUM_ENVS, 2)
+    for _ in range(20):
+        warm.step(rng.integers(0, 5, (NUM_ENVS, 5), dtype=np.int32))
     env = fmeanet.VecEnv(config, NUM_ENVS, 1)
     n = env.num_agents
-    rng = np.random.default_rng(1)
-    for _ in range(50):  # warm-up
-        env.step(rng.integers(0, 5, (NUM_ENVS, n), dtype=np.int32))
-    steps = 0
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    deadline = wall0 + seconds
-    while True:
+    done = 0
+    while done < steps:
         # New random actions for every step, drawn in blocks of 100 steps inside the timed loop
         # (one NumPy call per step would cost 10-15 us, as much as 15% of a step).
-        block = rng.integers(0, 5, (100, NUM_ENVS, n), dtype=np.int32)
+        block = rng.integers(0, 5, (min(100, steps - done), NUM_ENVS, n), dtype=np.int32)
         for actions in block:
             env.step(actions)
-        steps += 100
-        wall = time.perf_counter()
-        if wall >= deadline:
-            break
-    cpu = time.process_time()
+        done += len(block)
+    wall, cpu = time.perf_counter(), time.process_time()
     agent_steps = steps * NUM_ENVS * n
     return agent_steps / (wall - wall0), agent_steps / (cpu - cpu0)
 
@@ -65,7 +64,8 @@ def cpp_rate(env_bench, no_abort):
     run = out["benchmarks"][0]
     assert run["time_unit"] == "ns"
     per_step = NUM_ENVS * 5
-    return per_step / (run["real_time"] * 1e-9), run["agent_steps/s"], out["context"]
+    return (per_step / (run["real_time"] * 1e-9), run["agent_steps/s"], int(run["iterations"]),
+            out["context"])
 
 
 def cpu_name():
@@ -83,8 +83,6 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--build", default="build", help="build folder holding bench/env_bench")
     p.add_argument("--repetitions", type=int, default=5)
-    p.add_argument("--seconds", type=float, default=1.0,
-                   help="per Python measurement (env_bench's MinTime is 1 s)")
     p.add_argument("--no-abort", action="store_true",
                    help="abort_removes_agent = false (env_bench's full_no_abort)")
     p.add_argument("--json", help="also write the numbers to this file")
@@ -96,10 +94,10 @@ def main():
     cpp_wall, cpp_cpu, py_wall, py_cpu = [], [], [], []
     context = {}
     for r in range(a.repetitions):
-        wall, cpu, context = cpp_rate(env_bench, a.no_abort)
+        wall, cpu, iterations, context = cpp_rate(env_bench, a.no_abort)
         cpp_wall.append(wall)
         cpp_cpu.append(cpu)
-        wall, cpu = python_rate(a.seconds, a.no_abort)
+        wall, cpu = python_rate(iterations, a.no_abort)
         py_wall.append(wall)
         py_cpu.append(cpu)
         print(f"repetition {r + 1}: C++ {cpp_wall[-1]:,.0f} wall / {cpp_cpu[-1]:,.0f} CPU, "
