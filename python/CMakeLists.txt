@@ -17,6 +17,10 @@ set_target_properties(fmeanet_python PROPERTIES
   CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON)
 fmea_warnings(fmeanet_python)
+# The static fmea libraries are linked into a shared module, where every call between their
+# default-visibility functions would go through the PLT (they could be interposed); bind them
+# inside the module, as in an executable.
+target_link_options(fmeanet_python PRIVATE -Wl,-Bsymbolic)
 
 # The pure-Python files, copied next to the extension at build time.
 set(FMEA_PYTHON_FILES __init__.py env.py spaces.py)
