@@ -6,6 +6,7 @@ add_executable(fmeanet
   src/calibrate_command.cpp
   src/learn_handoff.cpp
   src/render_command.cpp
+  src/headroom_command.cpp
   src/values.cpp)
 target_link_libraries(fmeanet PRIVATE fmea::semantics fmea::solvers fmea::env CLI11::CLI11)
 target_include_directories(fmeanet PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

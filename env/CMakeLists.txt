@@ -14,6 +14,7 @@ fmea_library(env
     src/vec_env.cpp
     src/state_io.cpp
     src/scripted.cpp
+    src/headroom.cpp
     src/render.cpp
   PUBLIC_DEPS fmea::semantics
   # An installed static fmea_env needs libcairo at link time; PkgConfig::CAIRO only exists in

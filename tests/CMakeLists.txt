@@ -34,6 +34,11 @@ add_test(NAME cli.reliability
           -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_reliability_test.cmake)
 set_tests_properties(cli.reliability PROPERTIES TIMEOUT 300)
 
+# `fmeanet headroom` and the rooms layout through the front end (no LibTorch needed).
+add_test(NAME cli.headroom
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/headroom_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(cli.headroom PROPERTIES TIMEOUT 300)
+
 # `fmeanet eval --policy`: the reference policies through the front end, without a checkpoint.
 if(FMEA_BUILD_POLICY)
   add_test(NAME cli.eval_reference

@@ -18,6 +18,8 @@ void register_graph_commands(CLI::App& app);
 // calibrate, simulate-events (cli/src/calibrate_command.cpp).
 void register_calibrate_commands(CLI::App& app);
 void register_render_command(CLI::App& app);
+// headroom (cli/src/headroom_command.cpp).
+void register_headroom_command(CLI::App& app);
 // train/eval/reproduce/demo: listed in --help, run by fmeanet-learn.
 void register_learn_commands(CLI::App& app);
 // If argv names a learn command, replaces this process with fmeanet-learn (returns only on

@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   fmea::cli::register_graph_commands(app);
   fmea::cli::register_calibrate_commands(app);
   fmea::cli::register_render_command(app);
+  fmea::cli::register_headroom_command(app);
   fmea::cli::register_learn_commands(app);
   try {
     app.parse(argc, argv);

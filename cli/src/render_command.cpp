@@ -31,6 +31,7 @@ struct RenderArgs {
   std::string config;
   std::uint64_t map_seed = kTrainingSeedBase;
   std::string density = "medium";
+  std::string layout;
   // kUnset: keep the config's value.
   static constexpr int kUnset = std::numeric_limits<int>::min();
   int width = kUnset, height = kUnset, agents = kUnset;
@@ -75,6 +76,13 @@ void run_render(const RenderArgs& a, bool density_given) {
       throw CliError(std::string("--density: ") + e.what());
     }
   }
+  if (!a.layout.empty()) {
+    try {
+      config.layout = parse_map_layout(a.layout);
+    } catch (const std::invalid_argument& e) {
+      throw CliError(std::string("--layout: ") + e.what());
+    }
+  }
   if (a.steps < 0) throw CliError("--steps = " + std::to_string(a.steps) + ", expected >= 0");
 
   Map map;
@@ -95,7 +103,12 @@ void run_render(const RenderArgs& a, bool density_given) {
     if (!config.is_valid(&error)) throw CliError("invalid settings: " + error);
     map = generate_map(map_spec(config), a.map_seed);
     std::ostringstream o;
-    o << "map seed " << a.map_seed << ", " << density_name(config.density) << " density";
+    o << "map seed " << a.map_seed << ", ";
+    if (config.layout == MapLayout::kRooms) {
+      o << "rooms layout";
+    } else {
+      o << density_name(config.density) << " density";
+    }
     origin = o.str();
   }
   // Rendering never shows the agents' views, so a map smaller than the view is fine here.
@@ -186,6 +199,8 @@ void register_render_command(CLI::App& app) {
                                   "hazard density: low (0.10), medium (0.20), high (0.30) or a "
                                   "fraction")
                       ->capture_default_str();
+  cmd->add_option("--layout", args->layout,
+                  "map layout: regions (default) or rooms (the config's rooms settings)");
   cmd->add_option("--width", args->width, "grid width (default 20)");
   cmd->add_option("--height", args->height, "grid height (default 20)");
   cmd->add_option("--agents", args->agents, "number of agents (default 5)");

@@ -48,6 +48,22 @@ EffectKind effect_kind_for_id(std::string_view effect_id) {
   return EffectKind::kNone;
 }
 
+std::string_view to_string(MapLayout layout) {
+  switch (layout) {
+    case MapLayout::kRegions: return "regions";
+    case MapLayout::kRooms: return "rooms";
+  }
+  return "?";
+}
+
+MapLayout parse_map_layout(std::string_view name) {
+  for (MapLayout l : {MapLayout::kRegions, MapLayout::kRooms}) {
+    if (name == to_string(l)) return l;
+  }
+  throw std::invalid_argument("unknown layout '" + std::string(name) +
+                              "', expected regions or rooms");
+}
+
 double parse_density(std::string_view text) {
   if (text == "low") return kLowDensity;
   if (text == "medium") return kMediumDensity;
@@ -116,6 +132,45 @@ bool EffectParams::is_valid(std::string* error) const {
                 "effects.coverage_loss_steps = " + str(coverage_loss_steps) + ", expected >= 0");
   }
   return probability(damage_failure_probability, "effects.damage_failure_probability", error);
+}
+
+bool RoomsLayout::is_valid(int num_causes, std::string* error) const {
+  if (columns < 1) return fail(error, "rooms.columns = " + str(columns) + ", expected >= 1");
+  if (rows < 1) return fail(error, "rooms.rows = " + str(rows) + ", expected >= 1");
+  if (columns > 1024 || rows > 1024) {
+    return fail(error, "rooms: " + str(columns) + " x " + str(rows) +
+                           " rooms, expected at most 1024 each way");
+  }
+  if (columns * rows < 2) {
+    return fail(error, "rooms: 1 x 1 room has no band to cross, expected columns * rows >= 2");
+  }
+  if (band < 2 || band > 1024) {
+    return fail(error, "rooms.band = " + str(band) +
+                           ", expected 2 to 1024 (a band of 1 would be all doorway)");
+  }
+  if (doorways < 1 || doorways > num_causes) {
+    return fail(error, "rooms.doorways = " + str(doorways) + ", expected 1 to " +
+                           str(num_causes) + " (each doorway of a segment a different cause)");
+  }
+  if (!doorway_pairs.empty() && doorways != 2) {
+    return fail(error, "rooms.doorway_causes: cause pairs need rooms.doorways = 2, got " +
+                           str(doorways));
+  }
+  for (std::size_t i = 0; i < doorway_pairs.size(); ++i) {
+    const CausePair& p = doorway_pairs[i];
+    const std::string where = "rooms.doorway_causes[" + str(i) + "]";
+    for (int c : p) {
+      if (c < 0 || c >= num_causes) {
+        return fail(error, where + ": cause index " + str(c) + ", expected 0 to " +
+                               str(num_causes - 1));
+      }
+    }
+    if (p[0] == p[1]) {
+      return fail(error, where + ": both doorways of a pair have cause " + str(p[0]) +
+                             ", expected two different causes");
+    }
+  }
+  return true;
 }
 
 const semantics::Tables& paper_true_tables() {
@@ -204,7 +259,7 @@ bool EnvConfig::is_valid(std::string* error) const {
   if (num_maps < 1) return fail(error, "num_maps = " + str(num_maps) + ", expected >= 1");
   const int cells = width * height;
   const int safe = cells - static_cast<int>(std::lround(density * cells));
-  if (num_agents > safe) {
+  if (layout == MapLayout::kRegions && num_agents > safe) {
     return fail(error, "num_agents = " + str(num_agents) + " exceeds the " + str(safe) +
                            " safe cells of a " + str(width) + "x" + str(height) +
                            " map at density " + str(density));

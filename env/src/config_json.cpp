@@ -1,6 +1,7 @@
 #include "fmea/env/config.hpp"
 
 #include "fmea/env/map.hpp"
+#include "fmea/env/scripted.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
 #include "fmea/semantics/strict_json.hpp"
@@ -95,6 +96,77 @@ std::string resolve(const std::string& path, const std::string& dir) {
   return std::filesystem::exists(joined) ? joined.string() : path;
 }
 
+// "random" (no pairs), {"mismatch": prior} (the pairs the prior ranks the wrong way relative to
+// the truth) or [[cause id, cause id], ...].
+std::vector<CausePair> doorway_pairs_from_json(const json& v, const EnvConfig& config,
+                                               const std::string& source,
+                                               const std::string& dir) {
+  const semantics::Tables& truth = config.truth;
+  const std::string w = source + ": rooms.doorway_causes";
+  const char* expected =
+      "expected \"random\", {\"mismatch\": prior graph or preset, \"rank_by\": \"dwell\" | \"step\"} "
+      "or [[cause id, cause id], ...]";
+  if (v.is_string()) {
+    if (v.get<std::string>() != "random") fail(w, "'" + v.get<std::string>() + "', " + expected);
+    return {};
+  }
+  std::vector<CausePair> pairs;
+  if (v.is_object()) {
+    CrossingCost rank_by = CrossingCost::kExpectedDwell;
+    for (auto it = v.begin(); it != v.end(); ++it) {
+      if (it.key() == "rank_by") {
+        if (!it.value().is_string()) fail(w, "\"rank_by\" must be \"dwell\" or \"step\"");
+        try {
+          rank_by = parse_crossing_cost(it.value().get<std::string>());
+        } catch (const std::invalid_argument& e) {
+          fail(w, std::string("rank_by: ") + e.what());
+        }
+      } else if (it.key() != "mismatch") {
+        fail(w, "unknown key '" + it.key() + "' (expected mismatch, rank_by)");
+      }
+    }
+    if (!v.contains("mismatch") || !v["mismatch"].is_string()) {
+      fail(w, std::string("got ") + describe_json(v) + ", " + expected);
+    }
+    const std::string name = v["mismatch"].get<std::string>();
+    semantics::Tables prior;
+    try {
+      const bool is_preset = static_cast<bool>(semantics::preset_json(name));
+      prior = semantics::tables_from_graph(
+          semantics::load_graph_or_preset(is_preset ? name : resolve(name, dir)));
+    } catch (const semantics::GraphError& e) {
+      fail(w, std::string("mismatch: ") + e.what());
+    }
+    try {
+      pairs = mismatched_cause_pairs(crossing_prices(config, config.truth, rank_by),
+                                     crossing_prices(config, prior, rank_by));
+    } catch (const std::invalid_argument& e) {
+      fail(w, std::string("mismatch against '") + name + "': " + e.what());
+    }
+    if (pairs.empty()) {
+      fail(w, "mismatch against '" + name +
+                  "': the prior ranks no two causes the wrong way relative to the truth");
+    }
+    return pairs;
+  }
+  if (!v.is_array() || v.empty()) fail(w, std::string("got ") + describe_json(v) + ", " + expected);
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::string at = w + "[" + std::to_string(i) + "]";
+    if (!v[i].is_array() || v[i].size() != 2 || !v[i][0].is_string() || !v[i][1].is_string()) {
+      fail(at, "expected a pair of cause ids [\"a\", \"b\"], got " + describe_json(v[i]));
+    }
+    CausePair p{};
+    for (int k = 0; k < 2; ++k) {
+      const std::string id = v[i][k].get<std::string>();
+      const auto index = truth.schema.cause_index(id);
+      if (!index) fail(at, "'" + id + "' is not a cause of the truth tables");
+      p[static_cast<std::size_t>(k)] = *index;
+    }
+    pairs.push_back(p);
+  }
+  return pairs;
+}
+
 }  // namespace
 
 EnvConfig env_config_from_json(const std::string& text, const std::string& source) {
@@ -106,7 +178,7 @@ EnvConfig env_config_from_json(const std::string& text, const std::string& sourc
   }
   EnvConfig c;
   const std::string dir = base_dir(source);
-  json effect_kinds_json;
+  json effect_kinds_json, doorway_causes_json;
   const std::string& s = source;
   std::map<std::string, std::function<void(const json&)>> fields{
       {"width", int_field(c.width, s, "width")},
@@ -147,6 +219,26 @@ EnvConfig env_config_from_json(const std::string& text, const std::string& sourc
          } else {
            fail(s, "\"maps\" must be a map-set file path or an array of maps");
          }
+       }},
+      {"layout",
+       [&](const json& v) {
+         if (!v.is_string()) fail(s, "\"layout\" must be \"regions\" or \"rooms\", got " + describe_json(v));
+         try {
+           c.layout = parse_map_layout(v.get<std::string>());
+         } catch (const std::invalid_argument& e) {
+           fail(s, std::string("\"layout\": ") + e.what());
+         }
+       }},
+      {"rooms",
+       [&](const json& v) {
+         auto& r = c.rooms;
+         const std::string w = s + ": rooms";
+         read_object(v, w,
+                     {{"columns", int_field(r.columns, w, "columns")},
+                      {"rows", int_field(r.rows, w, "rows")},
+                      {"band", int_field(r.band, w, "band")},
+                      {"doorways", int_field(r.doorways, w, "doorways")},
+                      {"doorway_causes", [&](const json& d) { doorway_causes_json = d; }}});
        }},
       {"randomize_starts", bool_field(c.randomize_starts, s, "randomize_starts")},
       {"truth",
@@ -218,6 +310,10 @@ EnvConfig env_config_from_json(const std::string& text, const std::string& sourc
       }
     }
   }
+  // doorway_causes name causes of the (possibly replaced) truth tables.
+  if (!doorway_causes_json.is_null()) {
+    c.rooms.doorway_pairs = doorway_pairs_from_json(doorway_causes_json, c, s, dir);
+  }
   std::string error;
   if (!c.is_valid(&error)) fail(s, error);
   return c;
@@ -258,6 +354,24 @@ std::string env_config_to_json(const EnvConfig& c) {
     for (const Map& m : c.maps->maps) maps.push_back(map_to_json(m, &c.truth.schema));
     j["maps"] = maps;
   }
+  j["layout"] = std::string(to_string(c.layout));
+  json pairs = "random";
+  if (!c.rooms.doorway_pairs.empty()) {
+    pairs = json::array();
+    for (const CausePair& p : c.rooms.doorway_pairs) {
+      const auto& ids = c.truth.schema.cause_ids;
+      const auto id = [&ids](int k) {
+        return k >= 0 && k < static_cast<int>(ids.size()) ? ids[static_cast<std::size_t>(k)]
+                                                          : std::to_string(k);
+      };
+      pairs.push_back(json::array({id(p[0]), id(p[1])}));
+    }
+  }
+  j["rooms"] = {{"columns", c.rooms.columns},
+                {"rows", c.rooms.rows},
+                {"band", c.rooms.band},
+                {"doorways", c.rooms.doorways},
+                {"doorway_causes", pairs}};
   j["randomize_starts"] = c.randomize_starts;
   const semantics::Tables& paper = paper_true_tables();
   const bool is_paper = c.truth.schema == paper.schema && c.truth.w_cm == paper.w_cm &&

@@ -1,5 +1,6 @@
 #include "fmea/env/map.hpp"
 
+#include "fmea/env/metrics.hpp"
 #include "random.hpp"
 
 #include <algorithm>
@@ -7,6 +8,7 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 namespace fmea::env {
 
@@ -23,6 +25,102 @@ int ceil_sqrt(int n) {
 
 int start_side(const MapSpec& spec) {
   return std::max(ceil_sqrt(spec.num_start_cells), std::min({3, spec.width, spec.height}));
+}
+
+// A room holds the start region, and its `doorways` doorways one cell apart on each side.
+int min_room_side(const MapSpec& spec) {
+  return std::max(start_side(spec), 2 * spec.rooms.doorways - 1);
+}
+
+// A random permutation's first `count` entries of 0 .. n - 1 (partial Fisher-Yates).
+std::vector<int> draw_distinct(int n, int count, std::mt19937_64& rng) {
+  std::vector<int> v(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) v[i] = i;
+  for (int i = 0; i < count; ++i) std::swap(v[i], v[i + internal::uniform_int(rng, n - i)]);
+  v.resize(static_cast<std::size_t>(count));
+  return v;
+}
+
+// Room sizes along one axis: an even split of what the bands leave, the remainder to rooms drawn
+// at random, then each band shifted by -1, 0 or +1 where both its rooms keep `min_size`.
+std::vector<int> split_axis(int length, int count, int band, int min_size, std::mt19937_64& rng) {
+  const int left = length - (count - 1) * band;
+  std::vector<int> sizes(static_cast<std::size_t>(count), left / count);
+  for (int i : draw_distinct(count, left % count, rng)) ++sizes[i];
+  for (int i = 0; i + 1 < count; ++i) {
+    const int shift = internal::uniform_int(rng, 3) - 1;
+    if (sizes[i] + shift >= min_size && sizes[i + 1] - shift >= min_size) {
+      sizes[i] += shift;
+      sizes[i + 1] -= shift;
+    }
+  }
+  return sizes;
+}
+
+// Start offsets of rooms of these sizes with bands of `band` between them.
+std::vector<int> offsets(const std::vector<int>& sizes, int band) {
+  std::vector<int> out;
+  int at = 0;
+  for (int size : sizes) {
+    out.push_back(at);
+    at += size + band;
+  }
+  return out;
+}
+
+// `count` positions in [0, length), sorted, any two at least 2 apart, uniform over such sets:
+// `count` of the length - count + 1 slots, spread out by their rank.
+std::vector<int> spaced_positions(int length, int count, std::mt19937_64& rng) {
+  std::vector<int> picked = draw_distinct(length - count + 1, count, rng);
+  std::sort(picked.begin(), picked.end());
+  for (int i = 0; i < count; ++i) picked[i] += i;
+  return picked;
+}
+
+// The causes of one segment's doorways, distinct.
+std::vector<int> doorway_causes(const MapSpec& spec, std::mt19937_64& rng) {
+  const RoomsLayout& r = spec.rooms;
+  if (r.doorway_pairs.empty()) return draw_distinct(spec.num_causes, r.doorways, rng);
+  const CausePair& p =
+      r.doorway_pairs[internal::uniform_int(rng, static_cast<int>(r.doorway_pairs.size()))];
+  if (internal::uniform_int(rng, 2) == 0) return {p[0], p[1]};
+  return {p[1], p[0]};
+}
+
+Map paint_rooms(const MapSpec& spec, std::uint64_t seed, const RoomsPlan& plan) {
+  Map map;
+  map.width = spec.width;
+  map.height = spec.height;
+  map.num_causes = spec.num_causes;
+  map.seed = seed;
+  map.hazard.assign(static_cast<std::size_t>(map.num_cells()), 0);
+  const auto fill = [&map](const RoomRect& r, int hazard_class) {
+    for (int y = r.y; y < r.y + r.height; ++y) {
+      for (int x = r.x; x < r.x + r.width; ++x) {
+        map.hazard[static_cast<std::size_t>(y) * map.width + x] =
+            static_cast<std::uint8_t>(hazard_class);
+      }
+    }
+  };
+  // Rooms, bands and band crossings tile the grid; rooms are the cells left at 0.
+  const int band = spec.rooms.band;
+  const auto band_of = [&](const BandSegment& s) {
+    const RoomRect& a = plan.rooms[s.room_a];
+    return a.y == plan.rooms[s.room_b].y ? RoomRect{a.x + a.width, a.y, band, a.height}
+                                         : RoomRect{a.x, a.y + a.height, a.width, band};
+  };
+  for (const BandSegment& s : plan.segments) fill(band_of(s), s.cause + 1);
+  for (const BandCrossing& c : plan.crossings) fill(c.rect, c.cause + 1);
+  for (const Doorway& d : plan.doorways) {
+    const BandSegment& s = plan.segments[d.segment];
+    const RoomRect b = band_of(s);
+    const bool across_x = plan.rooms[s.room_a].y == plan.rooms[s.room_b].y;
+    fill(across_x ? RoomRect{b.x, d.cell.y, band, 1} : RoomRect{d.cell.x, b.y, 1, band}, 0);
+    fill({d.cell.x, d.cell.y, 1, 1}, d.cause + 1);
+  }
+  map.start_cells = plan.start_cells;
+  map.target_density = map.hazard_fraction();
+  return map;
 }
 
 template <typename T>
@@ -238,6 +336,21 @@ bool MapSpec::is_valid(std::string* error) const {
     }
     if (!(sum > 0.0)) return fail("cause_weights sum to 0");
   }
+  std::string problem;
+  if (!rooms.is_valid(num_causes, &problem)) return fail(problem);
+  if (layout == MapLayout::kRooms) {
+    const int need = min_room_side(*this);
+    for (const auto& [axis, length, count] :
+         {std::tuple{"width", width, rooms.columns}, std::tuple{"height", height, rooms.rows}}) {
+      if (length - (count - 1) * rooms.band < count * need) {
+        return fail("rooms: a " + std::string(axis) + " of " + str(length) + " cells with " +
+                    str(count) + " room(s) and bands of " + str(rooms.band) +
+                    " leaves rooms narrower than " + str(need) +
+                    " cells (the start region's side, and " + str(rooms.doorways) +
+                    " doorway(s) one cell apart)");
+      }
+    }
+  }
   return true;
 }
 
@@ -250,12 +363,110 @@ MapSpec map_spec(const EnvConfig& config) {
   spec.num_start_cells = config.num_agents;
   spec.cluster_min = config.cluster_min;
   spec.cluster_max = config.cluster_max;
+  spec.layout = config.layout;
+  spec.rooms = config.rooms;
   return spec;
+}
+
+RoomsPlan rooms_plan(const MapSpec& spec, std::uint64_t seed) {
+  std::string error;
+  if (!spec.is_valid(&error)) throw std::invalid_argument("map spec: " + error);
+  if (spec.layout != MapLayout::kRooms) {
+    throw std::invalid_argument("rooms_plan: the spec's layout is " +
+                                std::string(to_string(spec.layout)) + ", not rooms");
+  }
+  std::mt19937_64 rng(internal::splitmix64(seed));
+  const RoomsLayout& r = spec.rooms;
+  const int need = min_room_side(spec);
+  const std::vector<int> widths = split_axis(spec.width, r.columns, r.band, need, rng);
+  const std::vector<int> heights = split_axis(spec.height, r.rows, r.band, need, rng);
+  const std::vector<int> xs = offsets(widths, r.band), ys = offsets(heights, r.band);
+  RoomsPlan plan;
+  for (int row = 0; row < r.rows; ++row) {
+    for (int col = 0; col < r.columns; ++col) {
+      plan.rooms.push_back({xs[col], ys[row], widths[col], heights[row]});
+    }
+  }
+  const auto room = [&](int col, int row) { return row * r.columns + col; };
+  // Segments between left and right neighbours, then between upper and lower ones.
+  for (int row = 0; row < r.rows; ++row) {
+    for (int col = 0; col + 1 < r.columns; ++col) {
+      plan.segments.push_back({room(col, row), room(col + 1, row), 0});
+    }
+  }
+  for (int col = 0; col < r.columns; ++col) {
+    for (int row = 0; row + 1 < r.rows; ++row) {
+      plan.segments.push_back({room(col, row), room(col, row + 1), 0});
+    }
+  }
+  for (int row = 0; row + 1 < r.rows; ++row) {
+    for (int col = 0; col + 1 < r.columns; ++col) {
+      const RoomRect& a = plan.rooms[room(col, row)];
+      plan.crossings.push_back({{a.x + a.width, a.y + a.height, r.band, r.band},
+                                internal::uniform_int(rng, spec.num_causes)});
+    }
+  }
+  for (int s = 0; s < static_cast<int>(plan.segments.size()); ++s) {
+    const RoomRect& a = plan.rooms[plan.segments[s].room_a];
+    const bool across_x = a.y == plan.rooms[plan.segments[s].room_b].y;
+    const std::vector<int> at = spaced_positions(across_x ? a.height : a.width, r.doorways, rng);
+    const std::vector<int> causes = doorway_causes(spec, rng);
+    // The band is of a cause none of its doorways has, when one is left, so a doorway shows.
+    std::vector<int> others;
+    for (int k = 0; k < spec.num_causes; ++k) {
+      if (std::find(causes.begin(), causes.end(), k) == causes.end()) others.push_back(k);
+    }
+    plan.segments[s].cause = others.empty()
+                                 ? internal::uniform_int(rng, spec.num_causes)
+                                 : others[internal::uniform_int(rng, static_cast<int>(others.size()))];
+    for (int d = 0; d < r.doorways; ++d) {
+      const Cell cell = across_x ? Cell{a.x + a.width + r.band / 2, a.y + at[d]}
+                                 : Cell{a.x + at[d], a.y + a.height + r.band / 2};
+      plan.doorways.push_back({cell, causes[d], s});
+    }
+  }
+  plan.start_room = internal::uniform_int(rng, static_cast<int>(plan.rooms.size()));
+  const RoomRect& start = plan.rooms[plan.start_room];
+  const int side = start_side(spec);
+  const int sx = start.x + internal::uniform_int(rng, start.width - side + 1);
+  const int sy = start.y + internal::uniform_int(rng, start.height - side + 1);
+  for (int y = sy; y < sy + side; ++y) {
+    for (int x = sx; x < sx + side; ++x) plan.start_cells.push_back({x, y});
+  }
+  return plan;
+}
+
+std::vector<CausePair> mismatched_cause_pairs(const semantics::Tables& truth,
+                                              const semantics::Tables& prior) {
+  if (truth.schema.cause_ids != prior.schema.cause_ids) {
+    throw std::invalid_argument("mismatched cause pairs: the prior's causes (" +
+                                std::to_string(prior.num_causes()) +
+                                ") are not the truth's, in the same order");
+  }
+  return mismatched_cause_pairs(class_risk_weights(truth), class_risk_weights(prior));
+}
+
+std::vector<CausePair> mismatched_cause_pairs(const std::vector<double>& t,
+                                              const std::vector<double>& p) {
+  if (t.size() != p.size() || t.empty()) {
+    throw std::invalid_argument("mismatched cause pairs: " + std::to_string(t.size()) + " and " +
+                                std::to_string(p.size()) + " class prices, expected equal counts");
+  }
+  std::vector<CausePair> pairs;
+  for (std::size_t a = 1; a < t.size(); ++a) {
+    for (std::size_t b = a + 1; b < t.size(); ++b) {
+      if ((t[a] - t[b]) * (p[a] - p[b]) < 0.0) {
+        pairs.push_back({static_cast<int>(a) - 1, static_cast<int>(b) - 1});
+      }
+    }
+  }
+  return pairs;
 }
 
 Map generate_map(const MapSpec& spec, std::uint64_t seed) {
   std::string error;
   if (!spec.is_valid(&error)) throw std::invalid_argument("map spec: " + error);
+  if (spec.layout == MapLayout::kRooms) return paint_rooms(spec, seed, rooms_plan(spec, seed));
   std::mt19937_64 rng(internal::splitmix64(seed));
   const int w = spec.width, h = spec.height, cells = w * h;
 
@@ -338,22 +549,28 @@ Map generate_map(const MapSpec& spec, std::uint64_t seed) {
   return map;
 }
 
-bool all_safe_reachable(const Map& map) {
-  if (map.start_cells.empty() || map.hazard.empty()) return false;
+std::vector<std::uint8_t> cells_needing_crossing(const Map& map) {
   const int cells = map.num_cells();
-  std::vector<std::uint8_t> reached(static_cast<std::size_t>(cells), 0), seen(reached.size());
+  std::vector<std::uint8_t> reached(static_cast<std::size_t>(cells), 0), seen(reached.size(), 0);
   std::vector<int> queue;
   for (const Cell& s : map.start_cells) {
-    if (!map.inside(s) || map.at(s) != 0) return false;
+    if (!map.inside(s) || map.at(s) != 0) continue;
     const int c = s.y * map.width + s.x;
     if (reached[c]) continue;
     flood_safe(map, c, -1, seen, queue);
     for (int i = 0; i < cells; ++i) reached[i] |= seen[i];
   }
-  for (int i = 0; i < cells; ++i) {
-    if (map.hazard[i] == 0 && !reached[i]) return false;
+  for (int i = 0; i < cells; ++i) reached[i] = map.hazard[i] == 0 && !reached[i];
+  return reached;
+}
+
+bool all_safe_reachable(const Map& map) {
+  if (map.start_cells.empty() || map.hazard.empty()) return false;
+  for (const Cell& s : map.start_cells) {
+    if (!map.inside(s) || map.at(s) != 0) return false;
   }
-  return true;
+  const std::vector<std::uint8_t> cut_off = cells_needing_crossing(map);
+  return std::find(cut_off.begin(), cut_off.end(), std::uint8_t{1}) == cut_off.end();
 }
 
 MapSet generate_map_set(const MapSpec& spec, std::uint64_t seed_base, int count, std::string name) {

@@ -9,6 +9,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace fmea::env {
 namespace {
@@ -28,6 +29,46 @@ std::vector<double> planning_weights(const EnvConfig& config, const semantics::T
 }
 
 }  // namespace
+
+std::string_view to_string(CrossingCost cost) {
+  switch (cost) {
+    case CrossingCost::kPerStep:
+      return "step";
+    case CrossingCost::kExpectedDwell:
+      return "dwell";
+  }
+  return "?";
+}
+
+CrossingCost parse_crossing_cost(std::string_view name) {
+  for (auto c : {CrossingCost::kPerStep, CrossingCost::kExpectedDwell}) {
+    if (name == to_string(c)) return c;
+  }
+  throw std::invalid_argument("unknown crossing cost '" + std::string(name) +
+                              "', expected step or dwell");
+}
+
+std::vector<double> crossing_prices(const EnvConfig& config, const semantics::Tables& tables,
+                                    CrossingCost cost) {
+  std::vector<double> price = planning_weights(config, tables);
+  if (cost == CrossingCost::kPerStep) return price;
+  if (tables.schema.effect_ids != config.truth.schema.effect_ids) {
+    throw std::invalid_argument("oracle-risk: the planning tables' effects are not the world's "
+                                "(same ids, same order), so their delays cannot be priced");
+  }
+  const std::vector<EffectKind> kinds = config.resolved_effect_kinds();
+  const semantics::Matrix p_effect = tables.w_cm * tables.w_me;  // P(e | c)
+  const int delay_steps = config.effects.delay_steps;
+  for (int c = 0; c < tables.num_causes(); ++c) {
+    double p_delay = 0.0;
+    for (int e = 0; e < tables.num_effects(); ++e) {
+      if (kinds[static_cast<std::size_t>(e)] == EffectKind::kDelay) p_delay += p_effect(c, e);
+    }
+    const double q = std::min(config.event_probability * p_delay, 1.0 - 1e-9);
+    price[static_cast<std::size_t>(c) + 1] *= std::pow(1.0 - q, -delay_steps);
+  }
+  return price;
+}
 
 void RandomPolicy::act(std::span<int> actions) {
   for (int& a : actions) a = internal::uniform_int(rng_, kNumActions);
@@ -300,7 +341,9 @@ std::unique_ptr<ScriptedPolicy> make_reference_policy(const EnvConfig& config,
       return std::make_unique<GreedyCoverage>(config);
     case ReferencePolicy::kOracleRisk:
       return std::make_unique<OracleRisk>(
-          config, options.planning_tables ? *options.planning_tables : config.truth,
+          config,
+          crossing_prices(config, options.planning_tables ? *options.planning_tables : config.truth,
+                          options.crossing_cost),
           options.lambda);
     case ReferencePolicy::kLocalGreedy:
       return std::make_unique<LocalGreedy>(config, options.seed);
@@ -310,6 +353,12 @@ std::unique_ptr<ScriptedPolicy> make_reference_policy(const EnvConfig& config,
 
 std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int episodes_per_map,
                                                  std::uint64_t seed, ScriptedPolicy& policy) {
+  return run_reference_episodes(config, episodes_per_map, seed, policy, EpisodeObserver{});
+}
+
+std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int episodes_per_map,
+                                                 std::uint64_t seed, ScriptedPolicy& policy,
+                                                 const EpisodeObserver& observer) {
   if (episodes_per_map < 1) {
     throw std::invalid_argument("episodes_per_map = " + std::to_string(episodes_per_map) +
                                 ", expected >= 1");
@@ -329,9 +378,11 @@ std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int ep
     const std::uint64_t episode_seed = seeds.episode_seed(e);
     world.reset(episode_seed, e % maps);
     policy.begin_episode(world, episode_seed);
+    if (observer) observer(world, e);
     while (!world.done()) {
       policy.act(world, actions);
       world.step(actions);
+      if (observer) observer(world, e);
     }
     EpisodeStats stats = world.stats();
     stats.env = e;

@@ -7,6 +7,8 @@ fmea_test(env_tests
     vec_env_test.cpp
     vec_env_state_test.cpp
     scripted_test.cpp
+    rooms_test.cpp
+    headroom_test.cpp
     render_test.cpp
     alloc_counter.cpp
   LIBS fmea::env GTest::gmock)

@@ -2,6 +2,7 @@
 
 #include "env_test_util.hpp"
 #include "fmea/env/map.hpp"
+#include "fmea/env/scripted.hpp"
 #include "fmea/env/vec_env.hpp"
 #include "fmea/env/world.hpp"
 #include "fmea/semantics/json_io.hpp"
@@ -9,6 +10,8 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
 
 #include <filesystem>
 #include <functional>
@@ -327,6 +330,91 @@ TEST(EnvConfigJson, LoadRefusesNonRegularFiles) {
               HasSubstr("/dev/zero: is a character device"));
   EXPECT_THAT(invalid_argument([] { load_map_set("/dev/zero"); }),
               HasSubstr("/dev/zero: is a character device"));
+}
+
+TEST(EnvConfigJson, RoomsLayoutRoundTripsWithItsDoorwaySetting) {
+  const EnvConfig random = env_config_from_json(
+      "{\"layout\": \"rooms\", \"width\": 10, \"height\": 10, \"num_agents\": 3,"
+      " \"rooms\": {\"columns\": 2, \"rows\": 1, \"band\": 3, \"doorways\": 2,"
+      " \"doorway_causes\": \"random\"}}");
+  EXPECT_EQ(random.layout, MapLayout::kRooms);
+  EXPECT_EQ(random.rooms.rows, 1);
+  EXPECT_TRUE(random.rooms.doorway_pairs.empty());
+  EXPECT_EQ(env_config_to_json(env_config_from_json(env_config_to_json(random))),
+            env_config_to_json(random));
+  EXPECT_THAT(env_config_to_json(random), HasSubstr("\"doorway_causes\": \"random\""));
+
+  // The mismatch setting is resolved against the truth into explicit pairs, written by id:
+  // ranked by the expected true risk of a crossing (dwell) by default, by w_k with "step".
+  const auto truth = paper_true_tables();
+  const auto prior = semantics::tables_from_graph(semantics::load_preset("paper-misspecified"));
+  const EnvConfig by_step = env_config_from_json(
+      "{\"layout\": \"rooms\", \"rooms\": {\"doorway_causes\": {\"mismatch\": "
+      "\"paper-misspecified\", \"rank_by\": \"step\"}}}");
+  EXPECT_EQ(by_step.rooms.doorway_pairs, mismatched_cause_pairs(truth, prior));
+  EXPECT_EQ(by_step.rooms.doorway_pairs.size(), 9u);
+  const EnvConfig mismatch = env_config_from_json(
+      "{\"layout\": \"rooms\", \"rooms\": {\"doorway_causes\": {\"mismatch\": "
+      "\"paper-misspecified\"}}}");
+  EXPECT_EQ(mismatch.rooms.doorway_pairs,
+            mismatched_cause_pairs(crossing_prices(mismatch, truth, CrossingCost::kExpectedDwell),
+                                   crossing_prices(mismatch, prior, CrossingCost::kExpectedDwell)));
+  EXPECT_EQ(mismatch.rooms.doorway_pairs.size(), 5u);
+  const std::string text = env_config_to_json(mismatch);
+  EXPECT_EQ(nlohmann::json::parse(text)["rooms"]["doorway_causes"][0],
+            nlohmann::json::array({"slippery_terrain", "obstacle_dense_corridor"}));
+  const EnvConfig back = env_config_from_json(text);
+  EXPECT_EQ(back.rooms.doorway_pairs, mismatch.rooms.doorway_pairs);
+  EXPECT_EQ(env_config_to_json(back), text);
+
+  const EnvConfig pairs = env_config_from_json(
+      "{\"rooms\": {\"doorway_causes\": [[\"low_battery\", \"slippery_terrain\"]]}}");
+  EXPECT_EQ(pairs.rooms.doorway_pairs, (std::vector<CausePair>{{5, 0}}));
+  EXPECT_EQ(pairs.layout, MapLayout::kRegions);  // the default, rooms settings unused
+}
+
+TEST(EnvConfigJson, RefusesBadLayoutValuesNamingTheField) {
+  const auto error = [](const std::string& text) {
+    return invalid_argument([&] { env_config_from_json(text, "w.json"); });
+  };
+  EXPECT_THAT(error("{\"layout\": \"maze\"}"),
+              HasSubstr("w.json: \"layout\": unknown layout 'maze', expected regions or rooms"));
+  EXPECT_THAT(error("{\"layout\": 2}"), HasSubstr("w.json: \"layout\" must be"));
+  EXPECT_THAT(error("{\"rooms\": {\"band\": 1}}"), HasSubstr("w.json: rooms.band = 1, expected 2"));
+  EXPECT_THAT(error("{\"rooms\": {\"columns\": 0}}"),
+              HasSubstr("w.json: rooms.columns = 0, expected >= 1"));
+  EXPECT_THAT(error("{\"rooms\": {\"columns\": 1, \"rows\": 1}}"),
+              HasSubstr("expected columns * rows >= 2"));
+  EXPECT_THAT(error("{\"rooms\": {\"doorways\": 7}}"),
+              HasSubstr("w.json: rooms.doorways = 7, expected 1 to 6"));
+  EXPECT_THAT(error("{\"rooms\": {\"door\": 2}}"), HasSubstr("w.json: rooms: unknown key 'door'"));
+  EXPECT_THAT(error("{\"rooms\": {\"rows\": 1.5}}"), HasSubstr("w.json: rooms: \"rows\" must be an integer"));
+  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": \"sometimes\"}}"),
+              HasSubstr("w.json: rooms.doorway_causes: 'sometimes', expected \"random\""));
+  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": [[\"low_battery\", \"fog\"]]}}"),
+              HasSubstr("w.json: rooms.doorway_causes[0]: 'fog' is not a cause of the truth tables"));
+  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": [[\"low_battery\"]]}}"),
+              HasSubstr("rooms.doorway_causes[0]: expected a pair of cause ids"));
+  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": [[\"low_battery\", \"low_battery\"]]}}"),
+              HasSubstr("rooms.doorway_causes[0]: both doorways of a pair have cause 5"));
+  EXPECT_THAT(error("{\"rooms\": {\"doorways\": 3, \"doorway_causes\": [[\"low_battery\", "
+                    "\"loose_gravel\"]]}}"),
+              HasSubstr("cause pairs need rooms.doorways = 2, got 3"));
+  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": {\"mismatch\": \"paper-true\"}}}"),
+              HasSubstr("the prior ranks no two causes the wrong way"));
+  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": {\"mismatch\": \"paper-misspecified\", "
+                    "\"rank_by\": \"often\"}}}"),
+              HasSubstr("rooms.doorway_causes: rank_by: unknown crossing cost 'often', expected "
+                        "step or dwell"));
+  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": {\"mismatch\": \"paper-misspecified\", "
+                    "\"by\": \"step\"}}}"),
+              HasSubstr("rooms.doorway_causes: unknown key 'by'"));
+  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": {\"mismatch\": \"no-such-prior\"}}}"),
+              HasSubstr("w.json: rooms.doorway_causes: mismatch:"));
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"width\": 9, \"height\": 9, \"rooms\": "
+                    "{\"columns\": 3}}"),
+              HasSubstr("rooms: a width of 9 cells with 3 room(s) and bands of 3 leaves rooms "
+                        "narrower than 3 cells"));
 }
 
 }  // namespace

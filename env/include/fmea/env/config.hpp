@@ -22,6 +22,7 @@
 #include "fmea/semantics/events.hpp"
 #include "fmea/semantics/tables.hpp"
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -83,6 +84,42 @@ struct EffectParams {
   bool is_valid(std::string* error) const;
 };
 
+// How generated maps are laid out (docs/env.md, "Maps"; map.hpp has the generators).
+//   regions  hazard regions grown at random to a density; every safe cell stays reachable from
+//            the start cells through safe cells, so no task ever needs a hazard crossing.
+//   rooms    safe rooms separated by hazard bands, each band segment between two neighbouring
+//            rooms crossed by `doorways` one-cell doorways of different causes: reaching the
+//            other rooms needs crossings, and there is a choice of which cause to cross.
+enum class MapLayout { kRegions, kRooms };
+// "regions", "rooms".
+std::string_view to_string(MapLayout layout);
+// Parses those names; throws std::invalid_argument naming the accepted ones.
+MapLayout parse_map_layout(std::string_view name);
+
+// Two causes (0-based cause indices of the truth tables, distinct) for the two doorways of one
+// band segment.
+using CausePair = std::array<int, 2>;
+
+// The rooms layout's settings (used when layout == kRooms). Rooms form a columns x rows grid;
+// bands of `band` hazard cells separate neighbouring rooms. A band segment (the part of a band
+// between two rooms) is of one cause drawn uniformly; its doorways are corridors straight across
+// the band, safe but for their middle cell, which is a hazard of the doorway's cause. So a
+// crossing at a doorway is one hazard step, a crossing elsewhere `band` steps.
+struct RoomsLayout {
+  int columns = 2;   // rooms across, >= 1
+  int rows = 2;      // rooms down, >= 1; columns * rows >= 2
+  int band = 3;      // band thickness in cells, >= 2
+  int doorways = 2;  // per band segment, 1 .. K, each of a different cause
+  // Which causes a segment's doorways get. Empty ("random"): distinct causes drawn uniformly.
+  // Else (doorways must be 2) each segment draws one pair uniformly from this list and puts its
+  // two causes on its two doorways in random order; mismatched_cause_pairs() (map.hpp) gives the
+  // pairs a prior ranks the wrong way relative to the truth (the "mismatch" setting).
+  std::vector<CausePair> doorway_pairs;
+
+  // Checks the values alone (the grid's room for them is MapSpec::is_valid's); names the field.
+  bool is_valid(int num_causes, std::string* error) const;
+};
+
 // The world's true semantics by default: the preset "paper-true" (Tables VII(b), VIII(d)).
 const semantics::Tables& paper_true_tables();
 
@@ -106,6 +143,9 @@ struct EnvConfig {
   int num_maps = kTrainingMapCount;
   int cluster_min = 4;   // hazard regions grow to a size drawn uniformly in
   int cluster_max = 16;  // [cluster_min, cluster_max] cells
+  // The layout of the generated maps; with kRooms, `rooms` replaces density and cluster sizes.
+  MapLayout layout = MapLayout::kRegions;
+  RoomsLayout rooms;
   // Explicit maps (loaded from a file, hand-made); each must be width x height with >= num_agents
   // start cells and classes <= the number of causes of `truth`.
   std::shared_ptr<const MapSet> maps;
@@ -144,7 +184,9 @@ void validate(const EnvConfig& config);
 // JSON form of a config (docs/formats.md, "env config"): every field by name, all optional;
 // "truth" is a preset name, a graph file path or an inline graph object; "maps" a map-set file
 // path or an inline array of maps; "effects", "diagnostic" objects; "effect_kinds" an object
-// {effect id: kind}; "density" may be "low" / "medium" / "high". Unknown keys and wrong types are
+// {effect id: kind}; "density" may be "low" / "medium" / "high"; "layout" "regions" / "rooms";
+// "rooms" an object {"columns", "rows", "band", "doorways", "doorway_causes"} where
+// "doorway_causes" is "random", {"mismatch": prior graph or preset} or [[cause id, cause id], ...]. Unknown keys and wrong types are
 // errors naming the key, with `source` as prefix. The result is validated.
 // The text is read by semantics::parse_json_strict: duplicate keys, NUL bytes and nesting deeper
 // than 64 are refused with the line; integers are range-checked before conversion.

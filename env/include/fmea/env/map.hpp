@@ -10,6 +10,23 @@
 // with fewer hazards (Map::hazard_fraction() says how many); for densities up to 0.5 on 10x10 and
 // larger maps the target is reached exactly.
 //
+// Layout `rooms` (generate_map with spec.layout == MapLayout::kRooms, see RoomsLayout in
+// config.hpp): the grid is cut into columns x rows rooms by hazard bands `band` cells thick.
+// Room sizes along each axis split what the bands leave as evenly as possible, the remainder
+// going to rooms drawn at random, then each band moves by -1, 0 or +1 cell (drawn) when both its
+// rooms keep the minimum side (the start region's side, and 2 doorways - 1 so that the doorways
+// fit apart). Each band segment between two neighbouring rooms gets `doorways` doorways at
+// distinct positions along it, at least one band cell apart, each a straight corridor across the
+// band that is safe except its middle cell, a hazard of the doorway's cause (distinct causes per
+// segment: drawn, or a pair of RoomsLayout::doorway_pairs); the segment's band cells are one cause
+// drawn uniformly from those its doorways do not have (any cause if none is left), each square
+// where two bands cross one cause drawn uniformly. The start region (as above) lies in a room
+// drawn uniformly. So: the safe cells reachable through safe cells are the start room's and its
+// corridors' near halves; every other safe cell is reachable from the start through doorway
+// hazards alone (one hazard step per doorway); a band crossing elsewhere takes `band` hazard
+// steps. `density`, `cluster_*` and `cause_weights` do not apply; Map::target_density is the
+// hazard fraction the layout gave.
+//
 // The generator draws from std::mt19937_64 with its own integer/real conversions, so a seed gives
 // the same map with every compiler and standard library.
 #pragma once
@@ -77,6 +94,8 @@ struct MapSpec {
   int cluster_min = 4;
   int cluster_max = 16;
   std::vector<double> cause_weights;  // K non-negative weights; empty = uniform
+  MapLayout layout = MapLayout::kRegions;
+  RoomsLayout rooms;  // layout == kRooms
 
   bool is_valid(std::string* error) const;
 };
@@ -89,6 +108,51 @@ Map generate_map(const MapSpec& spec, std::uint64_t seed);
 
 // True if every safe cell is 4-connected through safe cells to a start cell.
 bool all_safe_reachable(const Map& map);
+// Per cell (row-major): 1 for the safe cells NOT 4-connected through safe cells to a start cell,
+// the cells only a hazard crossing leads to; 0 elsewhere.
+std::vector<std::uint8_t> cells_needing_crossing(const Map& map);
+
+// The rooms layout of one seed, before it is painted: what generate_map(spec, seed) draws for a
+// kRooms spec (the map is painted from exactly this plan).
+struct RoomRect {
+  int x = 0, y = 0, width = 0, height = 0;  // top-left cell and size
+  bool contains(Cell c) const {
+    return c.x >= x && c.y >= y && c.x < x + width && c.y < y + height;
+  }
+};
+struct Doorway {
+  Cell cell;         // the doorway's hazard cell (middle of its corridor)
+  int cause = 0;     // 0-based cause; the cell's class is cause + 1
+  int segment = 0;   // index into RoomsPlan::segments
+};
+struct BandSegment {
+  int room_a = 0, room_b = 0;  // the two rooms it separates (indices into RoomsPlan::rooms)
+  int cause = 0;               // 0-based cause of its band cells
+};
+struct BandCrossing {
+  RoomRect rect;   // where a horizontal and a vertical band cross
+  int cause = 0;   // 0-based cause of its cells
+};
+struct RoomsPlan {
+  std::vector<RoomRect> rooms;  // row-major over the room grid
+  int start_room = 0;
+  std::vector<Cell> start_cells;  // the start region, row-major, inside rooms[start_room]
+  std::vector<BandSegment> segments;
+  std::vector<BandCrossing> crossings;
+  std::vector<Doorway> doorways;  // segment by segment
+};
+// Throws std::invalid_argument unless spec is valid and spec.layout == kRooms.
+RoomsPlan rooms_plan(const MapSpec& spec, std::uint64_t seed);
+
+// Pairs (a, b), a < b, of causes that `prior` ranks the wrong way relative to `truth`: w_a < w_b
+// under one and w_a > w_b under the other (w = Tables::cause_severity; ties count as neither).
+// Throws std::invalid_argument unless both tables have the same cause ids in the same order.
+std::vector<CausePair> mismatched_cause_pairs(const semantics::Tables& truth,
+                                              const semantics::Tables& prior);
+// The same for any per-class prices (index 0 safe, index k cause k - 1, as class_risk_weights
+// and crossing_prices give them); both of one length >= 1.
+std::vector<CausePair> mismatched_cause_pairs(const std::vector<double>& truth_prices,
+                                              const std::vector<double>& prior_prices);
 
 struct MapSet {
   std::string name;  // e.g. "train", "held-out-0", a file name

@@ -36,6 +36,7 @@
 #include "fmea/semantics/tables.hpp"
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <random>
 #include <span>
@@ -84,6 +85,28 @@ class GreedyCoverage : public ScriptedPolicy {
 // differ by many steps (0.1 in w_k is 5 steps), so the cheaper cause wins over most differences
 // in path length.
 inline constexpr double kDefaultRiskLambda = 50.0;
+
+// How oracle-risk prices entering a hazard cell of class k (its Dijkstra edge cost is
+// 1 + lambda * price_k):
+//   kPerStep       w_k, the expected severity of one step there (class_risk_weights): the
+//                  planner assumes it leaves the cell on the next step.
+//   kExpectedDwell w_k * E[steps in the cell], E = (1 - q_k)^-D with q_k = event_probability *
+//                  P(delay | k) under the planning tables (delay = the effects whose kind is
+//                  kDelay), D = effects.delay_steps: each delay freezes the agent D more steps,
+//                  each of them drawing again, so a stay ends after D delay-free draws in a row
+//                  (or at once if the entry draw is delay-free). The true risk an entry incurs,
+//                  were the tables true; aborts (which end the stay) and damage (which slows
+//                  the way out) are left out.
+enum class CrossingCost { kPerStep, kExpectedDwell };
+// "step", "dwell".
+std::string_view to_string(CrossingCost cost);
+// Parses those names; throws std::invalid_argument naming the accepted ones.
+CrossingCost parse_crossing_cost(std::string_view name);
+// The price of each class (index 0 safe = 0, K + 1 entries) under `tables` in the world of
+// `config`, for OracleRisk's class-weights constructor. Throws std::invalid_argument unless the
+// tables have the world's causes and effects (same ids, same order).
+std::vector<double> crossing_prices(const EnvConfig& config, const semantics::Tables& tables,
+                                    CrossingCost cost);
 
 class OracleRisk : public ScriptedPolicy {
  public:
@@ -154,6 +177,7 @@ struct ReferenceOptions {
   // oracle-risk: the tables whose w_k it plans with; nullptr = the world's truth.
   const semantics::Tables* planning_tables = nullptr;
   double lambda = kDefaultRiskLambda;  // oracle-risk
+  CrossingCost crossing_cost = CrossingCost::kPerStep;  // oracle-risk
   std::uint64_t seed = 0;              // local-greedy's exploration
 };
 std::unique_ptr<ScriptedPolicy> make_reference_policy(const EnvConfig& config,
@@ -165,5 +189,11 @@ std::unique_ptr<ScriptedPolicy> make_reference_policy(const EnvConfig& config,
 // (the VecEnv slot that would play it first) and `episode` = e.
 std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int episodes_per_map,
                                                  std::uint64_t seed, ScriptedPolicy& policy);
+// The same, calling `observer(world, e)` after episode e's reset (world.t() == 0) and after each
+// of its steps: to count what the statistics do not hold (which hazards were entered).
+using EpisodeObserver = std::function<void(const CoverageWorld& world, int episode)>;
+std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int episodes_per_map,
+                                                 std::uint64_t seed, ScriptedPolicy& policy,
+                                                 const EpisodeObserver& observer);
 
 }  // namespace fmea::env
