@@ -14,6 +14,16 @@ class CliError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// parse(), with its std::invalid_argument turned into CliError("<flag>: <message>").
+template <typename F>
+auto parse_flag(const std::string& flag, F&& parse) -> decltype(parse()) {
+  try {
+    return parse();
+  } catch (const std::invalid_argument& e) {
+    throw CliError(flag + ": " + e.what());
+  }
+}
+
 void register_graph_commands(CLI::App& app);
 // calibrate, simulate-events (cli/src/calibrate_command.cpp).
 void register_calibrate_commands(CLI::App& app);

@@ -45,6 +45,8 @@ void run_headroom(const HeadroomArgs& a, bool maps_given) {
   refuse_same_file(a.out, "--out", a.prior, "--prior");
   refuse_same_file(a.out, "--out", a.truth, "--truth");
   refuse_non_regular_output(a.out, "--out");
+  const CrossingCost crossing_cost =
+      parse_flag("--crossing-cost", [&] { return parse_crossing_cost(a.crossing_cost); });
   EnvConfig config = a.config.empty() ? EnvConfig{} : load_env_config(a.config);
   if (!a.truth.empty()) {
     config.truth = semantics::tables_from_graph(semantics::load_graph_or_preset(a.truth));
@@ -56,18 +58,10 @@ void run_headroom(const HeadroomArgs& a, bool maps_given) {
   if (a.agents != HeadroomArgs::kUnset) config.num_agents = a.agents;
   if (a.t_max != HeadroomArgs::kUnset) config.t_max = a.t_max;
   if (!a.density.empty()) {
-    try {
-      config.density = parse_density(a.density);
-    } catch (const std::invalid_argument& e) {
-      throw CliError(std::string("--density: ") + e.what());
-    }
+    config.density = parse_flag("--density", [&] { return parse_density(a.density); });
   }
   if (!a.layout.empty()) {
-    try {
-      config.layout = parse_map_layout(a.layout);
-    } catch (const std::invalid_argument& e) {
-      throw CliError(std::string("--layout: ") + e.what());
-    }
+    config.layout = parse_flag("--layout", [&] { return parse_map_layout(a.layout); });
   }
   if (!a.doorway_causes.empty()) {
     if (config.layout != MapLayout::kRooms) {
@@ -76,14 +70,9 @@ void run_headroom(const HeadroomArgs& a, bool maps_given) {
     if (a.doorway_causes == "random") {
       config.rooms.doorway_pairs.clear();
     } else if (a.doorway_causes == "mismatch") {
-      CrossingCost rank_by{};
-      try {
-        rank_by = parse_crossing_cost(a.crossing_cost);
-      } catch (const std::invalid_argument& e) {
-        throw CliError(std::string("--crossing-cost: ") + e.what());
-      }
-      config.rooms.doorway_pairs = mismatched_cause_pairs(
-          crossing_prices(config, config.truth, rank_by), crossing_prices(config, prior, rank_by));
+      config.rooms.doorway_pairs =
+          mismatched_cause_pairs(crossing_prices(config, config.truth, crossing_cost),
+                                 crossing_prices(config, prior, crossing_cost));
       if (config.rooms.doorway_pairs.empty()) {
         throw CliError("--doorway-causes mismatch: " + a.prior +
                        " ranks no two causes the wrong way relative to the truth");
@@ -112,11 +101,7 @@ void run_headroom(const HeadroomArgs& a, bool maps_given) {
   options.lambda = a.lambda;
   options.episodes_per_map = a.episodes_per_map;
   options.seed = a.seed;
-  try {
-    options.crossing_cost = parse_crossing_cost(a.crossing_cost);
-  } catch (const std::invalid_argument& e) {
-    throw CliError(std::string("--crossing-cost: ") + e.what());
-  }
+  options.crossing_cost = crossing_cost;
   if (!options.is_valid(&error)) throw CliError(error);
   const HeadroomReport report = measure_headroom(config, prior, options);
   if (!a.quiet) std::cout << format_headroom(report);

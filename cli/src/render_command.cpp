@@ -70,18 +70,10 @@ void run_render(const RenderArgs& a, bool density_given) {
     config.truth = semantics::tables_from_graph(semantics::load_graph_or_preset(a.truth));
   }
   if (density_given || a.config.empty()) {
-    try {
-      config.density = parse_density(a.density);
-    } catch (const std::invalid_argument& e) {
-      throw CliError(std::string("--density: ") + e.what());
-    }
+    config.density = parse_flag("--density", [&] { return parse_density(a.density); });
   }
   if (!a.layout.empty()) {
-    try {
-      config.layout = parse_map_layout(a.layout);
-    } catch (const std::invalid_argument& e) {
-      throw CliError(std::string("--layout: ") + e.what());
-    }
+    config.layout = parse_flag("--layout", [&] { return parse_map_layout(a.layout); });
   }
   if (a.steps < 0) throw CliError("--steps = " + std::to_string(a.steps) + ", expected >= 0");
 
