@@ -336,9 +336,9 @@ bool MapSpec::is_valid(std::string* error) const {
     }
     if (!(sum > 0.0)) return fail("cause_weights sum to 0");
   }
-  std::string problem;
-  if (!rooms.is_valid(num_causes, &problem)) return fail(problem);
   if (layout == MapLayout::kRooms) {
+    std::string problem;
+    if (!rooms.is_valid(num_causes, &problem)) return fail(problem);
     const int need = min_room_side(*this);
     for (const auto& [axis, length, count] :
          {std::tuple{"width", width, rooms.columns}, std::tuple{"height", height, rooms.rows}}) {

@@ -380,37 +380,44 @@ TEST(EnvConfigJson, RefusesBadLayoutValuesNamingTheField) {
   EXPECT_THAT(error("{\"layout\": \"maze\"}"),
               HasSubstr("w.json: \"layout\": unknown layout 'maze', expected regions or rooms"));
   EXPECT_THAT(error("{\"layout\": 2}"), HasSubstr("w.json: \"layout\" must be"));
-  EXPECT_THAT(error("{\"rooms\": {\"band\": 1}}"), HasSubstr("w.json: rooms.band = 1, expected 2"));
-  EXPECT_THAT(error("{\"rooms\": {\"columns\": 0}}"),
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"band\": 1}}"), HasSubstr("w.json: rooms.band = 1, expected 2"));
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"columns\": 0}}"),
               HasSubstr("w.json: rooms.columns = 0, expected >= 1"));
-  EXPECT_THAT(error("{\"rooms\": {\"columns\": 1, \"rows\": 1}}"),
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"columns\": 1, \"rows\": 1}}"),
               HasSubstr("expected columns * rows >= 2"));
-  EXPECT_THAT(error("{\"rooms\": {\"doorways\": 7}}"),
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"doorways\": 7}}"),
               HasSubstr("w.json: rooms.doorways = 7, expected 1 to 6"));
-  EXPECT_THAT(error("{\"rooms\": {\"door\": 2}}"), HasSubstr("w.json: rooms: unknown key 'door'"));
-  EXPECT_THAT(error("{\"rooms\": {\"rows\": 1.5}}"), HasSubstr("w.json: rooms: \"rows\" must be an integer"));
-  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": \"sometimes\"}}"),
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"door\": 2}}"), HasSubstr("w.json: rooms: unknown key 'door'"));
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"rows\": 1.5}}"), HasSubstr("w.json: rooms: \"rows\" must be an integer"));
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"doorway_causes\": \"sometimes\"}}"),
               HasSubstr("w.json: rooms.doorway_causes: 'sometimes', expected \"random\""));
-  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": [[\"low_battery\", \"fog\"]]}}"),
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"doorway_causes\": [[\"low_battery\", \"fog\"]]}}"),
               HasSubstr("w.json: rooms.doorway_causes[0]: 'fog' is not a cause of the truth tables"));
-  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": [[\"low_battery\"]]}}"),
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"doorway_causes\": [[\"low_battery\"]]}}"),
               HasSubstr("rooms.doorway_causes[0]: expected a pair of cause ids"));
-  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": [[\"low_battery\", \"low_battery\"]]}}"),
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"doorway_causes\": [[\"low_battery\", \"low_battery\"]]}}"),
               HasSubstr("rooms.doorway_causes[0]: both doorways of a pair have cause 5"));
-  EXPECT_THAT(error("{\"rooms\": {\"doorways\": 3, \"doorway_causes\": [[\"low_battery\", "
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"doorways\": 3, \"doorway_causes\": [[\"low_battery\", "
                     "\"loose_gravel\"]]}}"),
               HasSubstr("cause pairs need rooms.doorways = 2, got 3"));
-  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": {\"mismatch\": \"paper-true\"}}}"),
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"doorway_causes\": {\"mismatch\": \"paper-true\"}}}"),
               HasSubstr("the prior ranks no two causes the wrong way"));
-  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": {\"mismatch\": \"paper-misspecified\", "
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"doorway_causes\": {\"mismatch\": \"paper-misspecified\", "
                     "\"rank_by\": \"often\"}}}"),
               HasSubstr("rooms.doorway_causes: rank_by: unknown crossing cost 'often', expected "
                         "step or dwell"));
-  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": {\"mismatch\": \"paper-misspecified\", "
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"doorway_causes\": {\"mismatch\": \"paper-misspecified\", "
                     "\"by\": \"step\"}}}"),
               HasSubstr("rooms.doorway_causes: unknown key 'by'"));
-  EXPECT_THAT(error("{\"rooms\": {\"doorway_causes\": {\"mismatch\": \"no-such-prior\"}}}"),
+  EXPECT_THAT(error("{\"layout\": \"rooms\", \"rooms\": {\"doorway_causes\": {\"mismatch\": \"no-such-prior\"}}}"),
               HasSubstr("w.json: rooms.doorway_causes: mismatch:"));
+  // A regions world does not use the rooms settings, so they do not make it invalid ...
+  EnvConfig one_cause;
+  one_cause.truth = testing::one_effect_tables();
+  one_cause.rooms.doorways = 5;  // more than its 4 causes
+  EXPECT_TRUE(one_cause.is_valid(nullptr));
+  one_cause.layout = MapLayout::kRooms;  // ... a rooms world does
+  EXPECT_THAT(problem(one_cause), HasSubstr("rooms.doorways = 5, expected 1 to 4"));
   EXPECT_THAT(error("{\"layout\": \"rooms\", \"width\": 9, \"height\": 9, \"rooms\": "
                     "{\"columns\": 3}}"),
               HasSubstr("rooms: a width of 9 cells with 3 room(s) and bands of 3 leaves rooms "

@@ -2,7 +2,8 @@
 // the mismatch pairs, and the oracle planner's doorway choice in it.
 #include "fmea/env/map.hpp"
 
-#include "env_test_util.hpp"#include "fmea/env/metrics.hpp"
+#include "env_test_util.hpp"
+#include "fmea/env/metrics.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/semantics/presets.hpp"
 

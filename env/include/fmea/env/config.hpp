@@ -113,10 +113,12 @@ struct RoomsLayout {
   // Which causes a segment's doorways get. Empty ("random"): distinct causes drawn uniformly.
   // Else (doorways must be 2) each segment draws one pair uniformly from this list and puts its
   // two causes on its two doorways in random order; mismatched_cause_pairs() (map.hpp) gives the
-  // pairs a prior ranks the wrong way relative to the truth (the "mismatch" setting).
+  // pairs a prior ranks the wrong way relative to the truth (the "mismatch" setting; the JSON
+  // reader ranks by crossing_prices(), scripted.hpp, expected dwell unless "rank_by": "step").
   std::vector<CausePair> doorway_pairs;
 
   // Checks the values alone (the grid's room for them is MapSpec::is_valid's); names the field.
+  // Checked only when the layout is kRooms (a regions world with a one-cause truth is valid).
   bool is_valid(int num_causes, std::string* error) const;
 };
 
@@ -186,7 +188,8 @@ void validate(const EnvConfig& config);
 // path or an inline array of maps; "effects", "diagnostic" objects; "effect_kinds" an object
 // {effect id: kind}; "density" may be "low" / "medium" / "high"; "layout" "regions" / "rooms";
 // "rooms" an object {"columns", "rows", "band", "doorways", "doorway_causes"} where
-// "doorway_causes" is "random", {"mismatch": prior graph or preset} or [[cause id, cause id], ...]. Unknown keys and wrong types are
+// "doorway_causes" is "random", {"mismatch": prior graph or preset, "rank_by": "dwell" | "step"}
+// or [[cause id, cause id], ...]. Unknown keys and wrong types are
 // errors naming the key, with `source` as prefix. The result is validated.
 // The text is read by semantics::parse_json_strict: duplicate keys, NUL bytes and nesting deeper
 // than 64 are refused with the line; integers are range-checked before conversion.
