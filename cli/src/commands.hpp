@@ -14,10 +14,22 @@ class CliError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// parse(), with its std::invalid_argument turned into CliError("<flag>: <message>").
+template <typename F>
+auto parse_flag(const std::string& flag, F&& parse) -> decltype(parse()) {
+  try {
+    return parse();
+  } catch (const std::invalid_argument& e) {
+    throw CliError(flag + ": " + e.what());
+  }
+}
+
 void register_graph_commands(CLI::App& app);
 // calibrate, simulate-events (cli/src/calibrate_command.cpp).
 void register_calibrate_commands(CLI::App& app);
 void register_render_command(CLI::App& app);
+// headroom (cli/src/headroom_command.cpp).
+void register_headroom_command(CLI::App& app);
 // train/eval/reproduce/demo: listed in --help, run by fmeanet-learn.
 void register_learn_commands(CLI::App& app);
 // If argv names a learn command, replaces this process with fmeanet-learn (returns only on
