@@ -6,6 +6,7 @@
 #include "table_specs.hpp"
 
 #include "fmea/env/config.hpp"
+#include "fmea/env/headroom.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
@@ -167,6 +168,35 @@ std::vector<ReferenceRow> reference_rows(const internal::TableSpec& spec) {
   return out;
 }
 
+// The semantic headroom (issue 13, env/headroom.hpp) of each distinct (world, training prior)
+// of the table whose prior is not the world's truth: what a planner that sees the whole map saves
+// in true J_risk by planning with the truth instead of that prior, on the suite's test maps
+// (10 episodes per map: one is too noisy). Near 0, no method can show an effect of correcting
+// the prior in that world.
+std::vector<std::string> headroom_lines(const internal::TableSpec& spec) {
+  std::vector<std::string> lines, seen;
+  for (const auto& row : spec.rows) {
+    for (const auto& g : row.groups) {
+      const auto& c = g.train;
+      if (!internal::uses_prior(c) || c.prior_graph == c.world_graph) continue;
+      policy::EvalOptions e = g.eval;
+      e.suite = "ID";
+      e.prior.clear();
+      const env::EnvConfig world = policy::suite_env_config(c, e);
+      const std::string key = env::env_config_to_json(world) + "|" + c.prior_graph;
+      if (std::find(seen.begin(), seen.end(), key) != seen.end()) continue;
+      seen.push_back(key);
+      env::HeadroomOptions h;
+      h.episodes_per_map = 10;
+      const auto prior = semantics::tables_from_graph(semantics::load_graph_or_preset(c.prior_graph));
+      const auto report = env::measure_headroom(world, prior, h);
+      lines.push_back(env::describe_world(world) + ", prior " + internal::prior_tag(c.prior_graph) +
+                      ": " + env::headroom_line(report));
+    }
+  }
+  return lines;
+}
+
 // Tables II-VI and IX.
 Written write_metric_table(const internal::TableSpec& spec, const ReproduceOptions& o,
                            const ReproducePreset& preset) {
@@ -193,6 +223,7 @@ Written write_metric_table(const internal::TableSpec& spec, const ReproduceOptio
       }
     }
   }
+  for (const auto& line : headroom_lines(spec)) md << "Semantic headroom, " << line << "\n\n";
   md << "| " << join(header, " | ") << " |\n|";
   for (std::size_t i = 0; i < header.size(); ++i) md << "---|";
   md << "\n";

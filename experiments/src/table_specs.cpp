@@ -196,8 +196,9 @@ TableSpec table_ix(const ReproducePreset& p, const ReproduceOptions& o) {
 
 // OUT/runs/<W>x<H>-n<N>-<density>/<prior>/<method>/seed<k>
 std::string run_dir(const std::string& out, const policy::TrainConfig& c) {
-  const std::string world = std::to_string(c.width) + "x" + std::to_string(c.height) + "-n" +
-                            std::to_string(c.num_agents) + "-" + c.density;
+  std::string world = std::to_string(c.width) + "x" + std::to_string(c.height) + "-n" +
+                      std::to_string(c.num_agents) + "-" + c.density;
+  if (c.layout != "regions") world += "-" + c.layout;
   const std::string prior = uses_prior(c) ? prior_tag(c.prior_graph) : "any-prior";
   return out + "/runs/" + world + "/" + prior + "/" + c.method + "/seed" + std::to_string(c.seed);
 }

@@ -70,7 +70,8 @@ const std::vector<ConfigField>& config_fields() {
       {"method", &C::method}, {"seed", &C::seed}, {"total_agent_steps", &C::total_agent_steps},
       {"out", &C::out}, {"threads", &C::threads}, {"log_every", &C::log_every},
       {"checkpoint_every", &C::checkpoint_every}, {"width", &C::width}, {"height", &C::height},
-      {"num_agents", &C::num_agents}, {"density", &C::density}, {"t_max", &C::t_max},
+      {"num_agents", &C::num_agents}, {"density", &C::density},
+      {"layout", &C::layout}, {"rooms", &C::rooms}, {"t_max", &C::t_max},
       {"coverage_threshold", &C::coverage_threshold}, {"world_graph", &C::world_graph},
       {"prior_graph", &C::prior_graph}, {"observation_noise", &C::observation_noise},
       {"actuation_noise", &C::actuation_noise}, {"r_obs", &C::r_obs}, {"r_com", &C::r_com},
@@ -195,6 +196,12 @@ bool TrainConfig::is_valid(std::string* error) const {
   if (num_agents < 1) return fail("num_agents must be >= 1, got " + to_text(num_agents));
   if (density != "low" && density != "medium" && density != "high") {
     return fail("density must be low, medium or high, got '" + density + "'");
+  }
+  if (layout != "regions" && layout != "rooms") {
+    return fail("layout must be regions or rooms, got '" + layout + "'");
+  }
+  if (!rooms.empty() && layout != "rooms") {
+    return fail("rooms settings are given but layout is '" + layout + "' (set layout=rooms)");
   }
   if (t_max < 1) return fail("t_max must be >= 1");
   if (!(coverage_threshold > 0.0 && coverage_threshold <= 1.0)) {

@@ -8,6 +8,7 @@
 #include "clock.hpp"
 #include "data_parallel.hpp"
 
+#include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
 #include <cmath>
@@ -28,6 +29,17 @@ env::EnvConfig make_env_config(const TrainConfig& c) {
   e.coverage_threshold = c.coverage_threshold;
   e.density = env::parse_density(c.density);
   e.truth = semantics::tables_from_graph(semantics::load_graph_or_preset(c.world_graph));
+  e.layout = env::parse_map_layout(c.layout);
+  if (e.layout == env::MapLayout::kRooms) {
+    // The env config reader checks the rooms settings (and ranks mismatch doorways against the
+    // world's truth), naming the field.
+    const nlohmann::json world = {{"width", c.width}, {"height", c.height},
+                                  {"num_agents", c.num_agents}, {"truth", c.world_graph},
+                                  {"layout", c.layout}};
+    std::string text = world.dump();
+    if (!c.rooms.empty()) text.insert(text.size() - 1, ",\"rooms\":" + c.rooms);
+    e.rooms = env::env_config_from_json(text, "train config field 'rooms'").rooms;
+  }
   e.observation_noise = c.observation_noise;
   e.actuation_noise = c.actuation_noise;
   e.r_obs = c.r_obs;

@@ -239,6 +239,10 @@ TEST(ReproduceTables, MeanAndSampleStdOverSeedsBesideThePaper) {
   std::stringstream text;
   text << md.rdbuf();
   EXPECT_NE(text.str().find("50.00 ± 0.00 (1/2 seeds)"), std::string::npos) << text.str();
+  // Table II's runs are trained with the mis-specified prior: its header says how much a planner
+  // gains from the true tables in that world (today's regions layout: near nothing).
+  EXPECT_NE(text.str().find("Semantic headroom, 10x10, N=3"), std::string::npos) << text.str();
+  EXPECT_NE(text.str().find(", prior mis: semantic headroom"), std::string::npos) << text.str();
   EXPECT_TRUE(fs::exists(o.out + "/RESULTS.md"));
 }
 

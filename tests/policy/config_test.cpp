@@ -1,4 +1,5 @@
 #include "fmea/policy/config.hpp"
+#include "fmea/policy/trainer.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -26,6 +27,35 @@ TEST(TrainConfig, DefaultsAreValidAndMatchThePaper) {
   EXPECT_EQ(c.minibatch, 1024);
   EXPECT_DOUBLE_EQ(c.calib_prior_strength, 20.0);
   EXPECT_EQ(c.calib_buffer, 50000);
+}
+
+// The rooms layout (issue 13) reaches the world through the train config, its settings read by
+// the env config reader; a bad setting is refused naming the field.
+TEST(TrainConfig, RoomsLayoutReachesTheWorld) {
+  TrainConfig c;
+  EXPECT_EQ(make_env_config(c).layout, env::MapLayout::kRegions);
+  set_assignment(&c, "layout=rooms");
+  set_assignment(&c, "rooms={\"columns\": 3, \"rows\": 1}");
+  std::string error;
+  ASSERT_TRUE(c.is_valid(&error)) << error;
+  const auto e = make_env_config(c);
+  EXPECT_EQ(e.layout, env::MapLayout::kRooms);
+  EXPECT_EQ(e.rooms.columns, 3);
+  EXPECT_EQ(e.rooms.rows, 1);
+  c.rooms = "{\"columns\": 0}";
+  try {
+    make_env_config(c);
+    ADD_FAILURE() << "columns 0 accepted";
+  } catch (const std::invalid_argument& ex) {
+    EXPECT_NE(std::string(ex.what()).find("rooms"), std::string::npos) << ex.what();
+  }
+  c.layout = "regions";
+  EXPECT_FALSE(c.is_valid(&error));
+  EXPECT_NE(error.find("layout=rooms"), std::string::npos) << error;
+  c.rooms.clear();
+  c.layout = "mazes";
+  EXPECT_FALSE(c.is_valid(&error));
+  EXPECT_NE(error.find("mazes"), std::string::npos) << error;
 }
 
 TEST(TrainConfig, MethodsAreConfigurationsOfOneTrainer) {

@@ -54,6 +54,12 @@ struct TrainConfig {
   int height = 20;
   int num_agents = 5;
   std::string density = "medium";  // low, medium, high
+  // Map layout (docs/env.md): "regions" (hazard regions, every safe cell reachable through safe
+  // cells) or "rooms" (safe rooms behind hazard bands, crossed through doorways of different
+  // causes); `rooms` is the rooms layout's settings as a JSON object, the env config's "rooms"
+  // (docs/formats.md), "" = its defaults. The rooms' doorway ranking is against world_graph.
+  std::string layout = "regions";
+  std::string rooms = "";
   int t_max = 2500;
   double coverage_threshold = 0.90;
   std::string world_graph = "paper-true";         // the world's true semantics (file or preset)
