@@ -7,6 +7,9 @@ foreach(preset_file IN LISTS FMEA_PRESET_FILES)
   file(READ ${preset_file} preset_text)
   string(APPEND FMEA_PRESET_ENTRIES "    {\"${preset_name}\", R\"fmeapreset(${preset_text})fmeapreset\"},\n")
 endforeach()
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/scales/default.json FMEA_DEFAULT_SCALES)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+             ${CMAKE_CURRENT_SOURCE_DIR}/scales/default.json)
 configure_file(src/preset_data.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/preset_data.cpp @ONLY)
 
 fmea_library(semantics
@@ -20,8 +23,11 @@ fmea_library(semantics
     src/distance.cpp
     src/events.cpp
     src/strict_json.cpp
+    src/csv.cpp
+    src/worksheet.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/preset_data.cpp
   PUBLIC_DEPS Eigen3::Eigen Boost::headers nlohmann_json::nlohmann_json
-  PRIVATE_DEPS Boost::graph)
+  PRIVATE_DEPS Boost::graph csv)
 target_include_directories(fmea_semantics PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 install(DIRECTORY presets/ DESTINATION ${CMAKE_INSTALL_DATADIR}/fmeanet/presets)
+install(DIRECTORY scales/ DESTINATION ${CMAKE_INSTALL_DATADIR}/fmeanet/scales)

@@ -202,6 +202,26 @@ void FmeaGraph::link(std::string_view from, std::string_view to, double p) {
   link(*f, *t, p);
 }
 
+int FmeaGraph::link_detection(Vertex from, Vertex to) const {
+  const auto [e, found] = boost::edge(from, to, graph_);
+  if (!found) {
+    throw GraphError({where() + ": no link " + graph_[from].id + " -> " + graph_[to].id});
+  }
+  return graph_[e].detection;
+}
+
+void FmeaGraph::set_detection(Vertex from, Vertex to, int detection) {
+  const auto [e, found] = boost::edge(from, to, graph_);
+  if (!found) {
+    throw GraphError({where() + ": no link " + graph_[from].id + " -> " + graph_[to].id});
+  }
+  if (detection < 0 || detection > 10) {
+    throw GraphError({where() + ": link " + graph_[from].id + " -> " + graph_[to].id +
+                      ": detection " + std::to_string(detection) + ", expected 1..10 (0: none)"});
+  }
+  graph_[e].detection = detection;
+}
+
 std::optional<double> FmeaGraph::link_p(Vertex from, Vertex to) const {
   auto [e, found] = boost::edge(from, to, graph_);
   if (!found) return std::nullopt;
@@ -344,6 +364,7 @@ bool FmeaGraph::operator==(const FmeaGraph& other) const {
     if (!f || !t) return false;
     auto p = other.link_p(*f, *t);
     if (!p || *p != graph_[e].p) return false;
+    if (other.link_detection(*f, *t) != graph_[e].detection) return false;
   }
   return true;
 }

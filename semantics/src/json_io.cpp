@@ -192,7 +192,7 @@ class GraphBuilder {
       r.problem(where, "must be an object, got " + type_name(l));
       return;
     }
-    r.check_keys(l, where, {"from", "to", "p"});
+    r.check_keys(l, where, {"from", "to", "p", "detection"});
     auto from = r.get_string(l, "from", where, true);
     auto to = r.get_string(l, "to", where, true);
     auto p = r.get_number(l, "p", where);
@@ -208,6 +208,16 @@ class GraphBuilder {
       return;
     }
     g_.link(*f, *t, *p);
+    if (auto d = l.find("detection"); d != l.end()) {
+      const auto rating = json_int_in(*d, 1, 10);
+      if (!rating) {
+        r.problem(name, "\"detection\" must be an integer rating 1..10, got " + describe_json(*d));
+      } else if (g_.node(*f).kind != NodeKind::kCause || g_.node(*t).kind != NodeKind::kMode) {
+        r.problem(name, "\"detection\" is rated on cause -> mode links only");
+      } else {
+        g_.set_detection(*f, *t, static_cast<int>(*rating));
+      }
+    }
   }
 
   std::string source_;
@@ -345,16 +355,19 @@ nlohmann::json graph_to_json(const FmeaGraph& graph) {
   // Out-edges of each node sorted by target: vertices are numbered in declaration order, so this
   // is the column order of the tables, in time linear in the links (not |C| x |M|).
   const BoostGraph& bg = graph.boost_graph();
-  std::vector<std::pair<Vertex, double>> row;
+  std::vector<std::pair<Vertex, LinkProperties>> row;
   auto add_links = [&](const std::vector<Vertex>& from) {
     for (Vertex f : from) {
       row.clear();
       for (auto e : boost::make_iterator_range(boost::out_edges(f, bg))) {
-        row.emplace_back(boost::target(e, bg), bg[e].p);
+        row.emplace_back(boost::target(e, bg), bg[e]);
       }
-      std::sort(row.begin(), row.end());
-      for (const auto& [t, p] : row) {
-        links.push_back({{"from", graph.node(f).id}, {"to", graph.node(t).id}, {"p", p}});
+      std::sort(row.begin(), row.end(),
+                [](const auto& a, const auto& b) { return a.first < b.first; });
+      for (const auto& [t, link] : row) {
+        json j = {{"from", graph.node(f).id}, {"to", graph.node(t).id}, {"p", link.p}};
+        if (link.detection > 0) j["detection"] = link.detection;
+        links.push_back(std::move(j));
       }
     }
   };

@@ -1,6 +1,7 @@
 fmea_test(semantics_tests
   SOURCES
     corruption_test.cpp
+    csv_test.cpp
     distance_test.cpp
     events_test.cpp
     graph_test.cpp
@@ -9,4 +10,5 @@ fmea_test(semantics_tests
     presets_test.cpp
     strict_json_test.cpp
     tables_test.cpp
+    worksheet_test.cpp
   LIBS fmea::semantics GTest::gmock)

@@ -43,6 +43,10 @@ struct NodeProperties {
 
 struct LinkProperties {
   double p = 0.0;  // P(to | from)
+  // FMEA detection rating D (1-10) of the controls for this cause -> mode link, 0 = not rated.
+  // Only cause -> mode links carry one; it is data for worksheets (RPN, action priority), never
+  // used by inference or calibration.
+  int detection = 0;
 };
 
 using BoostGraph = boost::adjacency_list<boost::vecS, boost::vecS, boost::bidirectionalS,
@@ -128,6 +132,10 @@ class FmeaGraph {
   const NodeProperties& node(Vertex v) const { return graph_[v]; }
   // P(to | from), or nullopt for a structural zero.
   std::optional<double> link_p(Vertex from, Vertex to) const;
+  // The detection rating of the link from -> to (0 = not rated); throws GraphError if there is
+  // no such link. set_detection takes 0..10.
+  int link_detection(Vertex from, Vertex to) const;
+  void set_detection(Vertex from, Vertex to, int detection);
   std::size_t num_links() const { return boost::num_edges(graph_); }
 
   const BoostGraph& boost_graph() const { return graph_; }
@@ -136,7 +144,7 @@ class FmeaGraph {
   // octagons labelled with their severity, links labelled with p.
   std::string to_dot() const;
 
-  // Same nodes (ids, labels, kinds, order, severities) and links with the same p.
+  // Same nodes (ids, labels, kinds, order, severities) and links with the same p and detection.
   bool operator==(const FmeaGraph& other) const;
 
  private:
