@@ -32,6 +32,7 @@ find_package(CLI11 REQUIRED)
 add_subdirectory(semantics)
 add_subdirectory(solvers)
 add_subdirectory(env)
+add_subdirectory(report)
 if(FMEA_BUILD_POLICY)
   # Imported targets are directory-scoped: find LibTorch here so that policy, tests and cli see it.
   find_package(Torch REQUIRED)

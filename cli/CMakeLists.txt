@@ -6,8 +6,11 @@ add_executable(fmeanet
   src/calibrate_command.cpp
   src/learn_handoff.cpp
   src/render_command.cpp
-  src/values.cpp)
-target_link_libraries(fmeanet PRIVATE fmea::semantics fmea::solvers fmea::env CLI11::CLI11)
+  src/report_command.cpp
+  src/values.cpp
+  src/worksheet_command.cpp)
+target_link_libraries(fmeanet PRIVATE fmea::semantics fmea::solvers fmea::env fmea::report
+                                      CLI11::CLI11)
 target_include_directories(fmeanet PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 fmea_warnings(fmeanet)
 install(TARGETS fmeanet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

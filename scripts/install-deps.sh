@@ -29,6 +29,7 @@ packages=(
   libceres-dev libnlopt-cxx-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcairo2-dev
+  libcsv-dev graphviz chromium
   libtorch-dev libopenblas0-openmp libgloo-dev
 )
 if [[ $bench -eq 1 ]]; then packages+=(python3-torch); fi

@@ -17,6 +17,7 @@ fmea_library(solvers
     src/calibrator.cpp
     src/online_calibrator.cpp
     src/report.cpp
+    src/intervals.cpp
   PUBLIC_DEPS fmea::semantics
   PRIVATE_DEPS Ceres::ceres NLopt::nlopt_cxx nlohmann_json::nlohmann_json)
 target_include_directories(fmea_solvers PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

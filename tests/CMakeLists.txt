@@ -40,3 +40,16 @@ if(FMEA_BUILD_POLICY)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_reference_test.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(cli.eval_reference PROPERTIES TIMEOUT 300)
 endif()
+
+# `fmeanet report` in headless Chromium (skipped, exit 77, only when chromium is absent).
+add_test(NAME cli.report_browser
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/report_browser_test.sh ${PROJECT_BINARY_DIR}
+          ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli.report_browser PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77)
+
+# `fmeanet worksheet import|export` and `calibrate --intervals --worksheet` end to end.
+add_test(NAME cli.worksheet
+  COMMAND ${CMAKE_COMMAND} -DFMEANET=$<TARGET_FILE:fmeanet> -DSRC=${PROJECT_SOURCE_DIR}
+          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_worksheet_work
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_worksheet_test.cmake)
+set_tests_properties(cli.worksheet PROPERTIES TIMEOUT 300)

@@ -8,6 +8,7 @@
 #include "fmea/semantics/tables.hpp"
 #include "fmea/solvers/calibrator.hpp"
 #include "fmea/solvers/diagnostic_noise.hpp"
+#include "fmea/solvers/intervals.hpp"
 #include "fmea/solvers/report.hpp"
 
 #include <nlohmann/json.hpp>
@@ -43,6 +44,9 @@ struct CalibrateArgs {
   std::string reference;
   std::string report;
   bool skip_bad = false;
+  std::optional<double> intervals;  // level
+  std::string worksheet;
+  std::string scales;
 };
 
 // The flag that sets an option, for error messages that name what the user typed.
@@ -96,10 +100,33 @@ void run_calibrate(const CalibrateArgs& a) {
   refuse_same_file(a.report, "--report", a.events, "--events");
   refuse_same_file(a.report, "--report", a.prior, "--prior");
   refuse_same_file(a.report, "--report", a.reference, "--reference");
+  for (const auto& [in, flag] : {std::pair{a.events, "--events"}, {a.prior, "--prior"},
+                                 {a.reference, "--reference"}, {a.out, "--out"},
+                                 {a.report, "--report"}, {a.scales, "--scales"}}) {
+    refuse_same_file(a.worksheet, "--worksheet", in, flag);
+  }
   refuse_non_regular_output(a.out, "--out");
   refuse_non_regular_output(a.report, "--report");
+  refuse_non_regular_output(a.worksheet, "--worksheet");
   const CalibrationOptions options = make_options(a);
-  const Tables prior = load_tables(a.prior, "--prior");
+  if (a.intervals && !(*a.intervals > 0.0 && *a.intervals < 1.0)) {
+    throw CliError("--intervals: level " + std::to_string(*a.intervals) +
+                   ", expected a number in (0, 1), e.g. 0.95");
+  }
+  if (a.intervals && options.max_step > 0.0) {
+    throw CliError("--intervals: needs the optimum of the objective; --max-step stops short of "
+                   "it (leave --max-step at 0)");
+  }
+  const RatingScales scales = load_scales_or_default(a.scales);
+  // The graph for the worksheet (labels, detection ratings), its tables for the fit.
+  FmeaGraph prior_graph;
+  Tables prior;
+  try {
+    prior_graph = load_graph_or_preset(a.prior);
+    prior = tables_from_graph(prior_graph);
+  } catch (const GraphError& e) {
+    throw CliError(std::string("--prior: ") + e.what());
+  }
   std::optional<Tables> reference;
   if (!a.reference.empty()) reference = load_tables(a.reference, "--reference");
 
@@ -143,6 +170,16 @@ void run_calibrate(const CalibrateArgs& a) {
     throw CliError(o.str());
   }
   std::cout << format_report(report);
+  std::optional<EntryIntervals> intervals;
+  if (a.intervals) {
+    if (!report.converged) {
+      std::cerr << "fmeanet: warning: no intervals: the calibration did not converge\n";
+    } else {
+      const EventStatistics stats = aggregate(log.events, prior.schema, options.gating);
+      intervals = calibration_intervals(report.tables, prior, stats, options, *a.intervals);
+      std::cout << format_intervals(*intervals, prior, report.tables);
+    }
+  }
 
   FmeaGraph calibrated = graph_from_tables(report.tables);
   calibrated.set_name(prior.schema.name.empty() ? "calibrated" : prior.schema.name + "-calibrated");
@@ -155,12 +192,24 @@ void run_calibrate(const CalibrateArgs& a) {
                    {"reference", a.reference.empty() ? nlohmann::json(nullptr)
                                                      : nlohmann::json(a.reference)},
                    {"out", a.out}};
+    if (intervals) j["intervals"] = intervals_to_json(*intervals, prior, report.tables);
     j["log"] = {{"lines_read", log.lines_read},
                 {"bad_lines", log.bad_lines},
                 {"bad_by_kind", log.bad_by_kind},
                 {"first_errors", log.first_errors}};
     write_file_atomic(a.report, j.dump(2) + "\n");
     std::cout << "wrote " << a.report << "\n";
+  }
+  if (!a.worksheet.empty()) {
+    CalibratedIntervals ws_intervals;
+    if (intervals) {
+      ws_intervals = {intervals->level, intervals->cm_lower, intervals->cm_upper,
+                      intervals->me_lower, intervals->me_upper};
+    }
+    write_file_atomic(a.worksheet,
+                      calibrated_worksheet_csv(prior_graph, report.tables,
+                                               intervals ? &ws_intervals : nullptr, scales));
+    std::cout << "wrote " << a.worksheet << "\n";
   }
   if (!report.converged) {
     std::cerr << "fmeanet: warning: the calibration did not converge (" << report.termination
@@ -268,6 +317,13 @@ void register_calibrate_commands(CLI::App& app) {
                   "graph to measure the distance to (e.g. the truth): file or preset");
   cal->add_option("--report", c->report, "calibration report to write (JSON)");
   cal->add_flag("--skip-bad", c->skip_bad, "skip bad log lines (counted by kind) instead of failing");
+  cal->add_option("--intervals", c->intervals,
+                  "an interval per calibrated entry at this level, e.g. 0.95 (Laplace "
+                  "approximation; in the text, the report and the worksheet)")
+      ->check(finite_number());
+  cal->add_option("--worksheet", c->worksheet,
+                  "write the worksheet (CSV) with the calibrated occurrence beside the prior's");
+  cal->add_option("--scales", c->scales, "rating scales for --worksheet (JSON; default: shipped)");
   cal->callback([c] { run_calibrate(*c); });
 
   auto s = std::make_shared<SimulateArgs>();

@@ -2,6 +2,8 @@
 // CliError (or any std::exception) to fail; main() prints it to stderr and exits non-zero.
 #pragma once
 
+#include "fmea/semantics/worksheet.hpp"
+
 #include <CLI/CLI.hpp>
 
 #include <stdexcept>
@@ -18,10 +20,18 @@ void register_graph_commands(CLI::App& app);
 // calibrate, simulate-events (cli/src/calibrate_command.cpp).
 void register_calibrate_commands(CLI::App& app);
 void register_render_command(CLI::App& app);
+// worksheet import/export (cli/src/worksheet_command.cpp).
+void register_worksheet_commands(CLI::App& app);
+// report (cli/src/report_command.cpp): the HTML report of a calibration.
+void register_report_command(CLI::App& app);
 // train/eval/reproduce/demo: listed in --help, run by fmeanet-learn.
 void register_learn_commands(CLI::App& app);
 // If argv names a learn command, replaces this process with fmeanet-learn (returns only on
 // failure, with the exit code); returns -1 for any other command.
 int hand_off_learn_command(int argc, char** argv);
 
+// The rating scales file at `path` (--scales), or the shipped default for "".
+semantics::RatingScales load_scales_or_default(const std::string& path);
+
 }  // namespace fmea::cli
+

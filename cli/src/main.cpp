@@ -11,6 +11,8 @@ int main(int argc, char** argv) {
   fmea::cli::register_graph_commands(app);
   fmea::cli::register_calibrate_commands(app);
   fmea::cli::register_render_command(app);
+  fmea::cli::register_worksheet_commands(app);
+  fmea::cli::register_report_command(app);
   fmea::cli::register_learn_commands(app);
   try {
     app.parse(argc, argv);

@@ -7,6 +7,7 @@ fmea_test(solvers_tests
     online_calibrator_test.cpp
     report_test.cpp
     diagnostic_noise_test.cpp
+    intervals_test.cpp
   LIBS fmea::solvers)
 
 if(TARGET fmeanet)
