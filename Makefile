@@ -33,7 +33,7 @@ bench: build
 # replays that folder.
 FUZZ_SECONDS ?= 60
 FUZZ_DIR     ?= build-fuzz
-FUZZERS      := graph_json event_line
+FUZZERS      := graph_json event_line worksheet_csv
 fuzz:
 	@bash scripts/install-deps.sh --fuzz
 	@CC=clang-15 CXX=clang++-15 cmake -S . -B $(FUZZ_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo \

@@ -493,21 +493,39 @@ class WorksheetReader {
     if (!cause.empty() && !mode.empty()) cause_mode(r, cause, mode, c);
   }
 
-  void effect_ratings(const CsvRecord& r, const std::string& effect, const Cell& c) {
-    const auto s = rating(r, kSeverity, c);
-    const auto v = probability(r, kSeverityValue, c);
-    if (!s && !v) {
-      if (field(r, kSeverity).empty() && field(r, kSeverityValue).empty()) {
-        problem(c, position_[kSeverity] >= 0 ? kSeverity : kSeverityValue,
-                "missing severity S (a rating 1..10)");
+  // A rating and the exact value it stands for (S and severity_value, O and
+  // p_mode_given_cause): false, with the problem recorded, unless at least one is given and, when
+  // both are, the rating is the value's.
+  bool rated(const CsvRecord& r, const Cell& c, int rating_col, int value_col, const char* name,
+             const char* letter, int (RatingScales::*rating_of)(double) const,
+             std::optional<int>* out_rating, std::optional<double>* out_value) {
+    *out_rating = rating(r, rating_col, c);
+    *out_value = probability(r, value_col, c);
+    if (!*out_rating && !*out_value) {
+      if (field(r, rating_col).empty() && field(r, value_col).empty()) {
+        problem(c, position_[rating_col] >= 0 ? rating_col : value_col,
+                std::string("missing ") + name + " " + letter + " (a rating 1..10)");
       }
-      return;
+      return false;
     }
-    if (s && v && scales_.severity_rating(*v) != *s) {
-      problem(c, kSeverity, "S " + std::to_string(*s) + " does not match severity_value " +
-                                number_text(*v) + " (rating " +
-                                std::to_string(scales_.severity_rating(*v)) +
-                                " on the scale); clear one of them");
+    if (*out_rating && *out_value) {
+      const int expected = (scales_.*rating_of)(**out_value);
+      if (expected != **out_rating) {
+        problem(c, rating_col, std::string(letter) + " " + std::to_string(**out_rating) +
+                                   " does not match " + kHeaders[value_col] + " " +
+                                   number_text(**out_value) + " (rating " +
+                                   std::to_string(expected) + " on the scale); clear one of them");
+        return false;
+      }
+    }
+    return true;
+  }
+
+  void effect_ratings(const CsvRecord& r, const std::string& effect, const Cell& c) {
+    std::optional<int> s;
+    std::optional<double> v;
+    if (!rated(r, c, kSeverity, kSeverityValue, "severity", "S", &RatingScales::severity_rating,
+               &s, &v)) {
       return;
     }
     auto [it, fresh] = effect_info_.try_emplace(effect, EffectInfo{s, v, c});
@@ -539,21 +557,11 @@ class WorksheetReader {
 
   void cause_mode(const CsvRecord& r, const std::string& cause, const std::string& mode,
                   const Cell& c) {
-    const auto o = rating(r, kOccurrence, c);
-    const auto p = probability(r, kPMode, c);
+    std::optional<int> o;
+    std::optional<double> p;
     const auto d = rating(r, kDetection, c);
-    if (!o && !p) {
-      if (field(r, kOccurrence).empty() && field(r, kPMode).empty()) {
-        problem(c, position_[kOccurrence] >= 0 ? kOccurrence : kPMode,
-                "missing occurrence O (a rating 1..10)");
-      }
-      return;
-    }
-    if (o && p && scales_.occurrence_rating(*p) != *o) {
-      problem(c, kOccurrence, "O " + std::to_string(*o) + " does not match p_mode_given_cause " +
-                                  number_text(*p) + " (rating " +
-                                  std::to_string(scales_.occurrence_rating(*p)) +
-                                  " on the scale); clear one of them");
+    if (!rated(r, c, kOccurrence, kPMode, "occurrence", "O", &RatingScales::occurrence_rating, &o,
+               &p)) {
       return;
     }
     const std::string key = cause + '\n' + mode;

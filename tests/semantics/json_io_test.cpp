@@ -473,3 +473,40 @@ TEST(JsonIo, WrittenFormIsTheDocumentedOne) {
 
 }  // namespace
 }  // namespace fmea::semantics
+
+namespace fmea::semantics {
+namespace {
+
+TEST(JsonIo, DetectionRatingsOnCauseModeLinksAreReadWrittenAndCompared) {
+  Doc doc;
+  doc.links[0] = R"({"from": "wet", "to": "slip", "p": 0.7, "detection": 4})";
+  const FmeaGraph g = parse_graph(doc.text(), "d.json");
+  EXPECT_EQ(g.link_detection(*g.find("wet"), *g.find("slip")), 4);
+  EXPECT_EQ(g.link_detection(*g.find("wet"), *g.find("stall")), 0);
+  const std::string text = graph_to_string(g);
+  EXPECT_THAT(text, HasSubstr("\"detection\": 4"));
+  EXPECT_TRUE(parse_graph(text, "again.json") == g);
+  // Another rating is another graph.
+  FmeaGraph other = g;
+  other.set_detection(*other.find("wet"), *other.find("slip"), 5);
+  EXPECT_FALSE(other == g);
+}
+
+TEST(JsonIo, DetectionRatingsAreCheckedAndNamed) {
+  Doc range;
+  range.links[0] = R"({"from": "wet", "to": "slip", "p": 0.7, "detection": 11})";
+  EXPECT_THAT(parse_problem(range.text()),
+              HasSubstr("links[0] (wet -> slip): \"detection\" must be an integer rating 1..10, "
+                        "got 11"));
+  Doc fraction;
+  fraction.links[0] = R"({"from": "wet", "to": "slip", "p": 0.7, "detection": 2.5})";
+  EXPECT_THAT(parse_problem(fraction.text()), HasSubstr("must be an integer rating 1..10"));
+  Doc on_effect;
+  on_effect.links[3] = R"({"from": "slip", "to": "delay", "p": 0.4, "detection": 3})";
+  EXPECT_THAT(parse_problem(on_effect.text()),
+              HasSubstr("links[3] (slip -> delay): \"detection\" is rated on cause -> mode links "
+                        "only"));
+}
+
+}  // namespace
+}  // namespace fmea::semantics
