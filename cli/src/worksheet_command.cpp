@@ -6,6 +6,7 @@
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/worksheet.hpp"
 
+#include <algorithm>
 #include <iostream>
 #include <memory>
 

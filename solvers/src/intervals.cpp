@@ -230,25 +230,33 @@ nlohmann::json intervals_to_json(const EntryIntervals& iv, const semantics::Tabl
 
 std::string format_intervals(const EntryIntervals& iv, const semantics::Tables& prior,
                              const semantics::Tables& calibrated) {
-  const auto outside = outside_entries(iv, prior);
-  int supported = 0;
-  for (const Matrix* m : {&iv.cm_lower, &iv.me_lower}) {
-    supported += static_cast<int>((m->array() == m->array()).count());  // not NaN
+  // Every calibrated entry (rows with one link are fixed at 1 and left out), * where the prior
+  // lies outside the interval.
+  std::vector<Outside> entries;
+  for (bool cm : {true, false}) {
+    const Matrix& sd = cm ? iv.cm_sd : iv.me_sd;
+    for (int r = 0; r < sd.rows(); ++r) {
+      for (int c = 0; c < sd.cols(); ++c) {
+        if (!std::isnan(sd(r, c)) && sd(r, c) > 0.0) entries.push_back({cm, r, c});
+      }
+    }
   }
+  const std::size_t outside = outside_entries(iv, prior).size();
   std::size_t width = 0;
-  for (const Outside& e : outside) width = std::max(width, name_of(prior.schema, e).size());
+  for (const Outside& e : entries) width = std::max(width, name_of(prior.schema, e).size());
   std::ostringstream o;
-  o << 100.0 * iv.level << "% intervals (" << iv.method << ", docs/worksheets.md): the prior lies "
-    << "outside the interval of " << outside.size() << " of " << supported << " entries:\n";
+  o << 100.0 * iv.level << "% intervals (" << iv.method << ", docs/worksheets.md) of the "
+    << entries.size() << " calibrated entries; * = the prior lies outside (" << outside << "):\n";
   o.setf(std::ios::fixed);
   o.precision(3);
-  for (const Outside& e : outside) {
+  for (const Outside& e : entries) {
+    const double p = (e.cm ? prior.w_cm : prior.w_me)(e.row, e.col);
+    const double lo = (e.cm ? iv.cm_lower : iv.me_lower)(e.row, e.col);
+    const double hi = (e.cm ? iv.cm_upper : iv.me_upper)(e.row, e.col);
     std::string name = name_of(prior.schema, e);
     name.resize(width, ' ');
-    o << "  " << name << "  " << (e.cm ? prior.w_cm : prior.w_me)(e.row, e.col) << " -> "
-      << (e.cm ? calibrated.w_cm : calibrated.w_me)(e.row, e.col) << "   ["
-      << (e.cm ? iv.cm_lower : iv.me_lower)(e.row, e.col) << ", "
-      << (e.cm ? iv.cm_upper : iv.me_upper)(e.row, e.col) << "]\n";
+    o << "  " << name << "  " << p << " -> " << (e.cm ? calibrated.w_cm : calibrated.w_me)(e.row, e.col)
+      << "   [" << lo << ", " << hi << "]" << (p < lo || p > hi ? " *" : "") << "\n";
   }
   return o.str();
 }

@@ -60,8 +60,8 @@ namespace fmea::solvers {
 nlohmann::json intervals_to_json(const EntryIntervals& intervals, const semantics::Tables& prior,
                                  const semantics::Tables& calibrated);
 
-// Text for the command line: the entries whose prior lies outside the interval, each with
-// prior -> calibrated [lower, upper], and how many the others are.
+// Text for the command line: every calibrated entry (rows with a single link are fixed and left
+// out) as prior -> calibrated [lower, upper], marked * where the prior lies outside.
 std::string format_intervals(const EntryIntervals& intervals, const semantics::Tables& prior,
                              const semantics::Tables& calibrated);
 
