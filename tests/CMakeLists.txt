@@ -1,6 +1,7 @@
 include(GoogleTest)
 add_subdirectory(semantics)
 add_subdirectory(solvers)
+add_subdirectory(report)
 add_subdirectory(env)
 add_subdirectory(fuzz)
 
