@@ -182,6 +182,7 @@ void run_calibrate(const CalibrateArgs& a) {
   }
 
   FmeaGraph calibrated = graph_from_tables(report.tables);
+  copy_detection(prior_graph, &calibrated);  // the worksheet's D ratings stay with the links
   calibrated.set_name(prior.schema.name.empty() ? "calibrated" : prior.schema.name + "-calibrated");
   save_graph(calibrated, a.out);
   std::cout << "wrote " << a.out << "\n";

@@ -187,16 +187,7 @@ std::string html_report(const ReportInputs& in) {
 
   // Worksheet ranking: the prior's ratings, and the same rows with the calibrated occurrence.
   FmeaGraph after = semantics::graph_from_tables(cal);
-  for (Vertex c : prior_graph.causes()) {
-    for (Vertex m : prior_graph.modes()) {
-      if (!prior_graph.link_p(c, m)) continue;
-      const int d = prior_graph.link_detection(c, m);
-      if (d > 0) {
-        after.set_detection(*after.find(prior_graph.node(c).id),
-                            *after.find(prior_graph.node(m).id), d);
-      }
-    }
-  }
+  semantics::copy_detection(prior_graph, &after);
   h << "<h2 id=\"ranking\">Worksheet ranking before and after</h2>\n<p class=\"note\">One row "
        "per cause &rarr; mode &rarr; effect chain; S from the effect's severity, O from "
        "P(mode | cause), D from the worksheet; RPN = S &times; O &times; D, AP the action "

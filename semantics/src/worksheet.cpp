@@ -859,6 +859,18 @@ FmeaGraph load_worksheet(const std::string& path, const RatingScales& scales,
   return parse_worksheet(text, path, scales, std::filesystem::path(path).stem().string(), notes);
 }
 
+void copy_detection(const FmeaGraph& from, FmeaGraph* to) {
+  const BoostGraph& bg = from.boost_graph();
+  for (Vertex c : from.causes()) {
+    for (auto e : boost::make_iterator_range(boost::out_edges(c, bg))) {
+      if (bg[e].detection == 0) continue;
+      const auto f = to->find(from.node(c).id);
+      const auto t = to->find(from.node(boost::target(e, bg)).id);
+      if (f && t && to->link_p(*f, *t)) to->set_detection(*f, *t, bg[e].detection);
+    }
+  }
+}
+
 std::string calibrated_worksheet_csv(const FmeaGraph& prior, const Tables& calibrated,
                                      const CalibratedIntervals* intervals,
                                      const RatingScales& scales) {

@@ -275,3 +275,18 @@ TEST(Worksheet, ACalibratedWorksheetFlagsEntriesThatMovedBeyondTheirInterval) {
 
 }  // namespace
 }  // namespace fmea::semantics
+
+namespace fmea::semantics {
+namespace {
+
+TEST(Worksheet, DetectionRatingsCarryOverToAGraphRebuiltFromTables) {
+  FmeaGraph prior = load_preset("paper-misspecified");
+  rate_detection(&prior, 9);
+  FmeaGraph rebuilt = graph_from_tables(tables_from_graph(prior));
+  EXPECT_FALSE(rebuilt == prior);  // tables hold no detection
+  copy_detection(prior, &rebuilt);
+  EXPECT_TRUE(rebuilt == prior);
+}
+
+}  // namespace
+}  // namespace fmea::semantics

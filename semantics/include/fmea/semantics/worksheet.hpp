@@ -93,6 +93,11 @@ FmeaGraph parse_worksheet(const std::string& text, const std::string& source,
 FmeaGraph load_worksheet(const std::string& path, const RatingScales& scales,
                          std::vector<std::string>* notes = nullptr);
 
+// Copies the detection ratings of `from`'s cause -> mode links onto the same links of `to` (by
+// id; links `to` lacks are skipped): tables carry no detection, so a graph rebuilt from
+// calibrated tables gets the prior's ratings back this way.
+void copy_detection(const FmeaGraph& from, FmeaGraph* to);
+
 // Intervals of calibrated entries: cm_* |C| x |M| like Tables::w_cm, me_* |M| x |E| like w_me
 // (NaN where there is none).
 struct CalibratedIntervals {
