@@ -35,6 +35,7 @@ packages=(
   libceres-dev libnlopt-cxx-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcairo2-dev
+  libcsv-dev graphviz chromium
   libtorch-dev libopenblas0-openmp libgloo-dev
   # The Python module (python/) and its tests: built and run by `make test` when present.
   pybind11-dev python3-dev python3-numpy python3-pytest
