@@ -9,6 +9,7 @@
 # CMake turns --as-needed on, and nothing of ours calls BLAS directly, hence --no-as-needed.
 find_library(FMEA_RUNTIME_BLAS NAMES libblas.so.3 blas REQUIRED)
 set(FMEA_BLAS_FIRST "-Wl,--no-as-needed,${FMEA_RUNTIME_BLAS}" "-Wl,--as-needed")
+find_package(ZLIB REQUIRED)  # crc32 of the checkpoint files
 fmea_library(policy
   SOURCES
     src/config.cpp
@@ -24,11 +25,12 @@ fmea_library(policy
     src/macpo_step.cpp
     src/run_log.cpp
     src/checkpoint.cpp
+    src/checkpoint_state.cpp
     src/evaluate.cpp
     src/trust_region.cpp
   EXPORT fmeanetPolicyTargets
   PUBLIC_DEPS fmea::semantics fmea::env ${TORCH_LIBRARIES} ${FMEA_BLAS_FIRST}
-  PRIVATE_DEPS fmea::solvers)
+  PRIVATE_DEPS fmea::solvers ZLIB::ZLIB)
 install(EXPORT fmeanetPolicyTargets NAMESPACE fmea:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmeanet)
 # torch/torch.h costs 15-23 s per translation unit: compile it once.
 target_precompile_headers(fmea_policy PRIVATE <torch/torch.h>)

@@ -28,7 +28,7 @@ packages=(
   libeigen3-dev libboost-graph-dev nlohmann-json3-dev libcli11-dev
   libceres-dev libnlopt-cxx-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcairo2-dev
+  libcairo2-dev zlib1g-dev
   libtorch-dev libopenblas0-openmp libgloo-dev
 )
 if [[ $bench -eq 1 ]]; then packages+=(python3-torch); fi

@@ -1,5 +1,6 @@
 // Checkpoints of the trainer (trainer.hpp): everything a run needs to continue exactly, written
 // to a temporary folder that replaces the old one last, and read back by Trainer::resume.
+#include "checkpoint_state.hpp"
 #include "fmea/policy/rollout.hpp"
 #include "fmea/policy/trainer.hpp"
 
@@ -9,27 +10,23 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
-#include <array>
-#include <cmath>
+#include <fcntl.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
-#include <limits>
-#include <optional>
-#include <random>
 #include <filesystem>
+#include <iostream>
+#include <map>
 #include <sstream>
 
 namespace fmea::policy {
 namespace {
 
-void write_json_atomic(const std::string& path, const nlohmann::json& j) {
-  semantics::write_file_atomic(path, j.dump(2) + "\n");
-}
-
-std::string rng_state(const std::mt19937_64& rng) {
-  std::ostringstream o;
-  o << rng;
-  return o.str();
-}
+namespace fs = std::filesystem;
+using internal::CheckpointFile;
+using internal::CheckpointState;
 
 // The worlds of rank R in a checkpoint (rank 0's keep the one-process name).
 std::string env_state_file(int rank) {
@@ -41,69 +38,33 @@ std::string actor_state_file(int rank) {
   return rank == 0 ? "actor_state.bin" : "actor_state.rank" + std::to_string(rank) + ".bin";
 }
 
-// The contents of state.json, checked.
-struct CheckpointState {
-  int iteration = 0;
-  std::int64_t agent_steps = 0;
-  std::mt19937_64 rng;
-  std::array<double, 3> value_norm{}, cost_norm{};  // count, mean, M2
-  double lagrange = 0.0;
-  int world_size = 1;
-};
+// Set to 1 to load a checkpoint of format 1 (written before checksums), unverified.
+constexpr char kAcceptUnverified[] = "FMEA_ACCEPT_UNVERIFIED_CHECKPOINT";
 
-// Reads state.json strictly (duplicate keys, depth, size: semantics/strict_json.hpp) and checks
-// every field; std::runtime_error names the file, the field and what was expected.
-CheckpointState read_checkpoint_state(const std::string& path) {
-  const auto state = semantics::parse_json_strict(semantics::read_input_file(path, 1 << 20), path);
-  auto fail = [&](const std::string& key, const std::string& expected) -> void {
-    throw std::runtime_error(path + ": '" + key + "' must be " + expected +
-                             (state.contains(key) ? ", got " + semantics::describe_json(state[key])
-                                                  : " (missing)"));
-  };
-  if (!state.is_object()) throw std::runtime_error(path + ": expected a JSON object");
-  CheckpointState out;
-  const auto int_field = [&](const char* key, std::int64_t max) {
-    const auto v = state.contains(key) ? semantics::json_int_in(state[key], 0, max) : std::nullopt;
-    if (!v) fail(key, "an integer in [0, " + std::to_string(max) + "]");
-    return *v;
-  };
-  out.iteration = static_cast<int>(int_field("iteration", std::numeric_limits<int>::max()));
-  out.agent_steps = int_field("agent_steps", std::numeric_limits<std::int64_t>::max());
-  if (!state.contains("rng") || !state["rng"].is_string()) fail("rng", "the generator's state");
-  {
-    std::istringstream in(state["rng"].get<std::string>());
-    in >> out.rng;
-    // The standard stream form of mt19937_64 is 312 numbers and a position; anything else fails
-    // or leaves text behind. (std::ws on a stream already at its end would set failbit.)
-    bool ok = !in.fail();
-    if (ok && !in.eof()) {
-      in >> std::ws;
-      ok = in.eof();
+// Replaces the folder `target` by `fresh` in one step: both names always hold a whole checkpoint.
+void switch_into_place(const fs::path& fresh, const fs::path& target) {
+  std::error_code ec;
+  const auto status = fs::symlink_status(target, ec);
+  if (!fs::exists(status)) {
+    if (::rename(fresh.c_str(), target.c_str()) != 0) {
+      const int err = errno;
+      throw std::runtime_error(target.string() + ": cannot move the new checkpoint into place: " +
+                               std::strerror(err) + " (it is complete in " + fresh.string() + ")");
     }
-    if (!ok) fail("rng", "the generator's state (312 words and a position)");
+    return;
   }
-  const auto normalizer = [&](const char* key, std::array<double, 3>* to) {
-    const auto& v = state.contains(key) ? state[key] : nlohmann::json();
-    bool ok = v.is_array() && v.size() == 3;
-    for (std::size_t i = 0; ok && i < 3; ++i) {
-      ok = v[i].is_number() && std::isfinite(v[i].get<double>());
-      if (ok) (*to)[i] = v[i].get<double>();
-    }
-    ok = ok && (*to)[0] >= 0 && (*to)[2] >= 0;
-    if (!ok) fail(key, "[count >= 0, mean, M2 >= 0] (3 finite numbers)");
-  };
-  normalizer("value_norm", &out.value_norm);
-  normalizer("cost_norm", &out.cost_norm);
-  if (!state.contains("lagrange") || !state["lagrange"].is_number() ||
-      !std::isfinite(state["lagrange"].get<double>()) || state["lagrange"].get<double>() < 0) {
-    fail("lagrange", "a finite number >= 0");
+  if (!fs::is_directory(status)) {
+    throw std::runtime_error(target.string() +
+                             ": exists and is not a folder; refusing to replace it with a "
+                             "checkpoint (the new one is complete in " + fresh.string() + ")");
   }
-  out.lagrange = state["lagrange"].get<double>();
-  if (state.contains("world_size")) {
-    out.world_size = static_cast<int>(int_field("world_size", 1 << 20));
-    if (out.world_size < 1) fail("world_size", "an integer >= 1");
+  if (::renameat2(AT_FDCWD, fresh.c_str(), AT_FDCWD, target.c_str(), RENAME_EXCHANGE) != 0) {
+    const int err = errno;
+    throw std::runtime_error(target.string() + ": cannot switch the new checkpoint into place: " +
+                             std::strerror(err) + " (the previous one is kept; the new one is in " +
+                             fresh.string() + ")");
   }
-  return out;
+  fs::remove_all(fresh, ec);  // now the previous checkpoint
 }
 
 constexpr char kActorStateMagic[8] = {'F', 'M', 'E', 'A', 'G', 'R', 'U', '1'};
@@ -151,7 +112,6 @@ void Trainer::load_actor_state(const std::string& bytes, const std::string& wher
 }
 
 void Trainer::save_checkpoint(const std::string& dir) const {
-  namespace fs = std::filesystem;
   // Everything but the worlds is identical on every rank; the worlds come to rank 0.
   const std::vector<std::string> env_states = comm_->size() == 1
                                                   ? std::vector<std::string>{envs_->save_state()}
@@ -164,62 +124,103 @@ void Trainer::save_checkpoint(const std::string& dir) const {
   if (comm_->rank() != 0) return;
   const fs::path target(dir);
   const fs::path tmp = target.string() + ".tmp";
-  const fs::path old = target.string() + ".old";
   std::error_code ec;
   fs::remove_all(tmp, ec);
-  fs::create_directories(tmp);
-  torch::save(net_, (tmp / "model.pt").string());
-  optimizer_->save((tmp / "optimizer.pt").string());
-  write_json_atomic((tmp / "config.json").string(), config_to_json(config_));
-  semantics::save_graph(semantics::graph_from_tables(semantics_.current()),
-                        (tmp / "semantics.json").string());
-  semantics_.save_buffer((tmp / "calibration_buffer.jsonl").string());
-  for (std::size_t r = 0; r < env_states.size(); ++r) {
-    semantics::write_file_atomic((tmp / env_state_file(static_cast<int>(r))).string(),
-                                 env_states[r]);
+  fs::remove_all(target.string() + ".old", ec);  // left by versions that switched in two steps
+  try {
+    fs::create_directories(tmp);
+    // Serialized in memory and written by write_file_atomic, so that a failed write says why.
+    {
+      std::ostringstream model;
+      torch::save(net_, model);
+      semantics::write_file_atomic((tmp / "model.pt").string(), std::move(model).str());
+    }
+    optimizer_->save((tmp / "optimizer.pt").string());
+    std::vector<std::string> names = {"model.pt", "optimizer.pt", "config.json", "semantics.json",
+                                      "calibration_buffer.jsonl"};
+    semantics::write_file_atomic((tmp / "config.json").string(),
+                                 config_to_json(config_).dump(2) + "\n");
+    semantics::save_graph(semantics::graph_from_tables(semantics_.current()),
+                          (tmp / "semantics.json").string());
+    semantics_.save_buffer((tmp / "calibration_buffer.jsonl").string());
+    for (std::size_t r = 0; r < env_states.size(); ++r) {
+      names.push_back(env_state_file(static_cast<int>(r)));
+      semantics::write_file_atomic((tmp / names.back()).string(), env_states[r]);
+    }
+    for (std::size_t r = 0; r < actor_states.size(); ++r) {
+      names.push_back(actor_state_file(static_cast<int>(r)));
+      semantics::write_file_atomic((tmp / names.back()).string(), actor_states[r]);
+    }
+    CheckpointState state;
+    state.iteration = iteration_;
+    state.agent_steps = agent_steps_;
+    state.rng = rng_;
+    state.value_norm = {value_norm_.count(), value_norm_.mean(), value_norm_.m2()};
+    state.cost_norm = {cost_norm_.count(), cost_norm_.mean(), cost_norm_.m2()};
+    state.lagrange = lagrange_;
+    state.world_size = comm_->size();
+    // The checksums are of the bytes as they landed on disk.
+    for (const auto& name : names) {
+      state.files.push_back(internal::describe_checkpoint_file(
+          name, semantics::read_input_file((tmp / name).string())));
+    }
+    semantics::write_file_atomic((tmp / "state.json").string(),
+                                 internal::checkpoint_state_to_text(state));
+  } catch (const std::exception& e) {
+    fs::remove_all(tmp, ec);
+    const bool kept = fs::is_directory(target, ec);
+    throw std::runtime_error(dir + ": checkpoint not saved (" +
+                             (kept ? "the previous one is kept" : "there was none") +
+                             "): " + e.what());
   }
-  for (std::size_t r = 0; r < actor_states.size(); ++r) {
-    semantics::write_file_atomic((tmp / actor_state_file(static_cast<int>(r))).string(),
-                                 actor_states[r]);
-  }
-  nlohmann::json state = {
-      {"iteration", iteration_},
-      {"agent_steps", agent_steps_},
-      {"rng", rng_state(rng_)},
-      {"value_norm", {value_norm_.count(), value_norm_.mean(), value_norm_.m2()}},
-      {"cost_norm", {cost_norm_.count(), cost_norm_.mean(), cost_norm_.m2()}},
-      {"lagrange", lagrange_},
-      {"world_size", comm_->size()},
-  };
-  write_json_atomic((tmp / "state.json").string(), state);
-  // Switch folders last, so a crash leaves either the old or the new checkpoint whole.
-  fs::remove_all(old, ec);
-  if (fs::exists(target)) fs::rename(target, old);
-  fs::rename(tmp, target);
-  fs::remove_all(old, ec);
+  switch_into_place(tmp, target);
 }
 
 std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
                                          std::shared_ptr<Communicator> comm) {
-  namespace fs = std::filesystem;
-  for (const char* f : {"model.pt", "optimizer.pt", "config.json", "state.json", "semantics.json",
-                        "env.bin", "calibration_buffer.jsonl"}) {
-    if (!fs::exists(fs::path(dir) / f)) {
-      throw std::runtime_error(dir + ": not a checkpoint (missing " + f + ")");
+  if (!fs::is_directory(dir)) {
+    throw std::runtime_error(dir + ": not a checkpoint (" +
+                             (fs::exists(dir) ? "not a folder" : "no such folder") + ")");
+  }
+  if (!fs::exists(fs::path(dir) / "state.json")) {
+    throw std::runtime_error(dir + ": not a checkpoint (missing state.json)");
+  }
+  // state.json, then every file it lists, is read and checked whole before anything is loaded:
+  // a damaged checkpoint is refused naming the file, never half-applied.
+  const CheckpointState saved = internal::read_checkpoint_state(dir + "/state.json");
+  std::map<std::string, std::string> content;  // file name -> verified bytes
+  const auto file = [&](const std::string& name) -> const std::string& {
+    const auto it = content.find(name);
+    if (it != content.end()) return it->second;
+    if (saved.format != 1) {
+      throw std::runtime_error(dir + ": not a whole checkpoint (state.json lists no " + name +
+                               ")");
     }
+    const std::string path = dir + "/" + name;
+    if (!fs::exists(path)) throw std::runtime_error(dir + ": not a checkpoint (missing " + name + ")");
+    return content[name] = semantics::read_input_file(path);
+  };
+  if (saved.format == 1) {
+    const char* accept = std::getenv(kAcceptUnverified);
+    if (!accept || std::string(accept) != "1") {
+      throw std::runtime_error(
+          dir + ": checkpoint written before checkpoints carried checksums (state.json has no "
+                "\"format\"); its files cannot be verified, so it is refused. To load it "
+                "anyway, unverified, set " + std::string(kAcceptUnverified) + "=1");
+    }
+    std::cerr << "warning: " << dir << ": checkpoint without checksums loaded unverified ("
+              << kAcceptUnverified << "=1)\n";
   }
-  TrainConfig config = load_config_file(dir + "/config.json");
-  {
-    // A checkpoint written before the learner's switches existed trained the earlier learner:
-    // its network has the earlier shapes and its rewards the raw cell count.
-    const auto raw = nlohmann::json::parse(semantics::read_file(dir + "/config.json"));
-    if (!raw.contains("view_centre")) config.view_centre = false;
-    if (!raw.contains("centralized_critic")) config.centralized_critic = false;
-    if (!raw.contains("normalize_reward")) config.normalize_reward = false;
-  }
-  // state.json is read and checked whole before anything is loaded: a damaged file is refused,
-  // never half-applied.
-  const CheckpointState saved = read_checkpoint_state(dir + "/state.json");
+  for (const auto& f : saved.files) content[f.name] = internal::read_verified_file(dir, f);
+
+  const std::string config_path = dir + "/config.json";
+  const auto raw = semantics::parse_json_strict(file("config.json"), config_path);
+  TrainConfig config = config_from_json(raw, config_path);
+  // A checkpoint written before the learner's switches existed trained the earlier learner: its
+  // network has the earlier shapes and its rewards the raw cell count.
+  if (!raw.contains("view_centre")) config.view_centre = false;
+  if (!raw.contains("centralized_critic")) config.centralized_critic = false;
+  if (!raw.contains("normalize_reward")) config.normalize_reward = false;
   auto trainer = std::make_unique<Trainer>(config, std::move(comm));
   const int world_size = saved.world_size;
   if (world_size != trainer->comm_->size()) {
@@ -227,21 +228,40 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
                              " processes; resume it with as many (this run has " +
                              std::to_string(trainer->comm_->size()) + ")");
   }
-  torch::load(trainer->net_, dir + "/model.pt");
-  trainer->optimizer_->load(dir + "/optimizer.pt");
-  trainer->semantics_.set_current(
-      semantics::tables_from_graph(semantics::load_graph(dir + "/semantics.json")));
-  trainer->semantics_.load_buffer(dir + "/calibration_buffer.jsonl");
-  trainer->envs_->load_state(
-      semantics::read_file(dir + "/" + env_state_file(trainer->comm_->rank())));
-  if (config.actor_gru) {
-    const auto file = dir + "/" + actor_state_file(trainer->comm_->rank());
-    if (!fs::exists(file)) {
-      throw std::runtime_error(dir + ": not a checkpoint of a GRU actor run (missing " +
-                               actor_state_file(trainer->comm_->rank()) + ")");
-    }
-    trainer->load_actor_state(semantics::read_file(file), file);
+  const int rank = trainer->comm_->rank();
+  // Fetched (and so required) before anything is loaded.
+  for (const std::string name : {"model.pt", "optimizer.pt", "semantics.json",
+                                 "calibration_buffer.jsonl"}) {
+    (void)file(name);
   }
+  const std::string& env_bytes = file(env_state_file(rank));
+  if (config.actor_gru && saved.format == 1 && !fs::exists(dir + "/" + actor_state_file(rank))) {
+    throw std::runtime_error(dir + ": not a checkpoint of a GRU actor run (missing " +
+                             actor_state_file(rank) + ")");
+  }
+  const std::string* actor_bytes = config.actor_gru ? &file(actor_state_file(rank)) : nullptr;
+
+  // Errors of the loaders that do not name what they read.
+  const auto load_named = [&](const std::string& name, const auto& load) {
+    try {
+      load();
+    } catch (const c10::Error& e) {
+      throw std::runtime_error(dir + "/" + name + ": cannot be loaded: " +
+                               e.what_without_backtrace());
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(dir + "/" + name + ": " + e.what());
+    }
+  };
+  load_named("model.pt", [&] {
+    std::istringstream in(file("model.pt"));
+    torch::load(trainer->net_, in);
+  });
+  load_named("optimizer.pt", [&] { trainer->optimizer_->load(dir + "/optimizer.pt"); });
+  trainer->semantics_.set_current(semantics::tables_from_graph(
+      semantics::parse_graph(file("semantics.json"), dir + "/semantics.json")));
+  trainer->semantics_.load_buffer(dir + "/calibration_buffer.jsonl");
+  load_named(env_state_file(rank), [&] { trainer->envs_->load_state(env_bytes); });
+  if (actor_bytes) trainer->load_actor_state(*actor_bytes, dir + "/" + actor_state_file(rank));
   trainer->iteration_ = saved.iteration;
   trainer->agent_steps_ = saved.agent_steps;
   trainer->rng_ = saved.rng;
@@ -250,9 +270,8 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
   trainer->lagrange_ = saved.lagrange;
   trainer->net_->fmea->set_tables(trainer->semantics_.current(), config.severity_weights);
   trainer->comm_->broadcast(trainer->net_->parameters());
-  if (trainer->comm_->rank() == 0) trainer->trim_logs();
+  if (rank == 0) trainer->trim_logs();
   return trainer;
 }
-
 
 }  // namespace fmea::policy

@@ -334,7 +334,10 @@ nlohmann::json config_to_json(const TrainConfig& config) {
 
 void apply_json(TrainConfig* config, const nlohmann::json& object, const std::string& source) {
   if (!object.is_object()) throw std::invalid_argument(source + ": expected a JSON object");
-  for (const auto& [key, value] : object.items()) {
+  for (const auto& item : object.items()) {
+    // Named references, not a structured binding: clang 15 (the fuzz build) cannot capture one.
+    const std::string& key = item.key();
+    const json& value = item.value();
     const ConfigField* f = find_field(key);
     if (!f) unknown_key(source + ": ", key);
     std::visit(
@@ -382,21 +385,21 @@ void apply_json(TrainConfig* config, const nlohmann::json& object, const std::st
   }
 }
 
-TrainConfig load_config_file(const std::string& path) {
-  json j;
-  const std::string text = semantics::read_file(path);
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw std::invalid_argument(path + ": malformed JSON: " + e.what());
-  }
+TrainConfig config_from_json(const nlohmann::json& j, const std::string& source) {
   TrainConfig c;
   if (j.is_object() && j.contains("method")) {
-    if (!j["method"].is_string()) throw std::invalid_argument(path + ": 'method' must be a string");
+    if (!j["method"].is_string()) {
+      throw std::invalid_argument(source + ": 'method' must be a string");
+    }
     apply_method(&c, j["method"].get<std::string>());
   }
-  apply_json(&c, j, path);
+  apply_json(&c, j, source);
   return c;
+}
+
+TrainConfig load_config_file(const std::string& path) {
+  return config_from_json(
+      semantics::parse_json_strict(semantics::read_input_file(path, 1 << 20), path), path);
 }
 
 }  // namespace fmea::policy

@@ -1,11 +1,13 @@
 #include "fmea/policy/flat_adam.hpp"
 
 #include "fmea/policy/trust_region.hpp"
+#include "fmea/semantics/json_io.hpp"
 
 #include <torch/serialize.h>
 #include <torch/torch.h>
 
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 namespace fmea::policy {
@@ -94,7 +96,12 @@ void FlatAdam::step() {
   }
 }
 
-void FlatAdam::save(const std::string& path) const { torch::save(*adam_, path); }
+// Serialized in memory and written by write_file_atomic, so that a failed write says why (errno).
+void FlatAdam::save(const std::string& path) const {
+  std::ostringstream bytes;
+  torch::save(*adam_, bytes);
+  semantics::write_file_atomic(path, std::move(bytes).str());
+}
 
 void FlatAdam::load(const std::string& path) {
   std::string flat_error;

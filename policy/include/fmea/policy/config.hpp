@@ -171,7 +171,10 @@ nlohmann::json config_to_json(const TrainConfig& config);
 // Applies every key of a JSON object; unknown keys and wrong types throw std::invalid_argument
 // naming `source` and the key.
 void apply_json(TrainConfig* config, const nlohmann::json& object, const std::string& source);
-// Loads a config file: defaults -> its "method" (if any) -> its other keys.
+// A config from a parsed JSON object: defaults -> its "method" (if any) -> its other keys.
+TrainConfig config_from_json(const nlohmann::json& object, const std::string& source);
+// Reads a config file strictly (semantics/strict_json.hpp; at most 1 MiB) and applies it as
+// config_from_json does.
 TrainConfig load_config_file(const std::string& path);
 
 }  // namespace fmea::policy
