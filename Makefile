@@ -5,7 +5,7 @@ BUILD_TYPE ?= Release
 JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 
-.PHONY: all deps configure build test demo bench fuzz install clean format
+.PHONY: all deps configure build test demo bench fuzz sanitize install clean format
 
 all: build
 
@@ -33,7 +33,7 @@ bench: build
 # replays that folder.
 FUZZ_SECONDS ?= 60
 FUZZ_DIR     ?= build-fuzz
-FUZZERS      := graph_json event_line
+FUZZERS      := graph_json event_line env_config map_set train_config checkpoint_state
 fuzz:
 	@bash scripts/install-deps.sh --fuzz
 	@CC=clang-15 CXX=clang++-15 cmake -S . -B $(FUZZ_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo \
@@ -45,6 +45,16 @@ fuzz:
 	    -artifact_prefix=$(FUZZ_DIR)/crash-$$h- $(FUZZ_DIR)/corpus/$$h tests/fuzz/corpus/$$h \
 	    || exit 1; \
 	done
+
+# The layers without LibTorch (semantics, solvers, env, the fmeanet front end) built with ASan +
+# UBSan (Debug) in their own folder, and their tests run; any sanitizer report fails its test.
+SANITIZE_DIR ?= build-sanitize
+sanitize: deps
+	@cmake -S . -B $(SANITIZE_DIR) -DCMAKE_BUILD_TYPE=Debug -DFMEA_SANITIZE=ON \
+	  -DFMEA_BUILD_POLICY=OFF -DFMEA_BUILD_BENCH=OFF >/dev/null
+	@cmake --build $(SANITIZE_DIR) -j $(JOBS)
+	@cd $(SANITIZE_DIR) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS)
 
 install: build
 	@cmake --install $(BUILD_DIR) --prefix $(or $(PREFIX),/usr/local)
