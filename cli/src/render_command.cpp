@@ -186,11 +186,18 @@ void register_render_command(CLI::App& app) {
                                   "hazard density: low (0.10), medium (0.20), high (0.30) or a "
                                   "fraction")
                       ->capture_default_str();
-  cmd->add_option("--width", args->width, "grid width (default 20)");
-  cmd->add_option("--height", args->height, "grid height (default 20)");
-  cmd->add_option("--agents", args->agents, "number of agents (default 5)");
+  // Integers are checked as text (no hex, exponent or trailing characters); the ranges of the
+  // world itself (width x height <= 4096 x 4096, ...) are checked by EnvConfig::is_valid.
+  // INT_MIN is left out: it marks an option not given.
+  const auto int_value = integer_in(std::numeric_limits<int>::min() + 1,
+                                    std::numeric_limits<int>::max());
+  cmd->add_option("--width", args->width, "grid width (default 20)")->check(int_value);
+  cmd->add_option("--height", args->height, "grid height (default 20)")->check(int_value);
+  cmd->add_option("--agents", args->agents, "number of agents (default 5)")->check(int_value);
   auto* map = cmd->add_option("--map", args->map_file, "read the map from a map or map-set JSON");
-  cmd->add_option("--map-index", args->map_index, "which map of --map")->capture_default_str();
+  cmd->add_option("--map-index", args->map_index, "which map of --map")
+      ->check(integer_in(0, std::numeric_limits<int>::max()))
+      ->capture_default_str();
   map->excludes(seed);
   cmd->add_option("--truth", args->truth,
                   "true FMEA graph (preset or file) for severities and effects (default "
@@ -200,6 +207,7 @@ void register_render_command(CLI::App& app) {
                   "random or none")
       ->capture_default_str();
   cmd->add_option("--steps", args->steps, "stop after this many steps (0: until the episode ends)")
+      ->check(int_value)
       ->capture_default_str();
   cmd->add_option("--seed", args->seed, "episode seed (start cells, failures, random policy)")
       ->check(unsigned_in(0, UINT64_MAX))
@@ -208,7 +216,9 @@ void register_render_command(CLI::App& app) {
   cmd->add_option("--save-map", args->save_map, "also write the map as JSON");
   cmd->add_option("--events", args->events, "write the rollout's diagnostic events (JSONL)");
   cmd->add_option("--title", args->title, "title of the image (default: a summary)");
-  cmd->add_option("--cell-size", args->cell_size, "pixels per cell")->capture_default_str();
+  cmd->add_option("--cell-size", args->cell_size, "pixels per cell")
+      ->check(int_value)
+      ->capture_default_str();
   cmd->add_flag("--no-legend", args->no_legend, "leave out the legend");
   cmd->add_flag("--color", args->color, "ANSI colours in the terminal picture");
   cmd->add_flag("--quiet", args->quiet, "no terminal output");

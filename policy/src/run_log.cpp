@@ -6,11 +6,19 @@
 
 #include <nlohmann/json.hpp>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
+#include <optional>
 #include <sstream>
+#include <stdexcept>
 
 namespace fmea::policy {
 namespace {
@@ -23,6 +31,52 @@ std::string human_duration(double s) {
   if (total >= 60) o << (total % 3600) / 60 << "m";
   o << total % 60 << "s";
   return o.str();
+}
+
+// Appends `text` with one write(2) where possible; a failure throws naming the file and errno.
+void append_to_file(const std::string& path, const std::string& text) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0666);
+  if (fd < 0) {
+    const int err = errno;
+    throw std::runtime_error(path + ": cannot open for appending: " + std::strerror(err));
+  }
+  const char* p = text.data();
+  std::size_t left = text.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : EIO;
+      ::close(fd);
+      throw std::runtime_error(path + ": cannot append a log row: " + std::strerror(err));
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  if (::close(fd) != 0) {
+    const int err = errno;
+    throw std::runtime_error(path + ": cannot append a log row: " + std::strerror(err));
+  }
+}
+
+// The iteration of a complete log row, or nullopt for a row cut short (a run killed while
+// writing it) or otherwise unreadable.
+std::optional<long long> row_iteration(const std::string& line) {
+  if (line.front() == '{') {
+    const auto j = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
+    if (!j.is_object() || !j.contains("iteration") || !j["iteration"].is_number()) {
+      return std::nullopt;
+    }
+    return static_cast<long long>(j["iteration"].get<double>());
+  }
+  if (std::count(line.begin(), line.end(), ',') + 1 !=
+      static_cast<std::ptrdiff_t>(iteration_log_columns().size())) {
+    return std::nullopt;
+  }
+  long long iteration = 0;
+  const auto [end, ec] = std::from_chars(line.data(), line.data() + line.size(), iteration);
+  if (ec != std::errc() || *end != ',') return std::nullopt;
+  return iteration;
 }
 
 }  // namespace
@@ -59,9 +113,9 @@ void Trainer::write_log(const IterationLog& log) const {
   fs::create_directories(config_.out);
   const std::string csv = config_.out + "/train.csv";
   const bool fresh = !fs::exists(csv) || fs::file_size(csv) == 0;
-  std::ofstream out(csv, std::ios::app);
   const auto& cols = iteration_log_columns();
   const auto vals = iteration_log_values(log);
+  std::ostringstream out;
   if (fresh) {
     for (std::size_t i = 0; i < cols.size(); ++i) out << (i ? "," : "") << cols[i];
     out << "\n";
@@ -69,10 +123,11 @@ void Trainer::write_log(const IterationLog& log) const {
   out << std::setprecision(8);
   for (std::size_t i = 0; i < vals.size(); ++i) out << (i ? "," : "") << vals[i];
   out << "\n";
+  append_to_file(csv, out.str());
   nlohmann::json j = nlohmann::json::object();
   for (std::size_t i = 0; i < cols.size(); ++i) j[cols[i]] = vals[i];
   j["method"] = config_.method;
-  std::ofstream(config_.out + "/train.jsonl", std::ios::app) << j.dump() << "\n";
+  append_to_file(config_.out + "/train.jsonl", j.dump() + "\n");
 }
 
 void Trainer::trim_logs() const {
@@ -81,20 +136,20 @@ void Trainer::trim_logs() const {
   for (const char* name : {"train.csv", "train.jsonl"}) {
     const std::string path = config_.out + "/" + name;
     if (!fs::exists(path)) continue;
-    std::istringstream in(semantics::read_file(path));
-    std::string line, kept;
+    const std::string text = semantics::read_file(path);
+    std::string kept;
     bool header = std::string(name) == "train.csv";
-    while (std::getline(in, line)) {
+    // Only whole lines: a run killed mid-row leaves a last line without its newline.
+    for (std::size_t at = 0, nl; (nl = text.find('\n', at)) != std::string::npos; at = nl + 1) {
+      const std::string line = text.substr(at, nl - at);
       if (line.empty()) continue;
-      int iteration = 0;
       if (header) {
         header = false;
-      } else if (line.front() == '{') {
-        iteration = nlohmann::json::parse(line).value("iteration", 0);
-      } else {
-        iteration = std::stoi(line.substr(0, line.find(',')));
+        kept += line + "\n";
+        continue;
       }
-      if (iteration <= iteration_) kept += line + "\n";
+      const auto iteration = row_iteration(line);
+      if (iteration && *iteration <= iteration_) kept += line + "\n";
     }
     semantics::write_file_atomic(path, kept);
   }

@@ -186,6 +186,9 @@ const Rollout& Trainer::last_rollout() const { return *rollout_; }
 IterationLog Trainer::train(bool quiet) {
   const auto start = Clock::now();
   const std::int64_t start_steps = agent_steps_;
+  // Logs hold this run's rows only: a fresh run in a used folder (one killed before its first
+  // checkpoint, say) starts them afresh, a resumed one keeps the rows up to its checkpoint.
+  if (comm_->rank() == 0) trim_logs();
   IterationLog last;
   while (agent_steps_ < config_.total_agent_steps) {
     last = iterate();
