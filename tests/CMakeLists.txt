@@ -4,11 +4,14 @@ add_subdirectory(solvers)
 add_subdirectory(env)
 add_subdirectory(fuzz)
 
-# Installs into a temporary prefix and builds a find_package(fmeanet) consumer against it.
-add_test(NAME install.find_package_consumer
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${PROJECT_BINARY_DIR}
-          ${PROJECT_SOURCE_DIR})
-set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 300)
+# Installs into a temporary prefix and builds a find_package(fmeanet) consumer against it (not
+# in a sanitizer build: the consumer is built without the sanitizer runtime its libraries need).
+if(NOT FMEA_SANITIZE)
+  add_test(NAME install.find_package_consumer
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${PROJECT_BINARY_DIR}
+            ${PROJECT_SOURCE_DIR})
+  set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 300)
+endif()
 
 if(FMEA_BUILD_POLICY)
   add_subdirectory(policy)
@@ -33,6 +36,14 @@ add_test(NAME cli.reliability
           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_reliability_work
           -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_reliability_test.cmake)
 set_tests_properties(cli.reliability PROPERTIES TIMEOUT 300)
+
+# Training SIGKILLed at 20 random moments and resumed ends bit-identical; a checkpoint write that
+# fails (file-size limit) keeps the previous one (issue 14, part 7).
+if(FMEA_BUILD_POLICY)
+  add_test(NAME cli.fault_injection
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/fault_injection_test.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(cli.fault_injection PROPERTIES TIMEOUT 400)
+endif()
 
 # `fmeanet eval --policy`: the reference policies through the front end, without a checkpoint.
 if(FMEA_BUILD_POLICY)
