@@ -21,6 +21,15 @@ if(FMEA_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# `make sanitize`: AddressSanitizer + UndefinedBehaviorSanitizer over everything built (used with
+# Debug and FMEA_BUILD_POLICY=OFF: LibTorch is not built with ASan). Any report fails the test.
+option(FMEA_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(FMEA_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 include(GNUInstallDirs)
 include(cmake/FmeaHelpers.cmake)
 
