@@ -354,24 +354,29 @@ std::string env_config_to_json(const EnvConfig& c) {
     for (const Map& m : c.maps->maps) maps.push_back(map_to_json(m, &c.truth.schema));
     j["maps"] = maps;
   }
-  j["layout"] = std::string(to_string(c.layout));
-  json pairs = "random";
-  if (!c.rooms.doorway_pairs.empty()) {
-    pairs = json::array();
-    for (const CausePair& p : c.rooms.doorway_pairs) {
-      const auto& ids = c.truth.schema.cause_ids;
-      const auto id = [&ids](int k) {
-        return k >= 0 && k < static_cast<int>(ids.size()) ? ids[static_cast<std::size_t>(k)]
-                                                          : std::to_string(k);
-      };
-      pairs.push_back(json::array({id(p[0]), id(p[1])}));
+  // The layout and its rooms settings only for rooms: a regions config (all configs before the
+  // layouts existed) writes what it always did, so saved world states and checkpoints of then
+  // still match it (VecEnv::load_state compares this text).
+  if (c.layout == MapLayout::kRooms) {
+    j["layout"] = std::string(to_string(c.layout));
+    json pairs = "random";
+    if (!c.rooms.doorway_pairs.empty()) {
+      pairs = json::array();
+      for (const CausePair& p : c.rooms.doorway_pairs) {
+        const auto& ids = c.truth.schema.cause_ids;
+        const auto id = [&ids](int k) {
+          return k >= 0 && k < static_cast<int>(ids.size()) ? ids[static_cast<std::size_t>(k)]
+                                                            : std::to_string(k);
+        };
+        pairs.push_back(json::array({id(p[0]), id(p[1])}));
+      }
     }
+    j["rooms"] = {{"columns", c.rooms.columns},
+                  {"rows", c.rooms.rows},
+                  {"band", c.rooms.band},
+                  {"doorways", c.rooms.doorways},
+                  {"doorway_causes", pairs}};
   }
-  j["rooms"] = {{"columns", c.rooms.columns},
-                {"rows", c.rooms.rows},
-                {"band", c.rooms.band},
-                {"doorways", c.rooms.doorways},
-                {"doorway_causes", pairs}};
   j["randomize_starts"] = c.randomize_starts;
   const semantics::Tables& paper = paper_true_tables();
   const bool is_paper = c.truth.schema == paper.schema && c.truth.w_cm == paper.w_cm &&

@@ -159,8 +159,11 @@ std::vector<ReferenceRow> reference_rows(const internal::TableSpec& spec) {
         r.labels[n - 1] += " · " + name;
       }
       for (const auto& g : row.groups) {
-        r.groups.push_back(policy::evaluate_reference(g.train, p, g.train.world_graph,
-                                                      env::kDefaultRiskLambda, g.eval));
+        // oracle-risk plans with the world's truth (in PM too); the others take no tables.
+        const std::string planning =
+            p == env::ReferencePolicy::kOracleRisk ? g.train.world_graph : std::string();
+        r.groups.push_back(
+            policy::evaluate_reference(g.train, p, planning, env::kDefaultRiskLambda, g.eval));
       }
       out.push_back(std::move(r));
     }

@@ -55,6 +55,30 @@ TEST(EnvConfig, DefaultsAreThePapersAndValid) {
   EXPECT_EQ(observation_layout(c).view, 9);
 }
 
+// A regions config writes the JSON it wrote before the layouts existed: VecEnv::load_state
+// compares that text, and checkpoints saved then (env.bin) must still load. Rooms configs carry
+// their layout and settings, and read back the same.
+TEST(EnvConfig, RegionsJsonIsAsBeforeTheLayoutsAndRoomsRoundTrip) {
+  const auto regions = nlohmann::json::parse(env_config_to_json(EnvConfig{}));
+  EXPECT_FALSE(regions.contains("layout"));
+  EXPECT_FALSE(regions.contains("rooms"));
+  EnvConfig rooms;
+  rooms.layout = MapLayout::kRooms;
+  rooms.rooms.columns = 3;
+  rooms.rooms.rows = 1;
+  const std::string text = env_config_to_json(rooms);
+  EXPECT_EQ(nlohmann::json::parse(text)["layout"], "rooms");
+  const EnvConfig back = env_config_from_json(text);
+  EXPECT_EQ(back.layout, MapLayout::kRooms);
+  EXPECT_EQ(back.rooms.columns, 3);
+  EXPECT_EQ(env_config_to_json(back), text);
+  // A VecEnv of a regions world loads a state whose config text has no layout keys.
+  VecEnv a(EnvConfig{}, 2, 7);
+  const auto state = a.save_state();
+  VecEnv b(EnvConfig{}, 2, 7);
+  EXPECT_NO_THROW(b.load_state(state));
+}
+
 TEST(EnvConfig, RejectsNoAgents) {
   EnvConfig c;
   c.num_agents = 0;

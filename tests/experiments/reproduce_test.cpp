@@ -225,7 +225,9 @@ TEST(ReproduceTables, MeanAndSampleStdOverSeedsBesideThePaper) {
   for (std::size_t i = 0; i < refs.size(); ++i) {
     const auto& row = rows[6 + i];
     EXPECT_EQ(row[0], refs[i].first);
-    const auto r = policy::evaluate_reference(g.train, refs[i].second, g.train.world_graph,
+    const std::string planning =
+        refs[i].second == env::ReferencePolicy::kOracleRisk ? g.train.world_graph : "";
+    const auto r = policy::evaluate_reference(g.train, refs[i].second, planning,
                                               env::kDefaultRiskLambda, g.eval);
     std::ostringstream want;
     want << std::fixed << std::setprecision(4) << r.safe_coverage.mean;
