@@ -19,22 +19,45 @@ source "$(dirname "${BASH_SOURCE[0]}")/check.sh"
 
 tiny=(--set width=10 --set height=10 --set num_agents=2 --set r_obs=2 --set t_max=60
       --set num_envs=4 --set rollout_steps=16 --set checkpoint_every=1 --set threads=1)
-steps=3000  # 24 iterations of 128 agent-steps
+# 64 iterations of 128 agent-steps. Each attempt below advances the run by at most two logged
+# iterations, so the run is still unfinished after all the kills, however fast or slow the
+# start-up is on the machine at hand.
+iterations=64
+steps=$(( iterations * 128 ))
 
 now_ms() { date +%s%3N; }
 start=$(now_ms)
 check one-iteration 0 "done: 128 agent-steps" -- "$bin" train --steps 128 --out "$work/one" "${tiny[@]}"
 one_ms=$(( $(now_ms) - start ))
 start=$(now_ms)
-check straight 0 "done: 3072 agent-steps" -- "$bin" train --steps $steps --out "$work/straight" "${tiny[@]}"
+check straight 0 "done: $steps agent-steps" -- "$bin" train --steps $steps --out "$work/straight" "${tiny[@]}"
 straight_ms=$(( $(now_ms) - start ))
-iteration_ms=$(( (straight_ms - one_ms) / 23 + 1 ))
+iteration_ms=$(( (straight_ms - one_ms) / (iterations - 1) + 1 ))
 echo "uninterrupted run: $straight_ms ms; start-up and one iteration $one_ms ms; $iteration_ms ms per further iteration"
 
-# Each attempt is killed after a random delay in [0, window): the start-up and three iterations,
-# so that the kills fall in start-up, in iterations and in checkpoint writes, and the run
-# advances a little per attempt and is still unfinished after all the kills.
-window=$(( one_ms + 2 * iteration_ms ))
+# Half the attempts (at random) are killed after a random delay in [0, start-up + one
+# iteration): kills in start-up and in the first iteration. The other half wait until the attempt
+# has logged an iteration and are killed a random delay in [0, two iterations) later: kills in
+# iterations and in checkpoint writes, with the run advancing. Any attempt is killed as soon as it
+# has logged two iterations, so however fast or slow start-up is on the machine at hand, one
+# attempt cannot run to the end.
+log_rows() { if [[ -f "$cut/train.csv" ]]; then wc -l <"$cut/train.csv"; else echo 0; fi; }
+random_ms() { echo $(( (RANDOM * 32768 + RANDOM) % $1 )); }
+# kill_attempt PID: returns 0 if the kill landed (the process was still running).
+kill_attempt() {
+  local pid=$1 rows0 deadline
+  rows0=$(log_rows)
+  if (( RANDOM % 2 == 0 )); then
+    deadline=$(( $(now_ms) + $(random_ms "$one_ms") ))
+  else
+    while (( $(log_rows) < rows0 + 1 )) && kill -0 "$pid" 2>/dev/null; do sleep 0.005; done
+    deadline=$(( $(now_ms) + $(random_ms $((2 * iteration_ms))) ))
+  fi
+  while (( $(now_ms) < deadline )) && (( $(log_rows) < rows0 + 2 )) && kill -0 "$pid" 2>/dev/null; do
+    sleep 0.005
+  done
+  kill -KILL "$pid" 2>/dev/null
+}
 cut="$work/cut"
 landed=0
 resumed=0
@@ -48,9 +71,7 @@ while (( landed < kills && attempts < 4 * kills )); do
     "$bin" train --steps $steps --out "$cut" "${tiny[@]}" >"$work/attempt.log" 2>&1 &
   fi
   pid=$!
-  delay=$(( (RANDOM * 32768 + RANDOM) % window ))
-  sleep "$(printf '%d.%03d' $((delay / 1000)) $((delay % 1000)))"
-  if kill -KILL "$pid" 2>/dev/null; then
+  if kill_attempt "$pid"; then
     wait "$pid" 2>/dev/null
     landed=$((landed + 1))
   else
@@ -61,18 +82,18 @@ while (( landed < kills && attempts < 4 * kills )); do
       failed=$((failed + 1))
       break
     fi
-    if grep -q "done: 3072 agent-steps\|nothing to do" "$work/attempt.log"; then break; fi
+    if grep -q "done: $steps agent-steps\|nothing to do" "$work/attempt.log"; then break; fi
   fi
 done
-echo "$landed kills landed in $attempts attempts (window $window ms), $resumed of them resumed from a checkpoint"
+echo "$landed kills landed in $attempts attempts (start-up and one iteration $one_ms ms), $resumed of them resumed from a checkpoint"
 check kills-landed 0 "" -- test "$landed" -eq "$kills"
 if [[ -f "$cut/checkpoint/state.json" ]]; then
-  echo "after the kills: checkpoint at $(grep -o '"iteration": [0-9]*' "$cut/checkpoint/state.json") of 24"
+  echo "after the kills: checkpoint at $(grep -o '"iteration": [0-9]*' "$cut/checkpoint/state.json") of $iterations"
 fi
 if [[ -f "$cut/checkpoint/state.json" ]]; then
-  check resume-after-kills 0 "done: 3072 agent-steps|nothing to do" -- "$bin" train --resume "$cut/checkpoint"
+  check resume-after-kills 0 "done: $steps agent-steps|nothing to do" -- "$bin" train --resume "$cut/checkpoint"
 else
-  check restart-after-kills 0 "done: 3072 agent-steps" -- "$bin" train --steps $steps --out "$cut" "${tiny[@]}"
+  check restart-after-kills 0 "done: $steps agent-steps" -- "$bin" train --steps $steps --out "$cut" "${tiny[@]}"
 fi
 check no-temporary-left 0 "" -- test ! -e "$cut/checkpoint.tmp"
 check resumed-at-least-once 0 "" -- test "$resumed" -gt 0
@@ -99,13 +120,13 @@ cp -a "$cut/checkpoint" "$work/before"
 rows=$(wc -l <"$cut/train.csv")
 limit_kb=$(( $(stat -c %s "$cut/checkpoint/model.pt") / 1024 / 2 ))
 check full-disk 1 "checkpoint not saved \(the previous one is kept\): .*File too large" -- \
-  bash -c "trap '' XFSZ; ulimit -f $limit_kb; exec \"$bin\" train --resume \"$cut/checkpoint\" --steps 3200"
+  bash -c "trap '' XFSZ; ulimit -f $limit_kb; exec \"$bin\" train --resume \"$cut/checkpoint\" --steps $((steps + 128))"
 check full-disk-no-temporary 0 "" -- test ! -e "$cut/checkpoint.tmp"
 for f in "$work/before"/*; do
   name=$(basename "$f")
   check "full-disk-kept-$name" 0 "" -- cmp "$f" "$cut/checkpoint/$name"
 done
-check full-disk-resumable 0 "done: 3200 agent-steps" -- "$bin" train --resume "$cut/checkpoint" --steps 3200
+check full-disk-resumable 0 "done: $((steps + 128)) agent-steps" -- "$bin" train --resume "$cut/checkpoint" --steps $((steps + 128))
 check full-disk-log-rows 0 "" -- test "$(wc -l <"$cut/train.csv")" -eq $((rows + 1))
 
 echo "$passed passed, $failed failed"
