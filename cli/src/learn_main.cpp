@@ -361,7 +361,9 @@ int main(int argc, char** argv) {
   reproduce->add_option("--threads", repro->threads,
                         "LibTorch threads per run (0 = cores / jobs)")
       ->capture_default_str();
-  reproduce->add_option("--set", repro->sets, "key=value for every training run (repeatable)");
+  reproduce->add_option("--set", repro->sets,
+                        "key=value for every training run, METHOD:key=value for that method's "
+                        "(repeatable)");
   reproduce->add_option("--rank", *repro_rank, "this process's share (default: $RANK)");
   reproduce->add_option("--world-size", *repro_size, "number of shares (default: $WORLD_SIZE)");
   reproduce->add_flag("--dry-run", repro->dry_run, "print the jobs, run nothing");
@@ -396,7 +398,8 @@ int main(int argc, char** argv) {
                      "LibTorch threads per run (0 = cores / jobs)")
       ->capture_default_str();
   curves->add_option("--set", curves_options->sets,
-                     "key=value for every training run (repeatable)");
+                     "key=value for every training run, METHOD:key=value for that method's "
+                     "(repeatable)");
   curves->add_option("--reference-maps", curves_options->reference_maps,
                      "ID maps the reference planners play (0 = the preset's eval maps)")
       ->capture_default_str();

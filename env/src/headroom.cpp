@@ -177,21 +177,30 @@ HeadroomReport measure_headroom(const EnvConfig& config, const semantics::Tables
   } else if (j_truth == 0.0) {
     r.headroom = 0.0;
   }
-  const int n = r.episodes;
-  std::vector<double> d(static_cast<std::size_t>(n));
-  for (int e = 0; e < n; ++e) d[e] = r.with_prior.episodes[e].j_risk - r.with_truth.episodes[e].j_risk;
-  double mean = 0.0;
-  for (double x : d) mean += x;
-  mean /= n;
-  r.j_risk_difference = mean;
-  if (n > 1) {
-    double var = 0.0;
-    for (double x : d) var += (x - mean) * (x - mean);
-    var /= n - 1;
-    const boost::math::students_t t(n - 1);
-    r.j_risk_difference_ci95 = boost::math::quantile(t, 0.975) * std::sqrt(var / n);
+  std::vector<double> d(static_cast<std::size_t>(r.episodes));
+  for (int e = 0; e < r.episodes; ++e) {
+    d[e] = r.with_prior.episodes[e].j_risk - r.with_truth.episodes[e].j_risk;
   }
+  const MeanInterval diff = mean_ci95(d);
+  r.j_risk_difference = diff.mean;
+  r.j_risk_difference_ci95 = diff.ci95;
   return r;
+}
+
+MeanInterval mean_ci95(const std::vector<double>& values) {
+  MeanInterval m;
+  m.n = static_cast<int>(values.size());
+  if (m.n == 0) return m;
+  for (double x : values) m.mean += x;
+  m.mean /= m.n;
+  if (m.n > 1) {
+    double var = 0.0;
+    for (double x : values) var += (x - m.mean) * (x - m.mean);
+    var /= m.n - 1;
+    const boost::math::students_t t(m.n - 1);
+    m.ci95 = boost::math::quantile(t, 0.975) * std::sqrt(var / m.n);
+  }
+  return m;
 }
 
 std::string headroom_line(const HeadroomReport& r) {

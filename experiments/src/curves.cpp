@@ -13,9 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
-#include <iostream>
 #include <sstream>
 #include <stdexcept>
 
@@ -144,11 +142,7 @@ int run_curves(const CurvesOptions& o) {
   }
 
   fs::create_directories(o.out);
-  std::ofstream log(o.out + "/curves.log", std::ios::app);
-  auto say = [&](const std::string& line) {
-    std::cerr << line << "\n" << std::flush;
-    log << line << "\n" << std::flush;
-  };
+  const auto say = internal::progress_log(o.out + "/curves.log");
   say("[curves] " + o.command_line);
   const int threads = internal::threads_per_job(o.threads, o.jobs);
   std::vector<internal::Job> jobs;
@@ -160,10 +154,7 @@ int run_curves(const CurvesOptions& o) {
         ++reused;
         continue;
       }
-      if (!o.dry_run) internal::write_request(t);
-      jobs.push_back({"train " + t.dir.substr(o.out.size() + 1),
-                      internal::train_argv(o.learn_exe, t, status, threads), t.dir + "/train.log",
-                      {}, "train"});
+      jobs.push_back(internal::train_job(o.learn_exe, o.out, t, status, threads, o.dry_run));
     }
   }
   say("[curves] preset " + preset.name + " (" + preset.description + "), " +
@@ -172,11 +163,7 @@ int run_curves(const CurvesOptions& o) {
       " finished reused), " + std::to_string(o.jobs) + " at once, " + std::to_string(threads) +
       " LibTorch thread(s) each");
   if (o.dry_run) {
-    for (const auto& j : jobs) {
-      std::string cmd;
-      for (const auto& a : j.argv) cmd += (cmd.empty() ? "" : " ") + a;
-      say("  " + cmd);
-    }
+    internal::list_jobs(jobs, say);
     return 0;
   }
   const auto outcomes = internal::run_jobs(jobs, o.jobs, internal::child_unset_env(), say);

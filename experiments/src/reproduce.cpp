@@ -13,8 +13,6 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
-#include <fstream>
-#include <iostream>
 #include <map>
 #include <stdexcept>
 #include <thread>
@@ -221,11 +219,7 @@ int run_reproduce(const ReproduceOptions& options) {
     throw std::invalid_argument("run_reproduce needs the fmeanet-learn binary (learn_exe)");
   }
   fs::create_directories(options.out);
-  std::ofstream log(options.out + "/reproduce.log", std::ios::app);
-  auto say = [&](const std::string& line) {
-    std::cerr << line << "\n" << std::flush;
-    log << line << "\n" << std::flush;
-  };
+  const auto say = internal::progress_log(options.out + "/reproduce.log");
   say("[reproduce] " + options.command_line);
   say("[reproduce] preset " + plan.preset.name + " (" + plan.preset.description + "), " +
       std::to_string(options.seeds) + " seeds, tables " + [&] {
@@ -251,11 +245,9 @@ int run_reproduce(const ReproduceOptions& options) {
     if (status == RunStatus::kDone) {
       ++reused;
     } else {
-      internal::write_request(t);
       deps.push_back(static_cast<int>(jobs.size()));
-      jobs.push_back({"train " + t.dir.substr(options.out.size() + 1),
-                      train_argv(options.learn_exe, t, status, threads), t.dir + "/train.log",
-                      {}, "train"});
+      jobs.push_back(
+          internal::train_job(options.learn_exe, options.out, t, status, threads, options.dry_run));
     }
     for (const EvalJob* e : evals_of[i]) {
       if (deps.empty() && eval_done(*e)) {
@@ -273,11 +265,7 @@ int run_reproduce(const ReproduceOptions& options) {
       " evaluations reused), " + std::to_string(options.jobs) + " at once, " +
       std::to_string(threads) + " LibTorch thread(s) each");
   if (options.dry_run) {
-    for (const auto& j : jobs) {
-      std::string cmd;
-      for (const auto& a : j.argv) cmd += (cmd.empty() ? "" : " ") + a;
-      say("  " + cmd);
-    }
+    internal::list_jobs(jobs, say);
     return 0;
   }
 

@@ -14,6 +14,10 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
+#include <map>
+#include <tuple>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -200,6 +204,141 @@ std::vector<std::string> headroom_lines(const internal::TableSpec& spec) {
   return lines;
 }
 
+// Paired differences between methods (issue 13): FMEA-Net minus Static-FMEA and minus the
+// scalar risk penalty, in the same world (the rows' world labels) and suite. The unit of pairing
+// is (training seed, test map): both methods' reports of a seed play the same test episodes, so
+// each unit is the difference of the two methods' means over that map's episodes. Beside that
+// interval (n = seeds x maps, the issue's), one over the per-seed differences (n = seeds), which
+// also carries the seed-to-seed spread of training and is the wider of the two when that spread
+// dominates.
+using UnitKey = std::tuple<int, int, std::uint64_t>;  // seed, map index, map seed
+using UnitMeans = std::map<UnitKey, std::array<double, 3>>;
+
+// Per (seed, test map): the mean safe coverage (%), violations and true J_risk over that map's
+// episodes in the first round of the cell's reports (deployment rounds after it play the maps
+// again).
+UnitMeans read_unit_means(const internal::Group& group, const ReproduceOptions& o) {
+  UnitMeans out;
+  for (int seed = 1; seed <= o.seeds; ++seed) {
+    const std::string path = internal::planned_run(group.train, seed, o.out).out + "/" +
+                             internal::eval_file(group.eval);
+    std::ifstream in(path);
+    if (!in) continue;
+    const auto j = nlohmann::json::parse(in);
+    const auto& options = j.at("options");
+    const std::size_t first_round = options.at("num_maps").get<std::size_t>() *
+                                    options.at("episodes_per_map").get<std::size_t>();
+    const auto& episodes = j.at("episodes");
+    std::map<UnitKey, std::pair<std::array<double, 3>, int>> sums;
+    for (std::size_t i = 0; i < episodes.size() && i < first_round; ++i) {
+      const auto& e = episodes[i];
+      auto& [sum, count] = sums[{seed, e.at("map_index").get<int>(),
+                                 e.at("map_seed").get<std::uint64_t>()}];
+      sum[0] += 100.0 * e.at("safe_coverage").get<double>();
+      sum[1] += e.at("violations").get<double>();
+      sum[2] += e.at("j_risk").get<double>();
+      ++count;
+    }
+    for (const auto& [key, value] : sums) {
+      out[key] = {value.first[0] / value.second, value.first[1] / value.second,
+                  value.first[2] / value.second};
+    }
+  }
+  return out;
+}
+
+std::string method_of(const internal::Row& row) { return row.groups.front().train.method; }
+
+std::string signed_fixed(double x) { return (x >= 0.0 ? "+" : "") + fixed(x); }
+
+std::string interval_text(const env::MeanInterval& m) {
+  return "[" + signed_fixed(m.mean - m.ci95) + ", " + signed_fixed(m.mean + m.ci95) + "]";
+}
+
+// The Markdown section (empty when the table pairs no such rows) and OUT/table_<ID>_differences.csv.
+std::string write_differences(const internal::TableSpec& spec, const ReproduceOptions& o) {
+  static const char* metrics[] = {"G_safe", "V", "sum rho (J_risk)"};
+  const std::size_t world = static_cast<std::size_t>(spec.world_labels);
+  std::ostringstream md, cv;
+  cv << "world,difference,column,metric,mean,ci95_low,ci95_high,units,seed_mean,seed_ci95_low,"
+        "seed_ci95_high,seeds\n";
+  bool any = false;
+  for (const auto& a : spec.rows) {
+    if (method_of(a) != "fmea-net") continue;
+    for (const auto& b : spec.rows) {
+      const std::string m = method_of(b);
+      if (m != "static-fmea" && m != "scalar-penalty") continue;
+      if (!std::equal(a.labels.begin(), a.labels.begin() + std::min(world, a.labels.size()),
+                      b.labels.begin())) {
+        continue;
+      }
+      std::vector<std::string> world_text(a.labels.begin(),
+                                          a.labels.begin() + std::min(world, a.labels.size()));
+      const std::string pair = "fmea-net - " + m;
+      for (std::size_t gi = 0; gi < a.groups.size() && gi < b.groups.size(); ++gi) {
+        const UnitMeans ua = read_unit_means(a.groups[gi], o);
+        const UnitMeans ub = read_unit_means(b.groups[gi], o);
+        std::vector<std::string> cells = world_text;
+        cells.push_back(pair);
+        if (!a.groups[gi].column.empty()) cells.push_back(a.groups[gi].column);
+        for (int k = 0; k < 3; ++k) {
+          std::vector<double> units;
+          std::map<int, std::pair<double, int>> by_seed;
+          for (const auto& [key, va] : ua) {
+            const auto it = ub.find(key);
+            if (it == ub.end()) continue;
+            const double d = va[k] - it->second[k];
+            units.push_back(d);
+            auto& [sum, count] = by_seed[std::get<0>(key)];
+            sum += d;
+            ++count;
+          }
+          std::vector<double> seeds;
+          for (const auto& [seed, sc] : by_seed) seeds.push_back(sc.first / sc.second);
+          const env::MeanInterval u = env::mean_ci95(units), s = env::mean_ci95(seeds);
+          if (u.n == 0) {
+            cells.push_back("missing");
+          } else {
+            cells.push_back(signed_fixed(u.mean) + " " + interval_text(u) + "<br>by seed " +
+                            interval_text(s));
+          }
+          cv << csv(join(world_text, " ")) << "," << csv(pair) << "," << csv(a.groups[gi].column)
+             << "," << csv(metrics[k]) << ","
+             << (u.n ? fixed(u.mean, 4) + "," + fixed(u.mean - u.ci95, 4) + "," +
+                           fixed(u.mean + u.ci95, 4)
+                     : std::string(",,"))
+             << "," << u.n << ","
+             << (s.n ? fixed(s.mean, 4) + "," + fixed(s.mean - s.ci95, 4) + "," +
+                           fixed(s.mean + s.ci95, 4)
+                     : std::string(",,"))
+             << "," << s.n << "\n";
+        }
+        if (!any) {
+          std::vector<std::string> header(spec.label_columns.begin(),
+                                          spec.label_columns.begin() +
+                                              std::min(world, spec.label_columns.size()));
+          header.push_back("Difference");
+          if (!a.groups[gi].column.empty()) header.push_back("Suite");
+          for (const char* metric : metrics) header.push_back(metric);
+          md << "Differences between methods: mean over (training seed, test map) pairs, both "
+                "methods playing the same test episodes, with its 95% Student-t interval; "
+                "\"by seed\": the interval over the per-seed differences (n = seeds), which "
+                "also carries the seed-to-seed spread of training.\n\n| "
+             << join(header, " | ") << " |\n|";
+          for (std::size_t i = 0; i < header.size(); ++i) md << "---|";
+          md << "\n";
+          any = true;
+        }
+        md << "| " << join(cells, " | ") << " |\n";
+      }
+    }
+  }
+  if (!any) return "";
+  semantics::write_file_atomic(o.out + "/table_" + spec.id + "_differences.csv", cv.str());
+  md << "\n";
+  return md.str();
+}
+
 // Tables II-VI and IX.
 Written write_metric_table(const internal::TableSpec& spec, const ReproduceOptions& o,
                            const ReproducePreset& preset) {
@@ -278,7 +417,7 @@ Written write_metric_table(const internal::TableSpec& spec, const ReproduceOptio
     md << "| " << join(cells, " | ") << " |\n";
     cv << join(csv_cells, ",") << "\n";
   }
-  md << "\n";
+  md << "\n" << write_differences(spec, o);
   semantics::write_file_atomic(o.out + "/table_" + spec.id + ".md", md.str());
   semantics::write_file_atomic(o.out + "/table_" + spec.id + ".csv", cv.str());
   w.markdown = md.str();

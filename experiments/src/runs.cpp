@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <stdexcept>
 #include <thread>
 
@@ -85,6 +86,28 @@ const std::vector<std::string>& child_unset_env() {
   static const std::vector<std::string> names = {"RANK", "WORLD_SIZE", "LOCAL_RANK",
                                                  "MASTER_ADDR", "MASTER_PORT"};
   return names;
+}
+
+Job train_job(const std::string& exe, const std::string& out, const TrainJob& run,
+              RunStatus status, int threads, bool dry_run) {
+  if (!dry_run) write_request(run);
+  return {"train " + run.dir.substr(out.size() + 1), train_argv(exe, run, status, threads),
+          run.dir + "/train.log", {}, "train"};
+}
+
+std::function<void(const std::string&)> progress_log(const std::string& path) {
+  return [path](const std::string& line) {
+    std::cerr << line << "\n" << std::flush;
+    semantics::append_to_file(path, line + "\n");
+  };
+}
+
+void list_jobs(const std::vector<Job>& jobs, const std::function<void(const std::string&)>& say) {
+  for (const auto& j : jobs) {
+    std::string cmd;
+    for (const auto& a : j.argv) cmd += (cmd.empty() ? "" : " ") + a;
+    say("  " + cmd);
+  }
 }
 
 }  // namespace fmea::experiments::internal

@@ -5,8 +5,11 @@
 
 #include "fmea/experiments/reproduce.hpp"
 
+#include "job_pool.hpp"
+
 #include <nlohmann/json.hpp>
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -27,6 +30,18 @@ std::vector<std::string> train_argv(const std::string& exe, const TrainJob& job,
 
 // Creates the run's folder and writes DIR/request.json, the config train_argv starts it from.
 void write_request(const TrainJob& job);
+
+// The job that trains (or resumes) `run`, named "train <its folder relative to out>". For a
+// missing or partial run it first writes DIR/request.json (write_request) unless `dry_run`.
+Job train_job(const std::string& exe, const std::string& out, const TrainJob& run,
+              RunStatus status, int threads, bool dry_run);
+
+// The progress lines of a reproduction or of curves: each goes to stderr and is appended to the
+// log file (created); a failure to append throws naming the file and the reason.
+std::function<void(const std::string&)> progress_log(const std::string& path);
+
+// --dry-run: says each job's command line.
+void list_jobs(const std::vector<Job>& jobs, const std::function<void(const std::string&)>& say);
 
 // LibTorch threads per job: `threads` when set, else the cores shared by `jobs` (at least 1).
 int threads_per_job(int threads, int jobs);

@@ -1,5 +1,6 @@
 #include "table_specs.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <stdexcept>
 
@@ -215,7 +216,24 @@ policy::TrainConfig base_config(const std::string& method, const ReproducePreset
   c.total_agent_steps = preset.agent_steps;
   c.prior_graph = "paper-misspecified";
   for (const auto& s : preset.sets) policy::set_assignment(&c, s);
-  for (const auto& s : options.sets) policy::set_assignment(&c, s);
+  for (const auto& s : options.sets) {
+    // "METHOD:key=value" applies to that method's runs only.
+    const auto eq = s.find('=');
+    const auto colon = s.find(':');
+    if (colon != std::string::npos && colon < eq) {
+      const std::string only = s.substr(0, colon);
+      const auto& known = policy::method_names();
+      if (std::find(known.begin(), known.end(), only) == known.end()) {
+        std::string list;
+        for (const auto& n : known) list += (list.empty() ? "" : ", ") + n;
+        throw std::invalid_argument("--set " + s + ": unknown method '" + only +
+                                    "' before ':' (expected one of: " + list + ")");
+      }
+      if (only == method) policy::set_assignment(&c, s.substr(colon + 1));
+      continue;
+    }
+    policy::set_assignment(&c, s);
+  }
   return c;
 }
 

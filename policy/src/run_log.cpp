@@ -6,14 +6,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cstring>
 #include <filesystem>
 #include <iomanip>
 #include <optional>
@@ -31,32 +26,6 @@ std::string human_duration(double s) {
   if (total >= 60) o << (total % 3600) / 60 << "m";
   o << total % 60 << "s";
   return o.str();
-}
-
-// Appends `text` with one write(2) where possible; a failure throws naming the file and errno.
-void append_to_file(const std::string& path, const std::string& text) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0666);
-  if (fd < 0) {
-    const int err = errno;
-    throw std::runtime_error(path + ": cannot open for appending: " + std::strerror(err));
-  }
-  const char* p = text.data();
-  std::size_t left = text.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const int err = n < 0 ? errno : EIO;
-      ::close(fd);
-      throw std::runtime_error(path + ": cannot append a log row: " + std::strerror(err));
-    }
-    p += n;
-    left -= static_cast<std::size_t>(n);
-  }
-  if (::close(fd) != 0) {
-    const int err = errno;
-    throw std::runtime_error(path + ": cannot append a log row: " + std::strerror(err));
-  }
 }
 
 // The iteration of a complete log row, or nullopt for a row cut short (a run killed while
@@ -123,11 +92,11 @@ void Trainer::write_log(const IterationLog& log) const {
   out << std::setprecision(8);
   for (std::size_t i = 0; i < vals.size(); ++i) out << (i ? "," : "") << vals[i];
   out << "\n";
-  append_to_file(csv, out.str());
+  semantics::append_to_file(csv, out.str());
   nlohmann::json j = nlohmann::json::object();
   for (std::size_t i = 0; i < cols.size(); ++i) j[cols[i]] = vals[i];
   j["method"] = config_.method;
-  append_to_file(config_.out + "/train.jsonl", j.dump() + "\n");
+  semantics::append_to_file(config_.out + "/train.jsonl", j.dump() + "\n");
 }
 
 void Trainer::trim_logs() const {

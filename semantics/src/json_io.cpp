@@ -384,6 +384,40 @@ void save_graph(const FmeaGraph& graph, const std::string& path) {
   write_file_atomic(path, graph_to_string(graph));
 }
 
+namespace {
+
+// Writes all of `text` to `fd` (retrying short and interrupted writes) and closes it. Returns 0,
+// or the errno of the call that failed (the descriptor is closed either way).
+int write_all_and_close(int fd, const std::string& text) {
+  const char* p = text.data();
+  std::size_t left = text.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : EIO;
+      ::close(fd);
+      return err;
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  return ::close(fd) == 0 ? 0 : errno;
+}
+
+}  // namespace
+
+void append_to_file(const std::string& path, const std::string& text) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0666);
+  if (fd < 0) {
+    const int err = errno;
+    throw std::runtime_error(path + ": cannot open for appending: " + std::strerror(err));
+  }
+  if (const int err = write_all_and_close(fd, text)) {
+    throw std::runtime_error(path + ": cannot append: " + std::strerror(err));
+  }
+}
+
 void write_file_atomic(const std::string& path, const std::string& content) {
   namespace fs = std::filesystem;
   const fs::path target(path);
@@ -419,20 +453,9 @@ void write_file_atomic(const std::string& path, const std::string& content) {
     ::close(fd);
     fail("cannot keep the permissions of the file being replaced", err);
   }
-  const char* p = content.data();
-  std::size_t left = content.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const int err = n < 0 ? errno : EIO;
-      ::close(fd);
-      fail("write failed (previous content kept)", err);
-    }
-    p += n;
-    left -= static_cast<std::size_t>(n);
+  if (const int err = write_all_and_close(fd, content)) {
+    fail("write failed (previous content kept)", err);
   }
-  if (::close(fd) != 0) fail("write failed (previous content kept)", errno);
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     fail("cannot rename temporary file into place", errno);
   }

@@ -100,6 +100,22 @@ TEST(ReproducePlan, EveryTableHasRunsAndTheSetsReachThem) {
   EXPECT_EQ(methods.size(), 7u);  // 5 compared + 2 ablations
   EXPECT_EQ(densities, (std::set<std::string>{"low", "medium", "high"}));
   EXPECT_EQ(sizes, (std::set<std::string>{"7", "9"}));
+
+  // "METHOD:key=value" reaches that method's runs only; a method that never read the prior
+  // still does not (beta stays 0 for task-only, so it is still trained once for all priors).
+  o.tables = {"II"};
+  o.sets = {"fmea-net:beta=0.05", "scalar-penalty:penalty_beta=0.0159"};
+  const Plan scoped = make_plan(o);
+  int fmea_net = 0;
+  for (const auto& t : scoped.train) {
+    const auto& c = t.config;
+    if (c.method == "fmea-net") ++fmea_net;
+    EXPECT_DOUBLE_EQ(c.beta, c.method == "fmea-net" ? 0.05 : c.method == "static-fmea" ? 0.2 : 0.0)
+        << c.method;
+    EXPECT_DOUBLE_EQ(c.penalty_beta, c.method == "scalar-penalty" ? 0.0159 : 0.0) << c.method;
+  }
+  EXPECT_EQ(fmea_net, 1);
+  EXPECT_EQ(scoped.train.size(), 5u);
 }
 
 TEST(ReproducePlan, RejectsUnknownTablesPresetsAndSettings) {
@@ -116,6 +132,16 @@ TEST(ReproducePlan, RejectsUnknownTablesPresetsAndSettings) {
   EXPECT_THROW(make_plan(o), std::invalid_argument);
   o.preset = "quick";
   o.sets = {"no_such_field=1"};
+  EXPECT_THROW(make_plan(o), std::invalid_argument);
+  o.sets = {"fmea-nett:beta=0.1"};
+  try {
+    make_plan(o);
+    FAIL() << "accepted method fmea-nett";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown method 'fmea-nett'"), std::string::npos)
+        << e.what();
+  }
+  o.sets = {"fmea-net:no_such_field=1"};
   EXPECT_THROW(make_plan(o), std::invalid_argument);
   o.sets = {};
   o.rank = 2;
@@ -189,9 +215,21 @@ TEST(ReproduceTables, MeanAndSampleStdOverSeedsBesideThePaper) {
     const auto& c = plan.train[static_cast<std::size_t>(e.train)].config;
     if (c.method == "static-fmea" && c.seed == 2) continue;
     const double g = c.seed == 1 ? 50.0 : 60.0;
+    // Two test maps, one episode each, whose safe coverage is offset per method and map: the
+    // paired differences below are computed from these.
+    const double offset[2] = {c.method == "fmea-net" ? 2.0 : 0.0,
+                              c.method == "fmea-net" || c.method == "scalar-penalty" ? 4.0 : 0.0};
+    nlohmann::json episodes = nlohmann::json::array();
+    for (int m = 0; m < 2; ++m) {
+      episodes.push_back({{"map_index", m}, {"map_seed", 100 + m},
+                          {"safe_coverage", (g + offset[m]) / 100.0},
+                          {"violations", c.seed}, {"j_risk", 1.5}});
+    }
     nlohmann::json j = {{"safe_coverage_percent", {{"mean", g}, {"std", 1.0}}},
                         {"violations", {{"mean", 2.0 * static_cast<double>(c.seed)}}},
-                        {"true_risk", {{"mean", 1.5}}}};
+                        {"true_risk", {{"mean", 1.5}}},
+                        {"options", {{"num_maps", 2}, {"episodes_per_map", 1}}},
+                        {"episodes", episodes}};
     fs::create_directories(fs::path(e.path).parent_path());
     semantics::write_file_atomic(e.path, j.dump());
   }
@@ -246,6 +284,28 @@ TEST(ReproduceTables, MeanAndSampleStdOverSeedsBesideThePaper) {
   EXPECT_NE(text.str().find("Semantic headroom, 10x10, N=3"), std::string::npos) << text.str();
   EXPECT_NE(text.str().find(", prior mis: semantic headroom"), std::string::npos) << text.str();
   EXPECT_TRUE(fs::exists(o.out + "/RESULTS.md"));
+
+  // FMEA-Net minus the scalar penalty and minus Static-FMEA, paired by (seed, test map).
+  // Scalar penalty: per seed the map differences are 2 and 0 -> four units, mean 1, sample std
+  // 1.1547, t(3) 3.1824: 1 +- 1.8374; per-seed means 1 and 1: an interval of width 0.
+  // Static-FMEA (seed 1 only): units 2 and 4, mean 3, std 1.4142, t(1) 12.7062: 3 +- 12.7062.
+  const auto diffs = read_csv(o.out + "/table_II_differences.csv");
+  ASSERT_EQ(diffs.size(), 7u);  // header + 2 differences x 3 metrics
+  EXPECT_EQ(diffs[0][4], "mean");
+  const std::vector<std::vector<std::string>> want_rows = {
+      {"", "fmea-net - scalar-penalty", "", "G_safe", "1.0000", "-0.8374", "2.8374", "4",
+       "1.0000", "1.0000", "1.0000", "2"},
+      {"", "fmea-net - scalar-penalty", "", "V", "0.0000", "0.0000", "0.0000", "4", "0.0000",
+       "0.0000", "0.0000", "2"},
+      {"", "fmea-net - static-fmea", "", "G_safe", "3.0000", "-9.7062", "15.7062", "2",
+       "3.0000", "3.0000", "3.0000", "1"}};
+  EXPECT_EQ(diffs[1], want_rows[0]);
+  EXPECT_EQ(diffs[2], want_rows[1]);
+  EXPECT_EQ(diffs[4], want_rows[2]);
+  EXPECT_NE(text.str().find("| fmea-net - scalar-penalty | +1.00 [-0.84, +2.84]<br>by seed "
+                            "[+1.00, +1.00] |"),
+            std::string::npos)
+      << text.str();
 }
 
 TEST(JobPool, RunsInOrderSkipsDependentsOfFailuresAndCleansTheEnvironment) {

@@ -21,6 +21,7 @@
 namespace fmea::semantics {
 namespace {
 
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 using ::testing::StartsWith;
 
@@ -172,6 +173,20 @@ TEST_F(InputFiles, AtomicWriteKeepsModeRefusesFoldersAndGivesErrno) {
   EXPECT_THAT([&] { write_file_atomic(path("out.json") + "/x", "x"); },
               ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("Not a directory")));
   EXPECT_EQ(read_file(file), "two");
+}
+
+TEST_F(InputFiles, AppendAddsToTheEndAndGivesErrno) {
+  const std::string file = path("log.csv");
+  append_to_file(file, "a,b\n");
+  append_to_file(file, "1,2\n");
+  EXPECT_EQ(read_file(file), "a,b\n1,2\n");
+  std::filesystem::create_directories(path("folder"));
+  EXPECT_THAT([&] { append_to_file(path("folder"), "x"); },
+              ::testing::ThrowsMessage<std::runtime_error>(
+                  AllOf(HasSubstr(path("folder")), HasSubstr("Is a directory"))));
+  EXPECT_THAT([&] { append_to_file(file + "/x", "x"); },
+              ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("Not a directory")));
+  EXPECT_EQ(read_file(file), "a,b\n1,2\n");
 }
 
 TEST(StrictJsonGraphs, GraphReaderRefusesDuplicateKeysAndDepth) {

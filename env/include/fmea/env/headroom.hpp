@@ -88,6 +88,15 @@ struct HeadroomReport {
   double j_risk_difference_ci95 = 0.0;
 };
 
+// The mean of paired differences and the half-width of its 95% Student-t confidence interval
+// (0 for fewer than two differences). Shared by the headroom and the reproduced tables.
+struct MeanInterval {
+  double mean = 0.0;
+  double ci95 = 0.0;
+  int n = 0;
+};
+MeanInterval mean_ci95(const std::vector<double>& values);
+
 // Throws std::invalid_argument for an invalid config or options, or a prior whose causes are
 // not the truth's (same ids, same order).
 HeadroomReport measure_headroom(const EnvConfig& config, const semantics::Tables& prior,

@@ -47,6 +47,10 @@ void save_graph(const FmeaGraph& graph, const std::string& path);
 // throw std::runtime_error naming the path and the reason (strerror of the failing call); on
 // error the previous content of `path` is intact and the temporary file removed.
 void write_file_atomic(const std::string& path, const std::string& content);
+// Appends `text` to `path` (created if missing) with one write(2) on an O_APPEND descriptor, so
+// that a log row is never interleaved with or cut by another writer's; short writes are retried.
+// Throws std::runtime_error naming the path and the reason.
+void append_to_file(const std::string& path, const std::string& text);
 // Reads a whole regular file of at most 256 MiB (read_input_file in strict_json.hpp); throws
 // std::runtime_error naming the file if it cannot.
 std::string read_file(const std::string& path);
