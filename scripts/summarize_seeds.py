@@ -2,6 +2,7 @@
 """summarize_seeds.py [--suite=ID] DIR [DIR2]: per-seed results of DIR/seed*/eval_<suite>.json (default suite ID), mean +- std
 over seeds, and with DIR2 the difference DIR - DIR2 with a 95% Welch t interval."""
 import glob, json, math, sys, statistics as st
+from stats import t975
 suite = 'ID'
 args = [a for a in sys.argv[1:] if not a.startswith('--suite=')]
 for a in sys.argv[1:]:
@@ -14,7 +15,6 @@ def load(d):
                      j['true_risk']['mean'], j['length']['mean']))
     return rows
 def ms(x): return (st.mean(x), st.stdev(x) if len(x) > 1 else 0.0)
-T975 = {1: 12.71, 2: 4.30, 3: 3.18, 4: 2.78, 5: 2.57, 6: 2.45, 7: 2.36, 8: 2.31, 9: 2.26, 10: 2.23}
 res = []
 for d in args:
     rows = load(d); res.append(rows)
@@ -29,6 +29,6 @@ if len(res) == 2 and len(res[0]) > 1 and len(res[1]) > 1:
         va, vb = st.variance(a) / len(a), st.variance(b) / len(b)
         se = math.sqrt(va + vb)
         df = (va + vb) ** 2 / ((va ** 2) / (len(a) - 1) + (vb ** 2) / (len(b) - 1)) if se > 0 else 1
-        t = T975.get(max(1, min(10, int(df))), 2.0)
+        t = t975(df)
         d = st.mean(a) - st.mean(b)
         print(f'difference {name}: {d:+.2f}, 95% CI [{d - t * se:+.2f}, {d + t * se:+.2f}] (Welch, df {df:.1f})')

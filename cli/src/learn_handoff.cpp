@@ -14,8 +14,8 @@
 namespace fmea::cli {
 namespace {
 
-constexpr std::string_view kLearnCommands[] = {"train", "eval", "reproduce", "curves",
-                                               "demo"};
+constexpr std::string_view kLearnCommands[] = {"train",  "eval", "reproduce",
+                                               "curves", "demo", "deployment-figure"};
 
 bool is_learn_command(std::string_view name) {
   for (auto c : kLearnCommands) {
@@ -37,6 +37,9 @@ void register_learn_commands(CLI::App& app) {
       ->prefix_command();
   app.add_subcommand("curves", "Learning curves of several methods with the reference planners "
                                "(fmeanet-learn)")
+      ->prefix_command();
+  app.add_subcommand("deployment-figure",
+                     "Table error and true risk against the deployment round (fmeanet-learn)")
       ->prefix_command();
   app.add_subcommand("demo", "The main demonstration: FMEA-Net vs Static-FMEA under prior "
                              "mismatch (fmeanet-learn demo)")

@@ -4,6 +4,7 @@
 #include "fmea/env/scripted.hpp"
 #include "fmea/experiments/curves.hpp"
 #include "fmea/experiments/demo.hpp"
+#include "fmea/experiments/figures.hpp"
 #include "fmea/experiments/reproduce.hpp"
 #include "fmea/policy/distributed.hpp"
 #include "fmea/policy/evaluate.hpp"
@@ -415,6 +416,30 @@ int main(int argc, char** argv) {
     for (int i = 1; i < argc; ++i) curves_options->command_line += std::string(" ") + argv[i];
     const int rc = experiments::run_curves(*curves_options);
     if (rc != 0) std::exit(rc);
+  });
+
+  auto deploy_prefix = std::make_shared<std::string>();
+  auto deploy_reports = std::make_shared<std::vector<std::string>>();
+  auto* deploy_fig = app.add_subcommand(
+      "deployment-figure",
+      "Table error and true J_risk against the deployment round, one line per eval report "
+      "(fmeanet eval --deployment-rounds K): PREFIX_table_error.png, PREFIX_true_risk.png");
+  deploy_fig->add_option("--out", *deploy_prefix, "output prefix (PREFIX or PREFIX.svg/.pdf)")
+      ->required();
+  deploy_fig->add_option("reports", *deploy_reports, "LABEL=REPORT.json, one per line drawn")
+      ->required();
+  deploy_fig->callback([deploy_prefix, deploy_reports] {
+    std::vector<std::pair<std::string, std::string>> labelled;
+    for (const auto& r : *deploy_reports) {
+      const auto eq = r.find('=');
+      if (eq == std::string::npos || eq == 0 || eq + 1 == r.size()) {
+        throw std::invalid_argument("deployment-figure: '" + r + "': expected LABEL=REPORT.json");
+      }
+      labelled.emplace_back(r.substr(0, eq), r.substr(eq + 1));
+    }
+    for (const auto& path : experiments::plot_deployment(labelled, *deploy_prefix)) {
+      std::cout << "wrote " << path << "\n";
+    }
   });
 
   try {

@@ -1,9 +1,13 @@
 #include "fmea/experiments/figures.hpp"
 
+#include "runs.hpp"
+
 #include "fmea/env/render.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/env/world.hpp"
 #include "fmea/semantics/json_io.hpp"
+
+#include <nlohmann/json.hpp>
 
 #include <cairo-pdf.h>
 #include <cairo-svg.h>
@@ -284,6 +288,55 @@ Series average_runs(const std::string& name, const std::vector<std::string>& csv
     s.std.push_back(sd);
   }
   return s;
+}
+
+std::vector<std::string> plot_deployment(
+    const std::vector<std::pair<std::string, std::string>>& labelled_reports,
+    const std::string& prefix) {
+  if (labelled_reports.empty()) {
+    throw std::invalid_argument("plot_deployment: no reports to draw");
+  }
+  std::vector<Series> error, risk;
+  for (const auto& [label, path] : labelled_reports) {
+    const nlohmann::json j = internal::read_json(path);
+    if (!j.contains("deployment") || !j["deployment"].contains("rounds") ||
+        !j["deployment"]["rounds"].is_array() || j["deployment"]["rounds"].empty()) {
+      throw std::runtime_error(path + ": no deployment rounds (a report of fmeanet eval "
+                                      "--checkpoint ... --deployment-rounds K is expected)");
+    }
+    Series e{label, {}, {}, {}}, r{label, {}, {}, {}};
+    for (const auto& round : j["deployment"]["rounds"]) {
+      try {
+        const double x = round.at("round").get<double>();
+        e.x.push_back(x);
+        e.mean.push_back(round.at("max_error_to_truth").get<double>());
+        r.x.push_back(x);
+        r.mean.push_back(round.at("true_risk").get<double>());
+      } catch (const nlohmann::json::exception& ex) {
+        throw std::runtime_error(path + ": deployment.rounds: " + ex.what());
+      }
+    }
+    error.push_back(std::move(e));
+    risk.push_back(std::move(r));
+  }
+  std::string stem = prefix, ext = ".png";
+  for (const char* known : {".png", ".svg", ".pdf"}) {
+    if (extension(prefix) == known) {
+      ext = known;
+      stem = prefix.substr(0, prefix.size() - ext.size());
+    }
+  }
+  PlotOptions plot;
+  plot.x_label = "deployment round (every test map once per round)";
+  plot.title = "Largest table entry error to the truth during deployment";
+  plot.y_label = "max |w - w_true| over entries";
+  const std::string error_path = stem + "_table_error" + ext;
+  plot_series(error, plot, error_path);
+  plot.title = "True J_risk per episode during deployment (mean over the round's episodes)";
+  plot.y_label = "true J_risk";
+  const std::string risk_path = stem + "_true_risk" + ext;
+  plot_series(risk, plot, risk_path);
+  return {error_path, risk_path};
 }
 
 std::vector<std::string> draw_density_maps(const std::string& out_dir, int width, int height,

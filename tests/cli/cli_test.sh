@@ -67,6 +67,21 @@ if [[ "$learn" == required && -x "$1/cli/fmeanet-learn" ]]; then
   check resume-further-log 0 "" -- test "$(wc -l <"$run/train.csv")" -eq 5
   check eval 0 "suite PM" -- "$bin" eval --checkpoint "$run/checkpoint" --suite PM --maps 2 --out "$work/pm.json"
   check eval-report 0 '"suite": "PM"' -- cat "$work/pm.json"
+  # Shift at deployment over 3 rounds, then the deployment figure of it; a report without
+  # rounds and a malformed argument are refused.
+  check eval-shift 0 "suite PM" -- "$bin" eval --checkpoint "$run/checkpoint" --suite PM --maps 2 \
+    --deployment shift --prior paper-misspecified --deployment-rounds 3 --out "$work/shift.json"
+  check deployment-figure 0 "wrote .*fig_table_error.png" -- "$bin" deployment-figure \
+    --out "$work/fig" shifted="$work/shift.json" trained="$work/pm.json"
+  check deployment-figure-png 0 "PNG" -- head -c 4 "$work/fig_table_error.png"
+  check deployment-figure-png-risk 0 "PNG" -- head -c 4 "$work/fig_true_risk.png"
+  # A reference policy's report has no deployment rounds (nothing calibrates).
+  check eval-reference-report 0 "method oracle-safe" -- "$bin" eval --policy oracle-safe \
+    --set width=10 --set height=10 --set num_agents=2 --set t_max=60 --maps 1 --out "$work/ref.json"
+  check deployment-figure-no-rounds 1 "ref.json: no deployment rounds" -- "$bin" deployment-figure \
+    --out "$work/fig2" a="$work/ref.json"
+  check deployment-figure-bad-arg 1 "expected LABEL=REPORT.json" -- "$bin" deployment-figure \
+    --out "$work/fig2" "$work/shift.json"
   # The GRU actor: trains, writes its carried state, resumes further and evaluates.
   gru=(--set actor_gru=true --set gru_chunk=8)
   check train-gru 0 "done: 256 agent-steps" -- "$bin" train --steps 200 --out "$work/gru" "${tiny[@]}" "${gru[@]}"

@@ -6,6 +6,7 @@
 
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fmea::experiments {
@@ -39,6 +40,16 @@ std::map<std::string, std::vector<double>> read_csv_columns(const std::string& p
 Series average_runs(const std::string& name, const std::vector<std::string>& csv_paths,
                     const std::string& x, const std::string& y,
                     const std::string& weight_column = "");
+
+// The deployment figure (issue 13, docs/reproduce.md "Deployment protocol"): from reports of
+// `fmeanet eval --deployment-rounds K` (one per method or setting, each with its label), the
+// largest table error to the truth and the mean true J_risk against the deployment round, one
+// line per report. Writes PREFIX_table_error.png and PREFIX_true_risk.png (or .svg/.pdf when
+// PREFIX ends in one) and returns their paths. Throws std::runtime_error naming the report that
+// cannot be read or has no deployment rounds, std::invalid_argument for no reports.
+std::vector<std::string> plot_deployment(
+    const std::vector<std::pair<std::string, std::string>>& labelled_reports,
+    const std::string& prefix);
 
 // Fig. 1: one PNG per density ("low", "medium", "high") of a width x height test map with
 // `agents` agents and their trails after `steps` steps of the greedy coverage oracle, hazards
