@@ -45,11 +45,16 @@ for j in "${jobs[@]}"; do
   one $j &
   running=$((running + 1)) started=$((started + 1))
   if (( running >= 2 )); then
-    wait -n
+    wait -n || true  # a failed evaluation is reported at the end
     running=$((running - 1))
     el=$(( $(date +%s) - t0 ))
     echo "[sweep] $((started - running))/$total done, ${el}s elapsed, ETA $(( el * (total - started + running) / (started - running) ))s"
   fi
 done
-wait
-echo "[sweep] all $total done in $(( $(date +%s) - t0 ))s"
+wait || true
+missing=0
+for f in "$out"/*.log; do
+  [[ -f "${f%.log}.json" ]] || { echo "[sweep] failed: ${f%.log} (log $f)"; missing=$((missing + 1)); }
+done
+echo "[sweep] $((total - missing)) of $total done in $(( $(date +%s) - t0 ))s"
+[[ $missing -eq 0 ]]

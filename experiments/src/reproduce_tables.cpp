@@ -3,6 +3,7 @@
 #include "fmea/experiments/figures.hpp"
 #include "fmea/experiments/reproduce.hpp"
 
+#include "runs.hpp"
 #include "table_specs.hpp"
 
 #include "fmea/env/config.hpp"
@@ -222,22 +223,26 @@ UnitMeans read_unit_means(const internal::Group& group, const ReproduceOptions& 
   for (int seed = 1; seed <= o.seeds; ++seed) {
     const std::string path = internal::planned_run(group.train, seed, o.out).out + "/" +
                              internal::eval_file(group.eval);
-    std::ifstream in(path);
-    if (!in) continue;
-    const auto j = nlohmann::json::parse(in);
-    const auto& options = j.at("options");
-    const std::size_t first_round = options.at("num_maps").get<std::size_t>() *
-                                    options.at("episodes_per_map").get<std::size_t>();
-    const auto& episodes = j.at("episodes");
+    if (!fs::exists(path)) continue;
+    const nlohmann::json j = internal::read_json(path);
     std::map<UnitKey, std::pair<std::array<double, 3>, int>> sums;
-    for (std::size_t i = 0; i < episodes.size() && i < first_round; ++i) {
-      const auto& e = episodes[i];
-      auto& [sum, count] = sums[{seed, e.at("map_index").get<int>(),
-                                 e.at("map_seed").get<std::uint64_t>()}];
-      sum[0] += 100.0 * e.at("safe_coverage").get<double>();
-      sum[1] += e.at("violations").get<double>();
-      sum[2] += e.at("j_risk").get<double>();
-      ++count;
+    try {
+      const auto& options = j.at("options");
+      const std::size_t first_round = options.at("num_maps").get<std::size_t>() *
+                                      options.at("episodes_per_map").get<std::size_t>();
+      const auto& episodes = j.at("episodes");
+      for (std::size_t i = 0; i < episodes.size() && i < first_round; ++i) {
+        const auto& e = episodes[i];
+        auto& [sum, count] = sums[{seed, e.at("map_index").get<int>(),
+                                   e.at("map_seed").get<std::uint64_t>()}];
+        sum[0] += 100.0 * e.at("safe_coverage").get<double>();
+        sum[1] += e.at("violations").get<double>();
+        sum[2] += e.at("j_risk").get<double>();
+        ++count;
+      }
+    } catch (const nlohmann::json::exception& e) {
+      throw std::runtime_error(path + ": not an evaluation report with its episodes (" +
+                               e.what() + ")");
     }
     for (const auto& [key, value] : sums) {
       out[key] = {value.first[0] / value.second, value.first[1] / value.second,

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <stdexcept>
 #include <thread>
 
@@ -96,9 +97,16 @@ Job train_job(const std::string& exe, const std::string& out, const TrainJob& ru
 }
 
 std::function<void(const std::string&)> progress_log(const std::string& path) {
-  return [path](const std::string& line) {
+  auto warned = std::make_shared<bool>(false);
+  return [path, warned](const std::string& line) {
     std::cerr << line << "\n" << std::flush;
-    semantics::append_to_file(path, line + "\n");
+    try {
+      semantics::append_to_file(path, line + "\n");
+    } catch (const std::runtime_error& e) {
+      // Not fatal: the jobs are running and their own logs are written; say it once.
+      if (!*warned) std::cerr << "warning: " << e.what() << " (progress on stderr only)\n";
+      *warned = true;
+    }
   };
 }
 
