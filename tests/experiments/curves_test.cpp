@@ -10,6 +10,7 @@
 #include "fmea/policy/evaluate.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -61,7 +62,8 @@ TEST(CurvesTiny, TrainsThenReusesAndDrawsTheRunsWithTheReferences) {
   o.seeds = 2;
   o.jobs = 2;
   o.smooth = 1;
-  o.out = (fs::temp_directory_path() / "fmea_curves_tiny").string();
+  o.out = (fs::temp_directory_path() / ("fmea_curves_tiny_" + std::to_string(::getpid())))
+              .string();
   fs::remove_all(o.out);
   o.learn_exe = exe;
   ASSERT_EQ(run_curves(o), 0) << "see " << o.out << "/curves.log";
@@ -135,6 +137,7 @@ TEST(CurvesTiny, TrainsThenReusesAndDrawsTheRunsWithTheReferences) {
   bad = o;
   bad.smooth = 0;
   EXPECT_THROW(run_curves(bad), std::invalid_argument);
+  if (!HasFailure()) fs::remove_all(o.out);  // kept for a look when something failed
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include "fmea/semantics/presets.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include <cstdlib>
@@ -24,8 +25,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Unique per process: two builds' test runs on one machine must not share (and remove) a folder.
 std::string temp_dir(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / ("fmea_reproduce_" + name);
+  const auto dir = fs::temp_directory_path() /
+                   ("fmea_reproduce_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir.string();
@@ -379,6 +382,7 @@ TEST(ReproduceTiny, EveryTableEndToEndAndCalibrationCorrectsThePrior) {
   }
   ASSERT_EQ(wrong, 6);  // Table VII's three wrong rows, two entries each
   EXPECT_LT(error_after, 0.5 * error_before);
+  if (!HasFailure()) fs::remove_all(o.out);  // kept for a look when something failed
 }
 
 }  // namespace
