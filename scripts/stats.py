@@ -9,12 +9,12 @@ _T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 
 
 
 def t975(df):
-    """t_{0.975, df}, df rounded down (conservative); past 30, the value of df 60, 120 or the
-    normal's 1.960 at or below df."""
+    """t_{0.975, df} with df rounded down to the nearest tabled value (1..30, 60, 120, infinity),
+    so never smaller than the exact quantile (conservative)."""
     df = max(1, int(df))
     if df <= len(_T975):
         return _T975[df - 1]
-    return 2.000 if df < 60 else 1.980 if df < 120 else 1.960
+    return _T975[-1] if df < 60 else 2.000 if df < 120 else 1.980
 
 
 def mean_ci95(values):

@@ -267,22 +267,32 @@ std::string write_differences(const internal::TableSpec& spec, const ReproduceOp
   std::ostringstream md, cv;
   cv << "world,difference,column,metric,mean,ci95_low,ci95_high,units,seed_mean,seed_ci95_low,"
         "seed_ci95_high,seeds\n";
+  // Each cell's reports are read once: an FMEA-Net row is paired with two baselines.
+  std::map<const internal::Group*, UnitMeans> read;
+  auto units_of = [&](const internal::Group& g) -> const UnitMeans& {
+    auto it = read.find(&g);
+    if (it == read.end()) it = read.emplace(&g, read_unit_means(g, o)).first;
+    return it->second;
+  };
+  auto csv_interval = [](const env::MeanInterval& m) {
+    return (m.n ? fixed(m.mean, 4) + "," + fixed(m.mean - m.ci95, 4) + "," +
+                      fixed(m.mean + m.ci95, 4)
+                : std::string(",,")) +
+           "," + std::to_string(m.n);
+  };
   bool any = false;
   for (const auto& a : spec.rows) {
     if (method_of(a) != "fmea-net") continue;
+    const std::vector<std::string> world_text(a.labels.begin(),
+                                              a.labels.begin() + std::min(world, a.labels.size()));
     for (const auto& b : spec.rows) {
       const std::string m = method_of(b);
       if (m != "static-fmea" && m != "scalar-penalty") continue;
-      if (!std::equal(a.labels.begin(), a.labels.begin() + std::min(world, a.labels.size()),
-                      b.labels.begin())) {
-        continue;
-      }
-      std::vector<std::string> world_text(a.labels.begin(),
-                                          a.labels.begin() + std::min(world, a.labels.size()));
+      if (!std::equal(world_text.begin(), world_text.end(), b.labels.begin())) continue;
       const std::string pair = "fmea-net - " + m;
       for (std::size_t gi = 0; gi < a.groups.size() && gi < b.groups.size(); ++gi) {
-        const UnitMeans ua = read_unit_means(a.groups[gi], o);
-        const UnitMeans ub = read_unit_means(b.groups[gi], o);
+        const UnitMeans& ua = units_of(a.groups[gi]);
+        const UnitMeans& ub = units_of(b.groups[gi]);
         std::vector<std::string> cells = world_text;
         cells.push_back(pair);
         if (!a.groups[gi].column.empty()) cells.push_back(a.groups[gi].column);
@@ -308,15 +318,8 @@ std::string write_differences(const internal::TableSpec& spec, const ReproduceOp
                             interval_text(s));
           }
           cv << csv(join(world_text, " ")) << "," << csv(pair) << "," << csv(a.groups[gi].column)
-             << "," << csv(metrics[k]) << ","
-             << (u.n ? fixed(u.mean, 4) + "," + fixed(u.mean - u.ci95, 4) + "," +
-                           fixed(u.mean + u.ci95, 4)
-                     : std::string(",,"))
-             << "," << u.n << ","
-             << (s.n ? fixed(s.mean, 4) + "," + fixed(s.mean - s.ci95, 4) + "," +
-                           fixed(s.mean + s.ci95, 4)
-                     : std::string(",,"))
-             << "," << s.n << "\n";
+             << "," << csv(metrics[k]) << "," << csv_interval(u) << "," << csv_interval(s)
+             << "\n";
         }
         if (!any) {
           std::vector<std::string> header(spec.label_columns.begin(),

@@ -1,6 +1,5 @@
 #include "table_specs.hpp"
 
-#include <algorithm>
 #include <filesystem>
 #include <stdexcept>
 
@@ -222,12 +221,11 @@ policy::TrainConfig base_config(const std::string& method, const ReproducePreset
     const auto colon = s.find(':');
     if (colon != std::string::npos && colon < eq) {
       const std::string only = s.substr(0, colon);
-      const auto& known = policy::method_names();
-      if (std::find(known.begin(), known.end(), only) == known.end()) {
-        std::string list;
-        for (const auto& n : known) list += (list.empty() ? "" : ", ") + n;
-        throw std::invalid_argument("--set " + s + ": unknown method '" + only +
-                                    "' before ':' (expected one of: " + list + ")");
+      try {
+        policy::TrainConfig check;
+        policy::apply_method(&check, only);  // refuses an unknown method, naming the known ones
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument("--set " + s + ": " + e.what());
       }
       if (only == method) policy::set_assignment(&c, s.substr(colon + 1));
       continue;
