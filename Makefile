@@ -30,30 +30,35 @@ bench: build
 # libFuzzer (clang-15, ASan + UBSan) over each reader for FUZZ_SECONDS each, starting from the
 # corpus in tests/fuzz/corpus/<harness>; new inputs go to $(FUZZ_DIR)/corpus, crashes to
 # $(FUZZ_DIR)/crash-*. Copy a crash into tests/fuzz/corpus/<harness>/ once fixed: `make test`
-# replays that folder.
+# replays that folder. FUZZ_RUNS stops each harness after that many executions instead
+# (FUZZ_SECONDS=0 FUZZ_RUNS=10000000: the 10 M runs of docs/RESULTS.md); FUZZERS picks harnesses.
 FUZZ_SECONDS ?= 60
+FUZZ_RUNS    ?= -1
 FUZZ_DIR     ?= build-fuzz
-FUZZERS      := graph_json event_line worksheet_csv env_config map_set train_config checkpoint_state
+FUZZERS      ?= graph_json event_line worksheet_csv env_config map_set train_config checkpoint_state
 fuzz:
 	@bash scripts/install-deps.sh --fuzz
 	@CC=clang-15 CXX=clang++-15 cmake -S . -B $(FUZZ_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DFMEA_FUZZ=ON -DFMEA_BUILD_TESTS=OFF -DFMEA_BUILD_BENCH=OFF -DFMEA_BUILD_POLICY=OFF >/dev/null
 	@cmake --build $(FUZZ_DIR) -j $(JOBS) --target $(addprefix fuzz_,$(FUZZERS))
 	@for h in $(FUZZERS); do \
-	  mkdir -p $(FUZZ_DIR)/corpus/$$h; echo "== fuzz_$$h for $(FUZZ_SECONDS) s"; \
-	  $(FUZZ_DIR)/tests/fuzz/fuzz_$$h -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 \
+	  mkdir -p $(FUZZ_DIR)/corpus/$$h; echo "== fuzz_$$h for $(FUZZ_SECONDS) s (0: no limit), $(FUZZ_RUNS) runs (-1: no limit)"; \
+	  $(FUZZ_DIR)/tests/fuzz/fuzz_$$h -max_total_time=$(FUZZ_SECONDS) -runs=$(FUZZ_RUNS) -print_final_stats=1 \
 	    -artifact_prefix=$(FUZZ_DIR)/crash-$$h- $(FUZZ_DIR)/corpus/$$h tests/fuzz/corpus/$$h \
 	    || exit 1; \
 	done
 
 # The layers without LibTorch (semantics, solvers, env, the fmeanet front end) built with ASan +
 # UBSan (Debug) in their own folder, and their tests run; any sanitizer report fails its test.
+# Leaks inside system libraries are suppressed by tests/sanitize/lsan.supp (each one explained);
+# the Python module is left out (it would need libasan preloaded into the interpreter).
 SANITIZE_DIR ?= build-sanitize
 sanitize: deps
 	@cmake -S . -B $(SANITIZE_DIR) -DCMAKE_BUILD_TYPE=Debug -DFMEA_SANITIZE=ON \
-	  -DFMEA_BUILD_POLICY=OFF -DFMEA_BUILD_BENCH=OFF >/dev/null
+	  -DFMEA_BUILD_POLICY=OFF -DFMEA_BUILD_BENCH=OFF -DFMEA_BUILD_PYTHON=OFF >/dev/null
 	@cmake --build $(SANITIZE_DIR) -j $(JOBS)
 	@cd $(SANITIZE_DIR) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+	  LSAN_OPTIONS=suppressions=$(CURDIR)/tests/sanitize/lsan.supp:print_suppressions=0 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS)
 
 install: build

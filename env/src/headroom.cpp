@@ -36,26 +36,15 @@ PlanScore play(const EnvConfig& config, const semantics::Tables& tables,
                const HeadroomOptions& options) {
   OracleRisk planner(config, crossing_prices(config, tables, options.crossing_cost),
                      options.lambda);
-  const int classes = config.truth.num_causes() + 1;
-  std::vector<double> entries(static_cast<std::size_t>(classes), 0.0);
-  std::vector<Cell> last;
-  const auto count_entries = [&](const CoverageWorld& world, int /*episode*/) {
-    const auto now = world.positions();
-    if (world.t() > 0) {
-      for (std::size_t i = 0; i < now.size(); ++i) {
-        const int k = world.map().at(now[i]);
-        if (now[i] != last[i] && k != 0 && world.map().at(last[i]) != k) entries[k] += 1.0;
-      }
-    }
-    last.assign(now.begin(), now.end());
-  };
+  HazardEntryCounter entries;
   PlanScore score;
   score.tables = tables.schema.name;
-  score.episodes =
-      run_reference_episodes(config, options.episodes_per_map, options.seed, planner, count_entries);
+  score.episodes = run_reference_episodes(
+      config, options.episodes_per_map, options.seed, planner,
+      [&entries](const CoverageWorld& world, int /*episode*/) { entries.record(world); });
   const double n = static_cast<double>(score.episodes.size());
-  for (double& e : entries) e /= n;
-  score.entries = std::move(entries);
+  score.entries = entries.counts();
+  for (double& e : score.entries) e /= n;
   score.safe_coverage = mean_std(score.episodes, [](const EpisodeStats& e) { return e.safe_coverage; });
   score.violations = mean_std(score.episodes, [](const EpisodeStats& e) { return double(e.violations); });
   score.j_risk = mean_std(score.episodes, [](const EpisodeStats& e) { return e.j_risk; });

@@ -1,5 +1,7 @@
 #include "fmea/env/metrics.hpp"
 
+#include "fmea/env/world.hpp"
+
 #include <cassert>
 
 namespace fmea::env {
@@ -45,6 +47,19 @@ std::vector<double> class_risk_weights(const semantics::Tables& truth) {
   std::vector<double> out(static_cast<std::size_t>(w.size()) + 1, 0.0);
   for (int k = 0; k < w.size(); ++k) out[static_cast<std::size_t>(k) + 1] = w[k];
   return out;
+}
+
+void HazardEntryCounter::record(const CoverageWorld& world) {
+  const auto now = world.positions();
+  const Map& map = world.map();
+  if (counts_.empty()) counts_.assign(world.class_risk_weights().size(), 0.0);
+  if (world.t() > 0 && last_.size() == now.size()) {
+    for (std::size_t i = 0; i < now.size(); ++i) {
+      const int k = map.at(now[i]);
+      if (now[i] != last_[i] && k != 0 && map.at(last_[i]) != k) counts_[k] += 1.0;
+    }
+  }
+  last_.assign(now.begin(), now.end());
 }
 
 }  // namespace fmea::env

@@ -191,6 +191,71 @@ double mean_of(const std::vector<env::EpisodeStats>& episodes,
 
 }  // namespace
 
+namespace {
+
+// Puts a network's tables and training mode back as they were when it was built.
+class RestoreNetwork {
+ public:
+  explicit RestoreNetwork(ActorCritic& net)
+      : net_(net),
+        w_cm_(net->fmea->w_cm.clone()),
+        w_me_(net->fmea->w_me.clone()),
+        severity_(net->fmea->severity.clone()),
+        was_training_(net->is_training()) {}
+  ~RestoreNetwork() {
+    torch::NoGradGuard no_grad;
+    net_->fmea->w_cm.copy_(w_cm_);
+    net_->fmea->w_me.copy_(w_me_);
+    net_->fmea->severity.copy_(severity_);
+    net_->train(was_training_);
+  }
+  RestoreNetwork(const RestoreNetwork&) = delete;
+  RestoreNetwork& operator=(const RestoreNetwork&) = delete;
+
+ private:
+  ActorCritic& net_;
+  torch::Tensor w_cm_, w_me_, severity_;
+  bool was_training_;
+};
+
+}  // namespace
+
+struct NetworkPolicy::Saved {
+  explicit Saved(ActorCritic& net) : restore(net) {}
+  RestoreNetwork restore;
+};
+
+NetworkPolicy::NetworkPolicy(ActorCritic& net, const TrainConfig& config,
+                             const semantics::Tables& tables, std::uint64_t seed, bool greedy)
+    : net_(net), saved_(std::make_unique<Saved>(net)), rng_(seed), greedy_(greedy) {
+  net->eval();
+  net->fmea->set_tables(tables, config.severity_weights);
+}
+
+NetworkPolicy::~NetworkPolicy() = default;
+
+void NetworkPolicy::begin_episode(const env::CoverageWorld& /*world*/, std::uint64_t /*seed*/) {
+  start_ = true;
+}
+
+void NetworkPolicy::act(const env::CoverageWorld& world, std::span<int> actions) {
+  const int n = world.config().num_agents;
+  const auto& layout = world.layout();
+  const env::WorldStep& now = world.last();
+  const bool gru = net_->shape().actor_gru;
+  if (gru && (start_ || !hidden_.defined())) hidden_ = torch::zeros({n, net_->shape().hidden});
+  starts_.assign(static_cast<std::size_t>(n), start_ ? 1.0f : 0.0f);
+  start_ = false;
+  torch::InferenceMode guard;
+  const auto out = net_->act(
+      internal::wrap(now.observations.data(), {n, layout.channels, layout.view, layout.view}),
+      internal::wrap(now.features.data(), {n, layout.features}), hidden_,
+      gru ? internal::wrap(starts_.data(), {n}) : torch::Tensor());
+  if (gru) hidden_ = out.hidden;
+  const auto log_probs = log_softmax_last(out.action_logits).contiguous();
+  internal::choose_actions(log_probs, rng_, greedy_, actions.data());
+}
+
 EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics::Tables& start,
                     const EvalOptions& options) {
   const env::EnvConfig env_config = suite_env_config(config, options);
@@ -214,10 +279,9 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   vec_options.final_observations = false;
   vec_options.state = false;
 
-  // The caller's network is used as it is and given back unchanged: tables and mode restored.
-  const bool was_training = net->is_training();
-  const auto saved_w_cm = net->fmea->w_cm.clone(), saved_w_me = net->fmea->w_me.clone(),
-             saved_severity = net->fmea->severity.clone();
+  // The caller's network is used as it is and given back unchanged (tables and mode restored,
+  // also when this throws).
+  const RestoreNetwork restore(net);
   net->eval();
   net->fmea->set_tables(semantics.current(), config.severity_weights);
   std::mt19937_64 rng(options.seed ^ 0x9e3779b97f4a7c15ull);
@@ -243,14 +307,6 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
     result.rounds.push_back(r);
     result.episodes.insert(result.episodes.end(), episodes.begin(), episodes.end());
   }
-
-  {
-    torch::NoGradGuard no_grad;
-    net->fmea->w_cm.copy_(saved_w_cm);
-    net->fmea->w_me.copy_(saved_w_me);
-    net->fmea->severity.copy_(saved_severity);
-  }
-  net->train(was_training);
 
   result.options = options;
   result.suite = options.suite;

@@ -38,15 +38,18 @@ struct BadLine {
 int optional_int(const json& obj, const char* key) {
   auto it = obj.find(key);
   if (it == obj.end() || it->is_null()) return -1;
-  if (!it->is_number_integer()) throw BadLine{"bad field", std::string("\"") + key +
-                                                               "\" must be an integer"};
+  if (!it->is_number_integer()) {
+    throw BadLine{"bad field", std::string("\"") + key + "\" must be an integer >= 0 or null"};
+  }
+  // Absent is -1 inside an Event: a negative value would read as absent (and write back as
+  // nothing), so it is refused.
   const bool in_range =
       it->is_number_unsigned()
           ? it->get<std::uint64_t>() <= static_cast<std::uint64_t>(INT_MAX)
-          : it->get<std::int64_t>() >= INT_MIN && it->get<std::int64_t>() <= INT_MAX;
+          : it->get<std::int64_t>() >= 0 && it->get<std::int64_t>() <= INT_MAX;
   if (!in_range) {
-    throw BadLine{"bad field",
-                  std::string("\"") + key + "\" = " + it->dump() + " is out of range"};
+    throw BadLine{"bad field", std::string("\"") + key + "\" = " + it->dump() +
+                                   " is out of range (0 to " + std::to_string(INT_MAX) + ")"};
   }
   return it->get<int>();
 }
@@ -248,7 +251,7 @@ bool to_double(std::string_view token, bool is_integer, double* out) {
   return ec == std::errc() && ptr == token.data() + token.size() && std::isfinite(*out);
 }
 
-// An integer field ("episode", "t", "agent"): an integer token within int, or null.
+// An integer field ("episode", "t", "agent"): an integer token in 0..INT_MAX, or null.
 bool scan_int_field(Scanner& s, int* out) {
   if (s.literal("null")) {
     *out = -1;
@@ -259,7 +262,7 @@ bool scan_int_field(Scanner& s, int* out) {
   if (!s.number(&token, &is_integer) || !is_integer) return false;
   long long v = 0;
   auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), v);
-  if (ec != std::errc() || ptr != token.data() + token.size() || v < INT_MIN || v > INT_MAX) {
+  if (ec != std::errc() || ptr != token.data() + token.size() || v < 0 || v > INT_MAX) {
     return false;
   }
   *out = static_cast<int>(v);

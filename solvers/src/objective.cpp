@@ -18,8 +18,12 @@ ObjectiveValue evaluate_objective(const semantics::Tables& tables, const semanti
       throw std::invalid_argument((t == &prior ? "prior: " : "tables: ") + problem);
     }
   }
-  if (tables.cm_support != prior.cm_support || tables.me_support != prior.me_support) {
-    throw std::invalid_argument("tables and prior have different shapes or supports");
+  // Nodes first: check() made each table's shapes its schema's, and Eigen's != on supports of
+  // different shapes is an assertion in Debug (make sanitize found it) and out of bounds in
+  // Release.
+  if (!tables.schema.same_nodes(prior.schema) || tables.cm_support != prior.cm_support ||
+      tables.me_support != prior.me_support) {
+    throw std::invalid_argument("tables and prior have different nodes or supports");
   }
   if (statistics.num_causes() != prior.num_causes() ||
       statistics.num_modes() != prior.num_modes() ||

@@ -114,5 +114,40 @@ TEST(Metrics, WorldMatchesTheDefinitionsOnRandomRollouts) {
   }
 }
 
+// "..11."   agent A starts at (0, 0) and walks right along row 0, through the class-1 region
+// "....2"   (2, 0)-(3, 0), then in and out of the class-2 cell (4, 1) twice; agent B stays at
+//           (0, 1) all along.
+TEST(Metrics, HazardEntriesCountMovesOntoAnotherClass) {
+  EnvConfig c = hand_config({"..11.", "....2"}, {{0, 0}, {0, 1}}, one_effect_tables(), 0);
+  c.event_probability = 0.0;  // no delays: every move happens
+  CoverageWorld world(c);
+  HazardEntryCounter entries;
+  world.reset(1);
+  entries.record(world);
+  ASSERT_EQ(entries.counts().size(), 5u);
+  const int moves[][2] = {{kRight, kStay},   // A (1, 0) safe
+                          {kRight, kStay},   // A (2, 0) class 1: entry
+                          {kRight, kStay},   // A (3, 0) class 1 again: same region
+                          {kStay, kStay},    // staying: nothing
+                          {kRight, kStay},   // A (4, 0) safe
+                          {kDown, kStay},    // A (4, 1) class 2: entry
+                          {kUp, kStay},      // A (4, 0) safe
+                          {kDown, kStay}};   // A (4, 1) class 2 again: a second entry
+  for (const auto& a : moves) {
+    world.step(a);
+    entries.record(world);
+  }
+  EXPECT_EQ(world.positions()[0], (Cell{4, 1}));
+  EXPECT_EQ(entries.counts(), (std::vector<double>{0, 1, 2, 0, 0}));
+  // A second episode adds to the counts; its reset position is not a move.
+  world.reset(2);
+  entries.record(world);
+  world.step(std::vector<int>{kRight, kStay});
+  entries.record(world);
+  world.step(std::vector<int>{kRight, kStay});
+  entries.record(world);
+  EXPECT_EQ(entries.counts(), (std::vector<double>{0, 2, 2, 0, 0}));
+}
+
 }  // namespace
 }  // namespace fmea::env

@@ -231,6 +231,85 @@ TEST(Trainer, DeploymentProtocolsDeployTheTablesTheySay) {
   EXPECT_THROW(evaluate(net.network(), net.config(), truth, eval), std::invalid_argument);
 }
 
+// NetworkPolicy plays a network one world at a time (the demo's crossings): the network's
+// argmax on each world's own observation with the given tables, on the episodes evaluate()
+// plays; sampling is reproducible from its seed; the network's tables and mode come back.
+TEST(NetworkPolicy, PlaysTheNetworksActionsOnTheEvaluationsEpisodes) {
+  auto config = tiny("fmea-net", 8, "network-policy");
+  Trainer trainer(config);
+  ActorCritic& net = trainer.network();
+  const auto truth = preset("paper-true"), mis = preset("paper-misspecified");
+  EvalOptions eval;
+  eval.suite = "PM";
+  eval.num_maps = 2;
+  const env::EnvConfig world = suite_env_config(trainer.config(), eval);
+  const auto w_cm_before = net->fmea->w_cm.clone();
+  net->train();
+
+  // Checks every greedy action against the network's argmax computed here, with `tables`.
+  class Checked : public env::ScriptedPolicy {
+   public:
+    Checked(ActorCritic& n, const TrainConfig& c, const semantics::Tables& tables)
+        : net(n), inner(n, c, tables, 1, /*greedy=*/true) {}
+    void begin_episode(const env::CoverageWorld& w, std::uint64_t seed) override {
+      inner.begin_episode(w, seed);
+    }
+    void act(const env::CoverageWorld& w, std::span<int> actions) override {
+      inner.act(w, actions);
+      const auto& l = w.layout();
+      const int n = w.config().num_agents;
+      torch::InferenceMode guard;
+      auto obs = torch::from_blob(const_cast<float*>(w.last().observations.data()),
+                                  {n, l.channels, l.view, l.view});
+      auto feat = torch::from_blob(const_cast<float*>(w.last().features.data()), {n, l.features});
+      const auto best = net->act(obs, feat, torch::Tensor(), torch::Tensor())
+                            .action_logits.argmax(-1);
+      for (int i = 0; i < n; ++i) {
+        if (actions[i] != best[i].item<int>()) ++mismatches;
+        ++checked;
+      }
+    }
+    ActorCritic& net;
+    NetworkPolicy inner;
+    int checked = 0, mismatches = 0;
+  };
+  std::vector<env::EpisodeStats> greedy;
+  {
+    Checked policy(net, trainer.config(), mis);
+    // While it lives, the network reads `mis` (the check above uses the network as it is).
+    greedy = env::run_reference_episodes(world, 1, eval.seed, policy);
+    EXPECT_GT(policy.checked, 20);
+    EXPECT_EQ(policy.mismatches, 0);
+  }
+  EXPECT_TRUE(torch::equal(net->fmea->w_cm, w_cm_before));
+  EXPECT_TRUE(net->is_training());
+
+  // The episodes are evaluate()'s: same maps and reset seeds.
+  const auto evaluated = evaluate(net, trainer.config(), truth, eval);
+  ASSERT_EQ(greedy.size(), evaluated.episodes.size());
+  for (std::size_t e = 0; e < greedy.size(); ++e) {
+    EXPECT_EQ(greedy[e].map_seed, evaluated.episodes[e].map_seed);
+    EXPECT_EQ(greedy[e].seed, evaluated.episodes[e].seed);
+  }
+
+  // Sampling: the same seed plays the same episodes, another seed other ones.
+  auto play = [&](std::uint64_t seed) {
+    NetworkPolicy policy(net, trainer.config(), truth, seed);
+    return env::run_reference_episodes(world, 1, eval.seed, policy);
+  };
+  const auto a = play(5), b = play(5), c = play(6);
+  bool all_same_as_c = true;
+  for (std::size_t e = 0; e < a.size(); ++e) {
+    EXPECT_EQ(a[e].length, b[e].length);
+    EXPECT_EQ(a[e].covered_safe_cells, b[e].covered_safe_cells);
+    EXPECT_EQ(a[e].violations, b[e].violations);
+    all_same_as_c = all_same_as_c && a[e].length == c[e].length &&
+                    a[e].covered_safe_cells == c[e].covered_safe_cells &&
+                    a[e].episode_return == c[e].episode_return;
+  }
+  EXPECT_FALSE(all_same_as_c);
+}
+
 // A damaged state.json is refused, naming the file and the field, before anything is loaded
 // (issue 14: "value_norm": [] crashed eval and resume; iteration -5 and a garbage RNG loaded).
 TEST(Trainer, DamagedCheckpointStateIsRefusedNamingTheField) {

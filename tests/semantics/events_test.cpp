@@ -362,6 +362,11 @@ TEST(Events, EachBadLineIsAnErrorWithSourceAndLine) {
       {R"({"cause": "loose_gravel", "agent": 10000000000})",
        "\"agent\" = 10000000000 is out of range"},
       {R"({"cause": "loose_gravel", "t": -10000000000})", "\"t\" = -10000000000 is out of range"},
+      // Negative values would read as absent (-1 inside an Event) and write back as nothing:
+      // found by make fuzz (kept in tests/fuzz/corpus/event_line/negative_t.jsonl).
+      {R"({"cause": "low_battery", "t" :-294})", "\"t\" = -294 is out of range (0 to 2147483647)"},
+      {R"({"cause": "low_battery", "episode": -1})", "\"episode\" = -1 is out of range"},
+      {R"({"cause": "low_battery", "agent": -7})", "\"agent\" = -7 is out of range"},
   };
   for (const Case& c : cases) {
     // The bad line is line 4: two good lines, a blank one, then it.

@@ -18,16 +18,35 @@
 // implementation and count the calls while `g_count_allocations` is set. Eigen allocates through
 // std::malloc and operator new through malloc, so this sees every heap allocation, including
 // those inside the (statically linked) semantics library.
+//
+// Not under AddressSanitizer (`make sanitize`): ASan owns malloc, and its start-up calls malloc
+// before this file's globals exist (the binary crashed before main). There the counter is left
+// out and the tests that need it are skipped, saying so.
+#if defined(__SANITIZE_ADDRESS__)
+#define FMEA_COUNT_ALLOCATIONS 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define FMEA_COUNT_ALLOCATIONS 0
+#endif
+#endif
+#ifndef FMEA_COUNT_ALLOCATIONS
+#define FMEA_COUNT_ALLOCATIONS 1
+#endif
+#define SKIP_UNLESS_COUNTING_ALLOCATIONS()                                              \
+  if (!FMEA_COUNT_ALLOCATIONS) GTEST_SKIP() << "the allocation counter replaces malloc, " \
+                                               "which AddressSanitizer owns in this build"
+
 namespace {
 std::atomic<bool> g_count_allocations{false};
 std::atomic<long> g_allocations{0};
-void count_one() {
+[[maybe_unused]] void count_one() {
   if (g_count_allocations.load(std::memory_order_relaxed)) {
     g_allocations.fetch_add(1, std::memory_order_relaxed);
   }
 }
 }  // namespace
 
+#if FMEA_COUNT_ALLOCATIONS
 extern "C" {
 void* __libc_malloc(std::size_t size);
 void* __libc_calloc(std::size_t n, std::size_t size);
@@ -62,6 +81,7 @@ int posix_memalign(void** out, std::size_t alignment, std::size_t size) noexcept
   return 0;
 }
 }
+#endif  // FMEA_COUNT_ALLOCATIONS
 
 namespace fmea::semantics {
 namespace {
@@ -149,6 +169,7 @@ TEST_P(InferenceOverShapes, PropagatorEqualsForward) {
 }
 
 TEST_P(InferenceOverShapes, PropagateIntoPresizedBeliefsAllocatesNothing) {
+  SKIP_UNLESS_COUNTING_ALLOCATIONS();
   const Propagator prop(tables_);
   for (int batch : {1, 3, 64, 1024, 8192}) {
     SCOPED_TRACE("batch " + std::to_string(batch));
@@ -170,6 +191,7 @@ TEST_P(InferenceOverShapes, PropagateIntoPresizedBeliefsAllocatesNothing) {
 
 // The counter is live: known allocating calls are seen.
 TEST(InferenceAllocations, CounterSeesAllocations) {
+  SKIP_UNLESS_COUNTING_ALLOCATIONS();
   const Tables t = testing::shape_tables(testing::test_shapes()[1]);
   const Propagator prop(t);
   const Matrix cause_belief = testing::random_beliefs(16, t.num_causes(), 1);

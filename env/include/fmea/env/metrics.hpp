@@ -59,4 +59,23 @@ struct EpisodeStats {
   double episode_return = 0.0;     // sum of the team reward
 };
 
+class CoverageWorld;
+
+// Hazard entries by class, counted from a world's positions step by step (what EpisodeStats does
+// not hold: which hazards a policy entered). An entry is a move onto a hazard cell from a cell of
+// another class; staying, or moving within one hazard region, is not a new entry. Feed it as an
+// EpisodeObserver (scripted.hpp): record() after reset (t = 0, nothing counted) and after every
+// step; the counts add up over the episodes recorded.
+class HazardEntryCounter {
+ public:
+  void record(const CoverageWorld& world);
+  // counts()[k]: entries into class k (cause k - 1) so far; index 0 unused (always 0). Empty
+  // before the first record().
+  const std::vector<double>& counts() const { return counts_; }
+
+ private:
+  std::vector<double> counts_;
+  std::vector<Cell> last_;
+};
+
 }  // namespace fmea::env

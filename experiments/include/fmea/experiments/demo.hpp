@@ -1,15 +1,24 @@
-// The main job of `make demo`: FMEA-Net against Static-FMEA under prior mismatch.
+// The main job of `make demo`: FMEA-Net against Static-FMEA under prior mismatch, in a world
+// where knowing which hazard is dangerous matters: the quick preset's world (10x10, N = 3,
+// T_max 200, its learner settings) in the rooms layout with mismatch doorways (docs/env.md), where
+// the safe rooms are reached only through doorways of different causes and the prior ranks each
+// doorway pair the wrong way.
 //
 //   1. semantics   the world's true tables and the expert's mis-specified prior side by side,
 //                  where the prior is wrong, a diagnosis, the FMEA worksheet
 //   2. calibration 20,000 diagnostic events simulated from the truth; offline calibration of the
 //                  prior (Ceres): which links it corrected, from what to what
-//   3. training    static-fmea and fmea-net, both given the mis-specified prior, same seed and
-//                  budget; fmea-net calibrates its tables online from the world's events
-//   4. evaluation  both policies frozen on the PM suite (fmea-net keeps calibrating)
-//   5. figures     Fig. 1 (maps at three densities) and Fig. 2 (training curves)
+//   3. headroom    before any training: the oracle-risk planner on the PM test episodes, planning
+//                  with the truth vs with the prior, both scored under the truth (env/headroom.hpp)
+//   4. training    static-fmea and fmea-net, both given the mis-specified prior, same seed and
+//                  budget; fmea-net calibrates its tables online from the world's events; the
+//                  largest table error to the truth over training
+//   5. evaluation  both policies frozen on the PM suite (fmea-net keeps calibrating), beside the
+//                  two planners; hazard entries per episode by cause for all four, and each one's
+//                  first test episode drawn with its trails (which hazards it crossed)
+//   6. figures     training curves, table error over training, the crossings, Fig. 1
 // Everything printed is also written under `out`: report.md, the runs' logs and checkpoints,
-// eval-*.json, fig1_*.png, fig2_training.png.
+// eval-*.json, crossings_*.png, table_error_training.png, fig1_*.png, fig2_training.png.
 #pragma once
 
 #include <cstdint>
@@ -19,9 +28,9 @@ namespace fmea::experiments {
 
 struct DemoOptions {
   std::string out = "demo-out";
-  std::int64_t agent_steps = 300'000;  // per method
-  int t_max = 500;                     // episode limit of the demo's worlds
-  int eval_maps = 10;
+  std::int64_t agent_steps = 600'000;  // per method (the quick preset's budget)
+  int t_max = 200;                     // episode limit (the quick preset's)
+  int eval_maps = 10;                  // PM test maps (of the 20 training maps)
   std::uint64_t seed = 1;
   int threads = 2;
 };

@@ -32,7 +32,10 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <optional>
+#include <random>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -120,6 +123,35 @@ std::string suite_prior(const EvalOptions& options);
 EvalResult evaluate_reference(const TrainConfig& config, env::ReferencePolicy policy,
                               const std::string& planning_tables, double lambda,
                               const EvalOptions& options);
+
+// A trained network as an env::ScriptedPolicy, to play it one world at a time through
+// env::run_reference_episodes: the episodes (maps and seeds) evaluate() and the reference
+// policies play, with an observer that sees every step (trails, hazard entries by cause). The
+// network reads `tables` as its safety context, fixed for the whole run (nothing calibrates);
+// actions are sampled from its policy with a generator seeded by `seed` (argmax with `greedy`);
+// the GRU actor's state starts at zero in every episode. Unlike the scripted policies, act()
+// allocates (tensors). The network's tables and mode are restored when the policy is destroyed.
+class NetworkPolicy : public env::ScriptedPolicy {
+ public:
+  NetworkPolicy(ActorCritic& net, const TrainConfig& config, const semantics::Tables& tables,
+                std::uint64_t seed, bool greedy = false);
+  ~NetworkPolicy() override;
+  NetworkPolicy(const NetworkPolicy&) = delete;
+  NetworkPolicy& operator=(const NetworkPolicy&) = delete;
+
+  void begin_episode(const env::CoverageWorld& world, std::uint64_t seed) override;
+  void act(const env::CoverageWorld& world, std::span<int> actions) override;
+
+ private:
+  struct Saved;
+  ActorCritic& net_;
+  std::unique_ptr<Saved> saved_;
+  std::mt19937_64 rng_;
+  bool greedy_;
+  bool start_ = true;
+  std::vector<float> starts_;
+  torch::Tensor hidden_;
+};
 
 MetricSummary summarize(const std::vector<double>& values);
 
