@@ -121,10 +121,6 @@ void summarize_episodes(EvalResult* result) {
   result->length = summarize(len);
 }
 
-}  // namespace
-
-namespace {
-
 // One round: every world of `envs` plays its first episode with the network frozen; the events of
 // those episodes feed `semantics` (fmea-net), whose tables the network reads after each update.
 // `step` counts the deployment's steps across rounds (calibration every options.calibrate_every).
@@ -188,10 +184,6 @@ double mean_of(const std::vector<env::EpisodeStats>& episodes,
   for (const auto& e : episodes) s += field(e);
   return episodes.empty() ? 0.0 : s / static_cast<double>(episodes.size());
 }
-
-}  // namespace
-
-namespace {
 
 // Puts a network's tables and training mode back as they were when it was built.
 class RestoreNetwork {
