@@ -93,9 +93,11 @@ constexpr NodeKind kListKinds[] = {NodeKind::kCause, NodeKind::kMode, NodeKind::
 // before links); problems are reported top level first, then list by list, as they were found.
 class GraphBuilder {
  public:
-  explicit GraphBuilder(const std::string& source)
+  // Builds into `graph` (the caller's, so that returning it copies nothing: Boost's
+  // adjacency_list has no move constructor, and a moved FmeaGraph is a copied one).
+  GraphBuilder(const std::string& source, FmeaGraph& graph)
       : source_(source), top_(source), lists_{Reader(source), Reader(source), Reader(source),
-                                              Reader(source)} {
+                                              Reader(source)}, g_(graph) {
     g_.set_source(source);
   }
 
@@ -132,7 +134,8 @@ class GraphBuilder {
     }
   }
 
-  FmeaGraph finish() {
+  // Throws GraphError with every problem found, or leaves the caller's graph validated.
+  void finish() {
     std::vector<std::string> problems = top_.problems();
     for (const Reader& r : lists_) {
       problems.insert(problems.end(), r.problems().begin(), r.problems().end());
@@ -140,7 +143,6 @@ class GraphBuilder {
     if (!problems.empty()) throw GraphError(problems);
     if (normalize_) g_.normalize_rows();
     g_.validate();
-    return std::move(g_);
   }
 
  private:
@@ -223,7 +225,7 @@ class GraphBuilder {
   std::string source_;
   Reader top_;
   Reader lists_[4];
-  FmeaGraph g_;
+  FmeaGraph& g_;
   bool normalize_ = false;
 };
 
@@ -275,7 +277,8 @@ int list_index(const std::string& key) {
 
 FmeaGraph parse_graph(const std::string& text, const std::string& source) {
   // The four lists are streamed: a 100k-node graph never exists as a JSON tree.
-  GraphBuilder builder(source);
+  FmeaGraph graph;
+  GraphBuilder builder(source, graph);
   ListOrder order(&builder);
   StreamedArrays streamed;
   streamed.keys = {"causes", "modes", "effects", "links"};
@@ -294,21 +297,24 @@ FmeaGraph parse_graph(const std::string& text, const std::string& source) {
   }
   builder.top(doc);
   order.finish();
-  return builder.finish();
+  builder.finish();
+  return graph;
 }
 
 FmeaGraph graph_from_json(const nlohmann::json& doc, const std::string& source) {
   if (!doc.is_object()) {
     throw GraphError({source + ": top level must be an object, got " + type_name(doc)});
   }
-  GraphBuilder builder(source);
+  FmeaGraph graph;
+  GraphBuilder builder(source, graph);
   builder.top(doc);
   for (int k = 0; k < 4; ++k) {
     auto it = doc.find(kLists[k]);
     if (it == doc.end() || !it->is_array()) continue;
     for (std::size_t i = 0; i < it->size(); ++i) builder.element(k, i, (*it)[i]);
   }
-  return builder.finish();
+  builder.finish();
+  return graph;
 }
 
 FmeaGraph load_graph(const std::string& path) {
