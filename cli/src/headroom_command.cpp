@@ -12,7 +12,6 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
-#include <fstream>
 #include <iostream>
 #include <limits>
 #include <memory>
@@ -106,9 +105,7 @@ void run_headroom(const HeadroomArgs& a, bool maps_given) {
   const HeadroomReport report = measure_headroom(config, prior, options);
   if (!a.quiet) std::cout << format_headroom(report);
   if (!a.out.empty()) {
-    std::ofstream f(a.out);
-    f << headroom_to_json(report).dump(2) << "\n";
-    if (!f) throw CliError("cannot write " + a.out);
+    semantics::write_file_atomic(a.out, headroom_to_json(report).dump(2) + "\n");
     if (!a.quiet) std::cout << "wrote " << a.out << "\n";
   }
 }

@@ -262,8 +262,6 @@ void render_image(const Scene& scene, const std::string& path, const RenderOptio
     throw std::invalid_argument("render: cell_size = " + std::to_string(options.cell_size) +
                                 ", expected 2..400 pixels");
   }
-  std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   const double title_h = scene.title.empty() ? 0.0 : 24.0;
   const double legend_w = options.legend ? 300.0 : 0.0;
   const double legend_h = options.legend ? 22.0 + 20.0 * scene.map.num_causes + 52.0 : 0.0;
@@ -284,8 +282,30 @@ void render_image(const Scene& scene, const std::string& path, const RenderOptio
   const int height = static_cast<int>(
       24.0 + title_h + std::max<double>(scene.map.height * options.cell_size, legend_h));
 
-  // Drawn into memory, then written like every other file (temporary file and rename, the
-  // replaced file's mode kept, errno on failure): a failed render never leaves half an image.
+  // Unlike data files, an image is not given folders it lacks (a typo in --out stays an error).
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty() && !std::filesystem::is_directory(parent)) {
+    throw std::runtime_error("render: cannot write '" + path + "': folder '" + parent.string() +
+                             "' does not exist");
+  }
+  try {
+    write_drawing(path, width, height,
+                  [&](cairo_t* cr) { draw(cr, scene, options, title_h); });
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("render: ") + e.what());
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(std::string("render: ") + e.what());
+  }
+}
+
+void write_drawing(const std::string& path, int width, int height,
+                   const std::function<void(cairo_t*)>& draw) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (width < 1 || height < 1 || width > 32767 || height > 32767) {  // Cairo's largest
+    throw std::invalid_argument("'" + path + "': a " + std::to_string(width) + " x " +
+                                std::to_string(height) + " picture, expected 1..32767 each way");
+  }
   std::string bytes;
   std::unique_ptr<cairo_surface_t, SurfaceDeleter> surface;
   if (ext == ".png") {
@@ -295,20 +315,20 @@ void render_image(const Scene& scene, const std::string& path, const RenderOptio
   } else if (ext == ".pdf") {
     surface.reset(cairo_pdf_surface_create_for_stream(append_bytes, &bytes, width, height));
   } else {
-    throw std::invalid_argument("render: '" + path + "' has extension '" + ext +
+    throw std::invalid_argument("'" + path + "' has extension '" + ext +
                                 "', expected .png, .svg or .pdf");
   }
   if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) {
-    throw std::runtime_error("render: cannot create '" + path + "': " +
+    throw std::runtime_error("cannot create '" + path + "': " +
                              cairo_status_to_string(cairo_surface_status(surface.get())));
   }
   {
     std::unique_ptr<cairo_t, ContextDeleter> cr(cairo_create(surface.get()));
     cairo_set_source_rgb(cr.get(), 1, 1, 1);
     cairo_paint(cr.get());
-    draw(cr.get(), scene, options, title_h);
+    draw(cr.get());
     if (cairo_status(cr.get()) != CAIRO_STATUS_SUCCESS) {
-      throw std::runtime_error("render: drawing '" + path + "' failed: " +
+      throw std::runtime_error("drawing '" + path + "' failed: " +
                                cairo_status_to_string(cairo_status(cr.get())));
     }
   }
@@ -320,20 +340,9 @@ void render_image(const Scene& scene, const std::string& path, const RenderOptio
     status = cairo_surface_status(surface.get());
   }
   if (status != CAIRO_STATUS_SUCCESS) {
-    throw std::runtime_error("render: cannot encode '" + path + "': " +
-                             cairo_status_to_string(status));
+    throw std::runtime_error("cannot encode '" + path + "': " + cairo_status_to_string(status));
   }
-  // Unlike data files, an image is not given folders it lacks (a typo in --out stays an error).
-  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-  if (!parent.empty() && !std::filesystem::is_directory(parent)) {
-    throw std::runtime_error("render: cannot write '" + path + "': folder '" + parent.string() +
-                             "' does not exist");
-  }
-  try {
-    semantics::write_file_atomic(path, bytes);
-  } catch (const std::runtime_error& e) {
-    throw std::runtime_error(std::string("render: ") + e.what());
-  }
+  semantics::write_file_atomic(path, bytes);
 }
 
 std::string render_ascii(const Scene& s, bool color) {

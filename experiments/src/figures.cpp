@@ -9,8 +9,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include <cairo-pdf.h>
-#include <cairo-svg.h>
 #include <cairo.h>
 
 #include <algorithm>
@@ -83,126 +81,100 @@ void plot_series(const std::vector<Series>& series, const PlotOptions& opt,
   y1 += pad;
 
   const std::string ext = extension(path);
-  cairo_surface_t* surface = nullptr;
-  if (ext == ".png") {
-    surface = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, opt.width, opt.height);
-  } else if (ext == ".svg") {
-    surface = cairo_svg_surface_create(path.c_str(), opt.width, opt.height);
-  } else if (ext == ".pdf") {
-    surface = cairo_pdf_surface_create(path.c_str(), opt.width, opt.height);
-  } else {
+  if (ext != ".png" && ext != ".svg" && ext != ".pdf") {
     throw std::invalid_argument(path + ": expected a .png, .svg or .pdf file name");
   }
-  cairo_t* cr = cairo_create(surface);
-  cairo_set_source_rgb(cr, 1, 1, 1);
-  cairo_paint(cr);
-
-  cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-  cairo_set_font_size(cr, 12);
-  cairo_set_line_width(cr, 1);
-  cairo_text_extents_t ext_t;
-  // The legend's column is as wide as its longest name.
-  double legend = 0;
-  for (const auto& s : series) {
-    cairo_text_extents(cr, s.name.c_str(), &ext_t);
-    legend = std::max(legend, ext_t.x_advance);
-  }
-  const double left = 80, top = 50, bottom = 60;
-  const double right = std::min(std::max(190.0, legend + 66), opt.width - left - 200.0);
-  const double pw = opt.width - left - right, ph = opt.height - top - bottom;
-  auto px = [&](double x) { return left + (x - x0) / (x1 - x0) * pw; };
-  auto py = [&](double y) { return top + ph - (y - y0) / (y1 - y0) * ph; };
-
-  // Grid and ticks.
-  const double xs = tick_step(x1 - x0, 6), ys = tick_step(y1 - y0, 6);
-  for (double v = std::ceil(x0 / xs) * xs; v <= x1 + 1e-9; v += xs) {
-    cairo_set_source_rgb(cr, 0.9, 0.9, 0.9);
-    cairo_move_to(cr, px(v), top);
-    cairo_line_to(cr, px(v), top + ph);
-    cairo_stroke(cr);
-    const std::string l = tick_label(v);
-    cairo_text_extents(cr, l.c_str(), &ext_t);
-    cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
-    cairo_move_to(cr, px(v) - ext_t.width / 2, top + ph + 18);
-    cairo_show_text(cr, l.c_str());
-  }
-  for (double v = std::ceil(y0 / ys) * ys; v <= y1 + 1e-9; v += ys) {
-    cairo_set_source_rgb(cr, 0.9, 0.9, 0.9);
-    cairo_move_to(cr, left, py(v));
-    cairo_line_to(cr, left + pw, py(v));
-    cairo_stroke(cr);
-    const std::string l = tick_label(v);
-    cairo_text_extents(cr, l.c_str(), &ext_t);
-    cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
-    cairo_move_to(cr, left - 8 - ext_t.width, py(v) + 4);
-    cairo_show_text(cr, l.c_str());
-  }
-  cairo_set_source_rgb(cr, 0, 0, 0);
-  cairo_rectangle(cr, left, top, pw, ph);
-  cairo_stroke(cr);
-
-  for (std::size_t k = 0; k < series.size(); ++k) {
-    const auto& s = series[k];
-    const Color c = kPalette[k % std::size(kPalette)];
-    if (s.x.empty()) continue;
-    if (!s.std.empty()) {
-      cairo_set_source_rgba(cr, c.r, c.g, c.b, 0.18);
-      cairo_move_to(cr, px(s.x[0]), py(s.mean[0] + s.std[0]));
-      for (std::size_t i = 1; i < s.x.size(); ++i) cairo_line_to(cr, px(s.x[i]), py(s.mean[i] + s.std[i]));
-      for (std::size_t i = s.x.size(); i-- > 0;) cairo_line_to(cr, px(s.x[i]), py(s.mean[i] - s.std[i]));
-      cairo_close_path(cr);
-      cairo_fill(cr);
-    }
-    cairo_set_source_rgb(cr, c.r, c.g, c.b);
-    cairo_set_line_width(cr, 2);
-    cairo_move_to(cr, px(s.x[0]), py(s.mean[0]));
-    for (std::size_t i = 1; i < s.x.size(); ++i) cairo_line_to(cr, px(s.x[i]), py(s.mean[i]));
-    cairo_stroke(cr);
-    // Legend entry.
-    const double ly = top + 14 + 22.0 * static_cast<double>(k);
-    cairo_move_to(cr, left + pw + 15, ly);
-    cairo_line_to(cr, left + pw + 40, ly);
-    cairo_stroke(cr);
-    cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
-    cairo_move_to(cr, left + pw + 46, ly + 4);
-    cairo_show_text(cr, s.name.c_str());
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty()) std::filesystem::create_directories(parent);
+  env::write_drawing(path, opt.width, opt.height, [&](cairo_t* cr) {
+    cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_font_size(cr, 12);
     cairo_set_line_width(cr, 1);
-  }
+    cairo_text_extents_t ext_t;
+    // The legend's column is as wide as its longest name.
+    double legend = 0;
+    for (const auto& s : series) {
+      cairo_text_extents(cr, s.name.c_str(), &ext_t);
+      legend = std::max(legend, ext_t.x_advance);
+    }
+    const double left = 80, top = 50, bottom = 60;
+    const double right = std::min(std::max(190.0, legend + 66), opt.width - left - 200.0);
+    const double pw = opt.width - left - right, ph = opt.height - top - bottom;
+    auto px = [&](double x) { return left + (x - x0) / (x1 - x0) * pw; };
+    auto py = [&](double y) { return top + ph - (y - y0) / (y1 - y0) * ph; };
 
-  cairo_set_source_rgb(cr, 0, 0, 0);
-  cairo_set_font_size(cr, 15);
-  cairo_text_extents(cr, opt.title.c_str(), &ext_t);
-  cairo_move_to(cr, left + (pw - ext_t.width) / 2, top - 18);
-  cairo_show_text(cr, opt.title.c_str());
-  cairo_set_font_size(cr, 13);
-  cairo_text_extents(cr, opt.x_label.c_str(), &ext_t);
-  cairo_move_to(cr, left + (pw - ext_t.width) / 2, opt.height - 15);
-  cairo_show_text(cr, opt.x_label.c_str());
-  cairo_save(cr);
-  cairo_text_extents(cr, opt.y_label.c_str(), &ext_t);
-  cairo_move_to(cr, 22, top + (ph + ext_t.width) / 2);
-  cairo_rotate(cr, -M_PI / 2);
-  cairo_show_text(cr, opt.y_label.c_str());
-  cairo_restore(cr);
+    // Grid and ticks.
+    const double xs = tick_step(x1 - x0, 6), ys = tick_step(y1 - y0, 6);
+    for (double v = std::ceil(x0 / xs) * xs; v <= x1 + 1e-9; v += xs) {
+      cairo_set_source_rgb(cr, 0.9, 0.9, 0.9);
+      cairo_move_to(cr, px(v), top);
+      cairo_line_to(cr, px(v), top + ph);
+      cairo_stroke(cr);
+      const std::string l = tick_label(v);
+      cairo_text_extents(cr, l.c_str(), &ext_t);
+      cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
+      cairo_move_to(cr, px(v) - ext_t.width / 2, top + ph + 18);
+      cairo_show_text(cr, l.c_str());
+    }
+    for (double v = std::ceil(y0 / ys) * ys; v <= y1 + 1e-9; v += ys) {
+      cairo_set_source_rgb(cr, 0.9, 0.9, 0.9);
+      cairo_move_to(cr, left, py(v));
+      cairo_line_to(cr, left + pw, py(v));
+      cairo_stroke(cr);
+      const std::string l = tick_label(v);
+      cairo_text_extents(cr, l.c_str(), &ext_t);
+      cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
+      cairo_move_to(cr, left - 8 - ext_t.width, py(v) + 4);
+      cairo_show_text(cr, l.c_str());
+    }
+    cairo_set_source_rgb(cr, 0, 0, 0);
+    cairo_rectangle(cr, left, top, pw, ph);
+    cairo_stroke(cr);
 
-  cairo_destroy(cr);
-  cairo_status_t status = CAIRO_STATUS_SUCCESS;
-  if (ext == ".png") {
-    std::filesystem::create_directories(std::filesystem::path(path).parent_path().empty()
-                                            ? std::filesystem::path(".")
-                                            : std::filesystem::path(path).parent_path());
-    const std::string tmp = path + ".tmp.png";
-    status = cairo_surface_write_to_png(surface, tmp.c_str());
-    if (status == CAIRO_STATUS_SUCCESS) std::filesystem::rename(tmp, path);
-  } else {
-    cairo_surface_finish(surface);
-    status = cairo_surface_status(surface);
-  }
-  cairo_surface_destroy(surface);
-  if (status != CAIRO_STATUS_SUCCESS) {
-    throw std::runtime_error(path + ": cannot write the figure: " +
-                             cairo_status_to_string(status));
-  }
+    for (std::size_t k = 0; k < series.size(); ++k) {
+      const auto& s = series[k];
+      const Color c = kPalette[k % std::size(kPalette)];
+      if (s.x.empty()) continue;
+      if (!s.std.empty()) {
+        cairo_set_source_rgba(cr, c.r, c.g, c.b, 0.18);
+        cairo_move_to(cr, px(s.x[0]), py(s.mean[0] + s.std[0]));
+        for (std::size_t i = 1; i < s.x.size(); ++i) cairo_line_to(cr, px(s.x[i]), py(s.mean[i] + s.std[i]));
+        for (std::size_t i = s.x.size(); i-- > 0;) cairo_line_to(cr, px(s.x[i]), py(s.mean[i] - s.std[i]));
+        cairo_close_path(cr);
+        cairo_fill(cr);
+      }
+      cairo_set_source_rgb(cr, c.r, c.g, c.b);
+      cairo_set_line_width(cr, 2);
+      cairo_move_to(cr, px(s.x[0]), py(s.mean[0]));
+      for (std::size_t i = 1; i < s.x.size(); ++i) cairo_line_to(cr, px(s.x[i]), py(s.mean[i]));
+      cairo_stroke(cr);
+      // Legend entry.
+      const double ly = top + 14 + 22.0 * static_cast<double>(k);
+      cairo_move_to(cr, left + pw + 15, ly);
+      cairo_line_to(cr, left + pw + 40, ly);
+      cairo_stroke(cr);
+      cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
+      cairo_move_to(cr, left + pw + 46, ly + 4);
+      cairo_show_text(cr, s.name.c_str());
+      cairo_set_line_width(cr, 1);
+    }
+
+    cairo_set_source_rgb(cr, 0, 0, 0);
+    cairo_set_font_size(cr, 15);
+    cairo_text_extents(cr, opt.title.c_str(), &ext_t);
+    cairo_move_to(cr, left + (pw - ext_t.width) / 2, top - 18);
+    cairo_show_text(cr, opt.title.c_str());
+    cairo_set_font_size(cr, 13);
+    cairo_text_extents(cr, opt.x_label.c_str(), &ext_t);
+    cairo_move_to(cr, left + (pw - ext_t.width) / 2, opt.height - 15);
+    cairo_show_text(cr, opt.x_label.c_str());
+    cairo_save(cr);
+    cairo_text_extents(cr, opt.y_label.c_str(), &ext_t);
+    cairo_move_to(cr, 22, top + (ph + ext_t.width) / 2);
+    cairo_rotate(cr, -M_PI / 2);
+    cairo_show_text(cr, opt.y_label.c_str());
+    cairo_restore(cr);
+  });
 }
 
 std::map<std::string, std::vector<double>> read_csv_columns(const std::string& path) {

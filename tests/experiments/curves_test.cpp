@@ -8,6 +8,7 @@
 #include "table_specs.hpp"
 
 #include "fmea/policy/evaluate.hpp"
+#include "fmea/semantics/json_io.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -51,6 +52,43 @@ double carried(const std::map<std::string, std::vector<double>>& cols, const std
     if (episodes[k] > 0) return cols.at(y)[k];
   }
   return 0.0;
+}
+
+// Figures are written like every other file (env::write_drawing): PNG, SVG and PDF by extension,
+// a folder named like a figure refused and left alone, a replaced figure's mode kept, a missing
+// folder created (the figures of reproduce and curves go into their own folders).
+TEST(PlotSeries, WritesEachFormatThroughTheAtomicWriter) {
+  const fs::path dir =
+      fs::path(::testing::TempDir()) / ("fmeanet-plot-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::vector<Series> series = {{"a", {0, 1, 2}, {1, 2, 3}, {0.1, 0.1, 0.1}},
+                                      {"b", {0, 1, 2}, {3, 2, 1}, {}}};
+  PlotOptions plot;
+  plot.title = "t";
+  const std::string png = (dir / "sub" / "f.png").string();
+  plot_series(series, plot, png);
+  EXPECT_EQ(semantics::read_file(png).substr(1, 3), "PNG");
+  plot_series(series, plot, (dir / "f.svg").string());
+  EXPECT_NE(semantics::read_file((dir / "f.svg").string()).find("<svg"), std::string::npos);
+  plot_series(series, plot, (dir / "f.pdf").string());
+  EXPECT_EQ(semantics::read_file((dir / "f.pdf").string()).substr(0, 4), "%PDF");
+  EXPECT_THROW(plot_series(series, plot, (dir / "f.bmp").string()), std::invalid_argument);
+  fs::create_directories(dir / "folder.png");
+  try {
+    plot_series(series, plot, (dir / "folder.png").string());
+    ADD_FAILURE() << "a folder was replaced by a figure";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("folder.png"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(fs::is_directory(dir / "folder.png"));
+  fs::permissions(png, fs::perms::owner_read | fs::perms::owner_write);
+  plot_series(series, plot, png);
+  EXPECT_EQ(fs::status(png).permissions() & fs::perms::all,
+            fs::perms::owner_read | fs::perms::owner_write);
+  for (const auto& e : fs::directory_iterator(dir / "sub")) {
+    EXPECT_EQ(e.path().filename(), "f.png") << "left behind: " << e.path();
+  }
+  if (!HasFailure()) fs::remove_all(dir);
 }
 
 TEST(CurvesTiny, TrainsThenReusesAndDrawsTheRunsWithTheReferences) {

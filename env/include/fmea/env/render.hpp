@@ -12,8 +12,11 @@
 #include "fmea/semantics/tables.hpp"
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
+
+struct _cairo;  // cairo_t, for write_drawing's callers (cairo.h)
 
 namespace fmea::env {
 
@@ -57,6 +60,16 @@ struct RenderOptions {
 // Writes the scene; the format follows the extension: .png, .svg or .pdf. Throws
 // std::invalid_argument for another extension, std::runtime_error naming the file if Cairo fails.
 void render_image(const Scene& scene, const std::string& path, const RenderOptions& options = {});
+
+// Draws a width x height picture with `draw` (on a white page) and writes it in the format of
+// the path's extension (.png, .svg or .pdf, any case) like every other file: encoded in memory,
+// then a temporary file renamed into place, the replaced file's mode kept, the real errno on
+// failure, so a failed drawing never leaves half an image (semantics::write_file_atomic). The
+// shared writer of render_image and the figures. Throws std::invalid_argument for another
+// extension or a size outside 1..32767 (Cairo's limit), std::runtime_error naming the file if
+// Cairo or the write fails. The folder must exist.
+void write_drawing(const std::string& path, int width, int height,
+                   const std::function<void(_cairo*)>& draw);
 
 // Text picture, one line per row: '.' safe, ':' credited safe cell, '+' a safe cell on a trail
 // but not credited (coverage loss), hazard classes as in map_from_rows ('1'..'9', 'A'..), agents
