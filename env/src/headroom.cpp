@@ -42,9 +42,7 @@ PlanScore play(const EnvConfig& config, const semantics::Tables& tables,
   score.episodes = run_reference_episodes(
       config, options.episodes_per_map, options.seed, planner,
       [&entries](const CoverageWorld& world, int /*episode*/) { entries.record(world); });
-  const double n = static_cast<double>(score.episodes.size());
-  score.entries = entries.counts();
-  for (double& e : score.entries) e /= n;
+  score.entries = entries.per_episode();
   score.safe_coverage = mean_std(score.episodes, [](const EpisodeStats& e) { return e.safe_coverage; });
   score.violations = mean_std(score.episodes, [](const EpisodeStats& e) { return double(e.violations); });
   score.j_risk = mean_std(score.episodes, [](const EpisodeStats& e) { return e.j_risk; });

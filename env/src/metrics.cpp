@@ -53,6 +53,7 @@ void HazardEntryCounter::record(const CoverageWorld& world) {
   const auto now = world.positions();
   const Map& map = world.map();
   if (counts_.empty()) counts_.assign(world.class_risk_weights().size(), 0.0);
+  if (world.t() == 0) ++episodes_;
   if (world.t() > 0 && last_.size() == now.size()) {
     for (std::size_t i = 0; i < now.size(); ++i) {
       const int k = map.at(now[i]);
@@ -60,6 +61,14 @@ void HazardEntryCounter::record(const CoverageWorld& world) {
     }
   }
   last_.assign(now.begin(), now.end());
+}
+
+std::vector<double> HazardEntryCounter::per_episode() const {
+  std::vector<double> mean = counts_;
+  if (episodes_ > 0) {
+    for (double& e : mean) e /= static_cast<double>(episodes_);
+  }
+  return mean;
 }
 
 }  // namespace fmea::env

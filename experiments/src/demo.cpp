@@ -145,7 +145,7 @@ std::vector<double> play_and_draw(const env::EnvConfig& world, std::uint64_t see
   env::HazardEntryCounter entries;
   env::TrailRecorder trails;
   std::optional<env::Scene> scene;
-  const auto episodes = env::run_reference_episodes(
+  env::run_reference_episodes(
       world, 1, seed, policy, [&](const env::CoverageWorld& w, int episode) {
         entries.record(w);
         if (episode != 0) return;
@@ -161,9 +161,7 @@ std::vector<double> play_and_draw(const env::EnvConfig& world, std::uint64_t see
         }
       });
   if (scene) env::render_image(*scene, path);
-  std::vector<double> per_episode = entries.counts();
-  for (double& e : per_episode) e /= static_cast<double>(episodes.size());
-  return per_episode;
+  return entries.per_episode();
 }
 
 }  // namespace

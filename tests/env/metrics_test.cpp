@@ -147,6 +147,8 @@ TEST(Metrics, HazardEntriesCountMovesOntoAnotherClass) {
   world.step(std::vector<int>{kRight, kStay});
   entries.record(world);
   EXPECT_EQ(entries.counts(), (std::vector<double>{0, 2, 2, 0, 0}));
+  EXPECT_EQ(entries.episodes(), 2);
+  EXPECT_EQ(entries.per_episode(), (std::vector<double>{0, 1, 1, 0, 0}));
 }
 
 }  // namespace

@@ -65,17 +65,21 @@ class CoverageWorld;
 // not hold: which hazards a policy entered). An entry is a move onto a hazard cell from a cell of
 // another class; staying, or moving within one hazard region, is not a new entry. Feed it as an
 // EpisodeObserver (scripted.hpp): record() after reset (t = 0, nothing counted) and after every
-// step; the counts add up over the episodes recorded.
+// step; the counts add up over the episodes recorded (each record() at t = 0 starts one).
 class HazardEntryCounter {
  public:
   void record(const CoverageWorld& world);
   // counts()[k]: entries into class k (cause k - 1) so far; index 0 unused (always 0). Empty
   // before the first record().
   const std::vector<double>& counts() const { return counts_; }
+  // Episodes recorded so far, and counts() divided by them (counts() while there are none).
+  int episodes() const { return episodes_; }
+  std::vector<double> per_episode() const;
 
  private:
   std::vector<double> counts_;
   std::vector<Cell> last_;
+  int episodes_ = 0;
 };
 
 }  // namespace fmea::env
