@@ -40,19 +40,41 @@ void BM_InferenceAllAgents(benchmark::State& state) {
 }
 BENCHMARK(BM_InferenceAllAgents)->Args({80, 1})->Args({80, 2})->Args({320, 2})->UseRealTime();
 
+// The trainer's default network (TrainConfig: view centre and the critic on the 11 x 20 x 20
+// global state, 2 + 6N state features), as against the paper's (default_shape()).
+NetworkShape trainer_shape() {
+  NetworkShape s = default_shape();
+  s.view_centre = true;
+  s.centralized_critic = true;
+  s.state_channels = 11;
+  s.state_height = 20;
+  s.state_width = 20;
+  s.state_features = 2 + 6 * 5;
+  s.state_encoder_channels = TrainConfig{}.state_encoder_channels;
+  return s;
+}
+
+// range(0) = samples (5 agents each), range(1) = threads, range(2) = 0 the paper's network,
+// 1 the trainer's.
 void BM_UpdateMinibatch(benchmark::State& state) {
   torch::set_num_threads(static_cast<int>(state.range(1)));
-  ActorCritic net(default_shape());
+  const auto shape = state.range(2) == 1 ? trainer_shape() : default_shape();
+  ActorCritic net(shape);
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(3e-4));
   const int b = static_cast<int>(state.range(0));
   auto view = torch::rand({b, 9, 9, 9});
   auto agent = torch::rand({b, 15});
   auto alive = torch::ones({b});
   auto actions = torch::randint(0, 5, {b}, torch::kInt64);
+  torch::Tensor grid, features;
+  if (shape.centralized_critic) {
+    grid = torch::rand({b / 5, shape.state_channels, shape.state_height, shape.state_width});
+    features = torch::rand({b / 5, shape.state_features});
+  }
   for (auto _ : state) {
     auto out = net->act(view, agent);
     auto lp = torch::log_softmax(out.action_logits, -1).gather(1, actions.unsqueeze(1)).mean();
-    auto v = net->value(out.features, alive, 5, {}, {}).pow(2).mean();
+    auto v = net->value(out.features, alive, 5, grid, features).pow(2).mean();
     auto ce = out.cause_logits.logsumexp(-1).mean();
     opt.zero_grad();
     (v - lp + ce).backward();
@@ -61,7 +83,12 @@ void BM_UpdateMinibatch(benchmark::State& state) {
   state.counters["samples/s"] = benchmark::Counter(
       static_cast<double>(state.iterations()) * b, benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_UpdateMinibatch)->Args({1020, 1})->Args({1020, 2})->UseRealTime();
+BENCHMARK(BM_UpdateMinibatch)
+    ->Args({1020, 1, 0})
+    ->Args({1020, 2, 0})
+    ->Args({1020, 1, 1})
+    ->Args({1020, 2, 1})
+    ->UseRealTime();
 
 // The optimizer's part of one minibatch (zero the gradients, clip their joint norm to 0.5, one
 // Adam step in two groups) for the default network, after a backward that left fresh gradients:

@@ -24,7 +24,7 @@ for d in args:
         for i, name in [(1, 'coverage %'), (2, 'violations'), (3, 'J_risk'), (4, 'length')]:
             m, s = ms([r[i] for r in rows]); print(f'  {name}: {m:.2f} +- {s:.2f}')
 if len(res) == 2 and len(res[0]) > 1 and len(res[1]) > 1:
-    for i, name in [(1, 'coverage %'), (2, 'violations'), (3, 'J_risk')]:
+    for i, name in [(1, 'coverage %'), (2, 'violations'), (3, 'J_risk'), (4, 'length')]:
         a = [r[i] for r in res[0]]; b = [r[i] for r in res[1]]
         va, vb = st.variance(a) / len(a), st.variance(b) / len(b)
         se = math.sqrt(va + vb)

@@ -221,6 +221,8 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
   if (!raw.contains("view_centre")) config.view_centre = false;
   if (!raw.contains("centralized_critic")) config.centralized_critic = false;
   if (!raw.contains("normalize_reward")) config.normalize_reward = false;
+  // ... and one written before the state encoder's width was a setting had 32 channels.
+  if (!raw.contains("state_encoder_channels")) config.state_encoder_channels = 32;
   auto trainer = std::make_unique<Trainer>(config, std::move(comm));
   const int world_size = saved.world_size;
   if (world_size != trainer->comm_->size()) {

@@ -86,6 +86,7 @@ const std::vector<ConfigField>& config_fields() {
       {"value_normalization", &C::value_normalization}, {"hidden", &C::hidden},
       {"actor_gru", &C::actor_gru}, {"gru_chunk", &C::gru_chunk},
       {"view_centre", &C::view_centre}, {"centralized_critic", &C::centralized_critic},
+      {"state_encoder_channels", &C::state_encoder_channels},
       {"normalize_reward", &C::normalize_reward},
       {"use_context", &C::use_context},
       {"use_tables", &C::use_tables}, {"severity_weights", &C::severity_weights},
@@ -238,6 +239,9 @@ bool TrainConfig::is_valid(std::string* error) const {
   if (!(actor_lr > 0.0) || !(critic_lr > 0.0)) return fail("actor_lr and critic_lr must be > 0");
   if (epochs < 1 || minibatch < 1) return fail("epochs and minibatch must be >= 1");
   if (hidden < 1) return fail("hidden must be >= 1");
+  if (state_encoder_channels < 1) {
+    return fail("state_encoder_channels must be >= 1, got " + to_text(state_encoder_channels));
+  }
   if (gru_chunk < 1) return fail("gru_chunk must be >= 1, got " + to_text(gru_chunk));
   if (actor_gru && rollout_steps % gru_chunk != 0) {
     return fail("actor_gru: gru_chunk (" + to_text(gru_chunk) + ") must divide rollout_steps (" +

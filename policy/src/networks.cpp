@@ -134,12 +134,14 @@ ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
     assert(s.state_channels > 0 && s.state_height > 0 && s.state_width > 0);
     const auto halve = [](int n) { return (n + 1) / 2; };  // 3x3, stride 2, padding 1
     const int cells = halve(halve(s.state_height)) * halve(halve(s.state_width));
+    const int c1 = s.state_encoder_channels;
+    assert(c1 >= 1);
     // Strided from the first layer: a full-resolution first convolution cost as much as all the
     // agents' encoders together and halved training speed on 20x20 (docs/training.md).
     auto state_encoder = [&] {
       return nn::Sequential(
-          nn::Conv2d(nn::Conv2dOptions(s.state_channels, 32, 3).stride(2).padding(1)),
-          nn::ReLU(), nn::Conv2d(nn::Conv2dOptions(32, 32, 3).stride(2).padding(1)), nn::ReLU(),
+          nn::Conv2d(nn::Conv2dOptions(s.state_channels, c1, 3).stride(2).padding(1)),
+          nn::ReLU(), nn::Conv2d(nn::Conv2dOptions(c1, 32, 3).stride(2).padding(1)), nn::ReLU(),
           nn::Flatten(), nn::Linear(32 * cells, 128), nn::ReLU());
     };
     critic_state = register_module("critic_state", state_encoder());

@@ -111,6 +111,7 @@ Trainer::Trainer(TrainConfig config, std::shared_ptr<Communicator> comm)
   shape_.actor_gru = config_.actor_gru;
   shape_.view_centre = config_.view_centre;
   shape_.centralized_critic = config_.centralized_critic;
+  shape_.state_encoder_channels = config_.state_encoder_channels;
   shape_.state_channels = layout.state_channels;
   shape_.state_height = layout.height;
   shape_.state_width = layout.width;

@@ -126,6 +126,13 @@ TEST(TrainConfig, IntegersOutOfRangeAndBadNumbersAreRefusedNotWrapped) {
   apply_json(&c, {{"seed", 18446744073709551615ull}, {"num_agents", 2147483647}}, "cfg.json");
   EXPECT_EQ(c.seed, 18446744073709551615ull);
   EXPECT_THROW(set_assignment(&c, "seed=-1"), std::invalid_argument);
+  {
+    TrainConfig w;
+    set_assignment(&w, "state_encoder_channels=0");
+    std::string error;
+    EXPECT_FALSE(w.is_valid(&error));
+    EXPECT_NE(error.find("state_encoder_channels"), std::string::npos) << error;
+  }
   EXPECT_THROW(set_assignment(&c, "num_agents=4294967298"), std::invalid_argument);
   EXPECT_THROW(set_assignment(&c, "gamma=nan"), std::invalid_argument);
   EXPECT_THROW(set_assignment(&c, "gamma=1e999"), std::invalid_argument);

@@ -182,6 +182,30 @@ TEST(ActorCritic, CentralizedCriticConditionsOnTheGlobalState) {
   EXPECT_FALSE(torch::allclose(net->value(features, alive, n, grid, state, true), v));
 }
 
+// state_encoder_channels is the width of the state encoder's first convolution, and the second
+// takes it as its input; the rest of the critic keeps its shape.
+TEST(ActorCritic, StateEncoderChannelsSetTheFirstStateConvolution) {
+  NetworkShape s = paper_shape(true, 5);
+  s.centralized_critic = true;
+  s.state_channels = 8;
+  s.state_height = 10;
+  s.state_width = 10;
+  s.state_features = 20;
+  for (const int width : {32, 16}) {
+    s.state_encoder_channels = width;
+    ActorCritic net(s);
+    const auto params = child(net, "critic_state")->named_parameters();
+    EXPECT_EQ(params["0.weight"].sizes(), (std::vector<int64_t>{width, 8, 3, 3}));
+    EXPECT_EQ(params["2.weight"].sizes(), (std::vector<int64_t>{32, width, 3, 3}));
+    const auto f_size =
+        net->act(torch::zeros({1, 9, 9, 9}), torch::zeros({1, 12})).features.size(1);
+    const auto v = net->value(torch::zeros({6, f_size}), torch::ones({6}), 3,
+                              torch::rand({2, 8, 10, 10}), torch::rand({2, 20}));
+    EXPECT_EQ(v.sizes(), (std::vector<int64_t>{6}));
+    EXPECT_TRUE(torch::isfinite(v).all().item<bool>());
+  }
+}
+
 // The GRU actor: L steps of S streams in one call (as the update runs chunks) equal L one-step
 // calls that thread the state (as the rollout runs), with the reset where an episode starts;
 // the state changes the action logits.

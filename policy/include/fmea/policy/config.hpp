@@ -106,6 +106,8 @@ struct TrainConfig {
   // CNN's output, and critics on the global state (false: the pooled local encodings).
   bool view_centre = true;
   bool centralized_critic = true;
+  // Output channels of the centralized critic's first (strided) state convolution.
+  int state_encoder_channels = 32;
 
   // --- FMEA safety context (section III-A), set by the method
   bool use_context = true;       // condition actor and critic on the safety context

@@ -75,6 +75,9 @@ struct NetworkShape {
   int state_height = 0;
   int state_width = 0;
   int state_features = 0;
+  // Output channels of the state encoder's first convolution (stride 2 on the full grid, the
+  // critic's dearest layer); TrainConfig::state_encoder_channels sets it.
+  int state_encoder_channels = 32;
 
   int context_size() const;
   // Width of x = [z, centre, agent features].
