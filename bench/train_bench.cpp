@@ -130,10 +130,11 @@ BENCHMARK(BM_OptimizerStep)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMic
 
 // One whole iteration of the default trainer (16 worlds x 128 steps x 5 agents = 10,240
 // agent-steps): collect, GAE, 5 epochs of minibatches, online calibration; range(0) = LibTorch
-// threads.
+// threads, range(1) = the state encoder's first width (state_encoder_channels).
 void BM_TrainIteration(benchmark::State& state) {
   TrainConfig c;
   c.threads = static_cast<int>(state.range(0));
+  c.state_encoder_channels = static_cast<int>(state.range(1));
   c.out = "/tmp/fmeanet-train-bench";
   Trainer trainer(c);
   trainer.iterate();  // warm-up: first allocation of the rollout tensors and Adam state
@@ -154,8 +155,10 @@ void BM_TrainIteration(benchmark::State& state) {
   state.counters["calibration_share"] = calibration / total;
 }
 BENCHMARK(BM_TrainIteration)
-    ->Arg(1)
-    ->Arg(2)
+    ->Args({1, 32})
+    ->Args({2, 32})
+    ->Args({1, 16})
+    ->Args({2, 16})
     ->Iterations(3)
     ->Unit(benchmark::kSecond)
     ->UseRealTime();
