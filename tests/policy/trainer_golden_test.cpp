@@ -5,14 +5,18 @@
 // switches) keep these hashes bit for bit; a change that means to alter training re-records them
 // and says so in its commit.
 //
-// Bit-identical results hold for one build of LibTorch on one kind of CPU (oneDNN picks kernels
-// by instruction set, and the summation order follows), so the test runs only on the CPU model
-// the hashes were recorded on and is skipped, saying why, elsewhere.
+// Bit-identical results hold for one build of LibTorch on one kind of CPU (oneDNN and OpenBLAS
+// pick kernels by instruction set, and the summation order follows), so the test runs only on a
+// CPU whose model name and vector instruction sets are those the hashes were recorded on, and is
+// skipped, saying why, elsewhere. The model name alone is not enough: virtual machines report
+// "AMD EPYC" for CPUs with different instruction sets (session 8 found a machine without
+// AVX-512 where every hash differed, and 2901b7a's own trainer gave the same different hashes).
 #include "fmea/policy/trainer.hpp"
 #include "tiny_world.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -22,22 +26,31 @@
 namespace fmea::policy {
 namespace {
 
-// Recorded with LibTorch 1.13.1: `at_2901b7a` at that commit (before the trainer was split into
-// files), `now` when the learner changed (view centre, centralized critic with the strided state
-// encoder, normalized reward, even minibatches).
-constexpr const char* kRecordedCpu = "AMD EPYC";
+// Recorded with LibTorch 1.13.1 (Debian 1.13.1+dfsg-4, OpenBLAS 0.3.21 openmp) on an "AMD EPYC"
+// with AVX2 and no AVX-512 (session 8): `at_2901b7a` by 2901b7a's own trainer (a program that
+// runs these five cases, linked against a build of that commit), `now` by today's code. The
+// first recording (session 4, another "AMD EPYC" whose instruction sets were not written down)
+// is in this file's history.
+constexpr const char* kRecordedCpu = "AMD EPYC; avx avx2 fma";
 
-std::string cpu_model() {
+// The model name and which of the vector instruction sets that change kernels it has, as
+// "model; flag flag ...".
+std::string cpu_kind() {
   std::ifstream in("/proc/cpuinfo");
-  std::string line;
+  std::string line, model, flags;
   while (std::getline(in, line)) {
-    if (line.rfind("model name", 0) == 0) {
-      const auto colon = line.find(':');
-      if (colon == std::string::npos) return "";
-      return line.substr(line.find_first_not_of(" \t", colon + 1));
-    }
+    const auto colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    const auto value = line.substr(std::min(line.size(), colon + 2));
+    if (model.empty() && line.rfind("model name", 0) == 0) model = value;
+    if (flags.empty() && line.rfind("flags", 0) == 0) flags = " " + value + " ";
   }
-  return "";
+  std::string kind = model + ";";
+  for (const char* f : {"avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl", "avx512_vnni",
+                        "avx512_bf16", "amx_tile", "amx_bf16"}) {
+    if (flags.find(std::string(" ") + f + " ") != std::string::npos) kind += std::string(" ") + f;
+  }
+  return kind;
 }
 
 std::uint64_t hash_after(TrainConfig config, int iterations, const std::string& name) {
@@ -81,19 +94,19 @@ std::vector<Case> cases() {
   auto scalar = tiny_world("scalar-penalty");
   scalar.per_target_belief = false;
   return {
-      {"fmea-net", fmea_net, 3, 2384238883302036835ull, 13782675570163845010ull},
-      {"gru", gru, 2, 1728116897439617765ull, 2508179502004587681ull},
-      {"mappo-lagrangian", lagrangian, 3, 2670498658299919494ull, 6291042980648960966ull},
-      {"macpo", tiny_world("macpo"), 2, 9227836545916265125ull, 1453199169672517502ull},
-      {"scalar-penalty", scalar, 2, 1139251648465654624ull, 5706201326208916095ull},
+      {"fmea-net", fmea_net, 3, 14915872922869075639ull, 10658546546385467014ull},
+      {"gru", gru, 2, 80116056878124033ull, 16004527974321346737ull},
+      {"mappo-lagrangian", lagrangian, 3, 11657023586136605563ull, 7154912712164880827ull},
+      {"macpo", tiny_world("macpo"), 2, 10318814281121352430ull, 10834431425484448743ull},
+      {"scalar-penalty", scalar, 2, 8162068829807183361ull, 14447734852376239945ull},
   };
 }
 
 class TrainerGolden : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (cpu_model() != kRecordedCpu) {
-      GTEST_SKIP() << "hashes recorded on '" << kRecordedCpu << "', this CPU is '" << cpu_model()
+    if (cpu_kind() != kRecordedCpu) {
+      GTEST_SKIP() << "hashes recorded on '" << kRecordedCpu << "', this CPU is '" << cpu_kind()
                    << "': bit-identical training holds only on one kind of CPU";
     }
   }
