@@ -26,12 +26,15 @@
 namespace fmea::policy {
 namespace {
 
-// Recorded with LibTorch 1.13.1 (Debian 1.13.1+dfsg-4, OpenBLAS 0.3.21 openmp) on an "AMD EPYC"
-// with AVX2 and no AVX-512 (session 8): `at_2901b7a` by 2901b7a's own trainer (a program that
-// runs these five cases, linked against a build of that commit), `now` by today's code. The
-// first recording (session 4, another "AMD EPYC" whose instruction sets were not written down)
-// is in this file's history.
-constexpr const char* kRecordedCpu = "AMD EPYC; avx avx2 fma";
+// Two recordings, with LibTorch 1.13.1 (Debian 1.13.1+dfsg-4):
+//  [0] session 8, on an "AMD EPYC" with AVX2 and no AVX-512 (kAvx2Epyc): `at_2901b7a` by
+//      2901b7a's own trainer (scripts/golden_at_2901b7a.cpp, linked against a build of that
+//      commit), `now` by the code of that session;
+//  [1] session 4, on another "AMD EPYC" whose instruction sets were not written down: used for
+//      every "AMD EPYC" that is not kAvx2Epyc. On a third kind this test fails; re-record it
+//      there as [0] was.
+constexpr const char* kAvx2Epyc = "AMD EPYC; avx avx2 fma";
+constexpr const char* kEpyc = "AMD EPYC;";
 
 // The model name and which of the vector instruction sets that change kernels it has, as
 // "model; flag flag ...".
@@ -79,9 +82,16 @@ struct Case {
   const char* name;
   TrainConfig config;
   int iterations;
-  std::uint64_t at_2901b7a;  // the earlier learner, recorded before the trainer was split
-  std::uint64_t now;         // today's defaults, recorded when the learner changed
+  std::uint64_t at_2901b7a[2];  // the earlier learner, as 2901b7a trained it
+  std::uint64_t now[2];         // today's defaults, recorded when the learner changed
 };
+
+// Which recording this CPU has: 0, 1, or -1 for none.
+int recording() {
+  const auto kind = cpu_kind();
+  if (kind == kAvx2Epyc) return 0;
+  return kind.rfind(kEpyc, 0) == 0 ? 1 : -1;
+}
 
 std::vector<Case> cases() {
   auto fmea_net = tiny_world("fmea-net");
@@ -94,36 +104,45 @@ std::vector<Case> cases() {
   auto scalar = tiny_world("scalar-penalty");
   scalar.per_target_belief = false;
   return {
-      {"fmea-net", fmea_net, 3, 14915872922869075639ull, 10658546546385467014ull},
-      {"gru", gru, 2, 80116056878124033ull, 16004527974321346737ull},
-      {"mappo-lagrangian", lagrangian, 3, 11657023586136605563ull, 7154912712164880827ull},
-      {"macpo", tiny_world("macpo"), 2, 10318814281121352430ull, 10834431425484448743ull},
-      {"scalar-penalty", scalar, 2, 8162068829807183361ull, 14447734852376239945ull},
+      {"fmea-net", fmea_net, 3, {14915872922869075639ull, 2384238883302036835ull},
+       {10658546546385467014ull, 13782675570163845010ull}},
+      {"gru", gru, 2, {80116056878124033ull, 1728116897439617765ull},
+       {16004527974321346737ull, 2508179502004587681ull}},
+      {"mappo-lagrangian", lagrangian, 3, {11657023586136605563ull, 2670498658299919494ull},
+       {7154912712164880827ull, 6291042980648960966ull}},
+      {"macpo", tiny_world("macpo"), 2, {10318814281121352430ull, 9227836545916265125ull},
+       {10834431425484448743ull, 1453199169672517502ull}},
+      {"scalar-penalty", scalar, 2, {8162068829807183361ull, 1139251648465654624ull},
+       {14447734852376239945ull, 5706201326208916095ull}},
   };
 }
 
 class TrainerGolden : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (cpu_kind() != kRecordedCpu) {
-      GTEST_SKIP() << "hashes recorded on '" << kRecordedCpu << "', this CPU is '" << cpu_kind()
+    set_ = recording();
+    if (set_ < 0) {
+      GTEST_SKIP() << "hashes recorded on '" << kAvx2Epyc << "' and another '" << kEpyc
+                   << "', this CPU is '" << cpu_kind()
                    << "': bit-identical training holds only on one kind of CPU";
     }
   }
+  int set_ = -1;
 };
 
 // With the new switches off, training is the function it was before they were added.
 TEST_F(TrainerGolden, TheEarlierLearnerIsKeptBitForBit) {
   for (const auto& c : cases()) {
     EXPECT_EQ(hash_after(earlier_learner(c.config), c.iterations, std::string(c.name) + "-earlier"),
-              c.at_2901b7a)
-        << c.name;
+              c.at_2901b7a[set_])
+        << c.name << " (recording " << set_ << ", this CPU '" << cpu_kind() << "')";
   }
 }
 
 TEST_F(TrainerGolden, TodaysDefaults) {
   for (const auto& c : cases()) {
-    EXPECT_EQ(hash_after(c.config, c.iterations, c.name), c.now) << c.name;
+    EXPECT_EQ(hash_after(c.config, c.iterations, c.name), c.now[set_])
+        << c.name << " (recording " << set_ << ", this CPU '" << cpu_kind() << "')";
   }
 }
 
