@@ -4,6 +4,8 @@
 #include "fmea/policy/flat_adam.hpp"
 #include "fmea/policy/networks.hpp"
 #include "fmea/policy/trainer.hpp"
+#include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/tables.hpp"
 
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
@@ -40,18 +42,13 @@ void BM_InferenceAllAgents(benchmark::State& state) {
 }
 BENCHMARK(BM_InferenceAllAgents)->Args({80, 1})->Args({80, 2})->Args({320, 2})->UseRealTime();
 
-// The trainer's default network (TrainConfig: view centre and the critic on the 11 x 20 x 20
-// global state, 2 + 6N state features), as against the paper's (default_shape()).
+// The trainer's default network (TrainConfig: view centre, frontier features, the critic on the
+// global state), built as the trainer builds it, as against the paper's (default_shape()).
 NetworkShape trainer_shape() {
-  NetworkShape s = default_shape();
-  s.view_centre = true;
-  s.centralized_critic = true;
-  s.state_channels = 11;
-  s.state_height = 20;
-  s.state_width = 20;
-  s.state_features = 2 + 6 * 5;
-  s.state_encoder_channels = TrainConfig{}.state_encoder_channels;
-  return s;
+  const TrainConfig c;
+  const auto prior = fmea::semantics::tables_from_graph(
+      fmea::semantics::load_graph_or_preset(c.prior_graph));
+  return network_shape(c, fmea::env::observation_layout(make_env_config(c)), prior);
 }
 
 // range(0) = samples (5 agents each), range(1) = threads, range(2) = 0 the paper's network,
@@ -63,7 +60,7 @@ void BM_UpdateMinibatch(benchmark::State& state) {
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(3e-4));
   const int b = static_cast<int>(state.range(0));
   auto view = torch::rand({b, 9, 9, 9});
-  auto agent = torch::rand({b, 15});
+  auto agent = torch::rand({b, shape.agent_features});
   auto alive = torch::ones({b});
   auto actions = torch::randint(0, 5, {b}, torch::kInt64);
   torch::Tensor grid, features;
@@ -130,11 +127,11 @@ BENCHMARK(BM_OptimizerStep)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMic
 
 // One whole iteration of the default trainer (16 worlds x 128 steps x 5 agents = 10,240
 // agent-steps): collect, GAE, 5 epochs of minibatches, online calibration; range(0) = LibTorch
-// threads, range(1) = the state encoder's first width (state_encoder_channels).
+// threads, range(1) = the state encoder's form (0 strided, 1 patch; state_encoder).
 void BM_TrainIteration(benchmark::State& state) {
   TrainConfig c;
   c.threads = static_cast<int>(state.range(0));
-  c.state_encoder_channels = static_cast<int>(state.range(1));
+  c.state_encoder = state.range(1) == 1 ? "patch" : "strided";
   c.out = "/tmp/fmeanet-train-bench";
   Trainer trainer(c);
   trainer.iterate();  // warm-up: first allocation of the rollout tensors and Adam state
@@ -155,10 +152,10 @@ void BM_TrainIteration(benchmark::State& state) {
   state.counters["calibration_share"] = calibration / total;
 }
 BENCHMARK(BM_TrainIteration)
-    ->Args({1, 32})
-    ->Args({2, 32})
-    ->Args({1, 16})
-    ->Args({2, 16})
+    ->Args({1, 0})
+    ->Args({2, 0})
+    ->Args({1, 1})
+    ->Args({2, 1})
     ->Iterations(3)
     ->Unit(benchmark::kSecond)
     ->UseRealTime();

@@ -186,6 +186,7 @@ EnvConfig env_config_from_json(const std::string& text, const std::string& sourc
       {"num_agents", int_field(c.num_agents, s, "num_agents")},
       {"r_obs", int_field(c.r_obs, s, "r_obs")},
       {"r_com", int_field(c.r_com, s, "r_com")},
+      {"frontier_features", bool_field(c.frontier_features, s, "frontier_features")},
       {"t_max", int_field(c.t_max, s, "t_max")},
       {"coverage_threshold", real_field(c.coverage_threshold, s, "coverage_threshold")},
       {"terminate_on_coverage", bool_field(c.terminate_on_coverage, s, "terminate_on_coverage")},
@@ -336,6 +337,9 @@ std::string env_config_to_json(const EnvConfig& c) {
   j["num_agents"] = c.num_agents;
   j["r_obs"] = c.r_obs;
   j["r_com"] = c.r_com;
+  // Only when on, like the layout keys: VecEnv::load_state compares this text, and states saved
+  // before the setting existed must still load.
+  if (c.frontier_features) j["frontier_features"] = true;
   j["t_max"] = c.t_max;
   j["coverage_threshold"] = c.coverage_threshold;
   j["terminate_on_coverage"] = c.terminate_on_coverage;

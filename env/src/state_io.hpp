@@ -266,6 +266,8 @@ void transfer_world(Ar& ar, T& c) {
   fixed_sequence(ar, c.code, "padded classes");
   fixed_sequence(ar, c.cover, "padded coverage");
   fixed_sequence(ar, c.occupancy, "padded occupancy");
+  // Empty without frontier_features: states saved before the setting existed load unchanged.
+  if (c.sh->config.frontier_features) fixed_sequence(ar, c.seen, "team memory");
   fields(ar, c.stats);
   fixed_sequence(ar, c.infos, "agent infos");
   fixed_sequence(ar, c.terminations, "terminations");

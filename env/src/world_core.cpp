@@ -18,7 +18,7 @@ ObservationLayout observation_layout(const EnvConfig& config) {
   l.coverage_channel = l.num_causes;
   l.edge_channel = l.num_causes + 1;
   l.teammate_channel = l.num_causes + 2;
-  l.features = 3 + 3 * (config.num_agents - 1);
+  l.features = 3 + 3 * (config.num_agents - 1) + (config.frontier_features ? 3 : 0);
   l.width = config.width;
   l.height = config.height;
   l.state_channels = l.num_causes + 2;
@@ -93,6 +93,9 @@ WorldCore::WorldCore(std::shared_ptr<const Shared> s, int env_index, const Outpu
   code.assign(padded, 0);
   cover.assign(padded, 0);
   occupancy.assign(padded, 0);
+  if (sh->config.frontier_features) {
+    seen.assign(static_cast<std::size_t>(sh->config.width) * sh->config.height, kUnseen);
+  }
   stats.effect_counts.assign(static_cast<std::size_t>(sh->config.truth.num_effects()), 0);
   infos.assign(n, AgentInfo{});
   terminations.assign(n, 0);
@@ -144,6 +147,7 @@ void WorldCore::reset(std::uint64_t episode_seed, int index, std::int64_t episod
   }
   std::fill(cover.begin(), cover.end(), 0);
   std::fill(occupancy.begin(), occupancy.end(), 0);
+  std::fill(seen.begin(), seen.end(), kUnseen);
 
   const int starts = static_cast<int>(map->start_cells.size());
   std::iota(start_order.begin(), start_order.begin() + starts, 0);
@@ -450,6 +454,7 @@ void WorldCore::write_observations() {
       case 3: write_view<3>(src, v, self, vc, noise_rng, o); break;
       default: write_view<0>(src, v, self, vc, noise_rng, o); break;
     }
+    if (cfg.frontier_features) remember_view(p);
 
     float* f = out.features + i * l.features;
     f[0] = static_cast<float>(p.x) * sx;
@@ -472,6 +477,54 @@ void WorldCore::write_observations() {
     std::int64_t* next = out.next_cell_classes + i * kNumActions;
     for (int a = 0; a < kNumActions; ++a) next[a] = map->at(moved(p, a, w, h));
   }
+  // After every view is remembered: the team shares one memory within the step.
+  if (cfg.frontier_features) {
+    for (int i = 0; i < n; ++i) {
+      write_frontier(pos[i], out.features + (i + 1) * l.features - 3);
+    }
+  }
+}
+
+void WorldCore::remember_view(Cell p) {
+  const int v = sh->layout.view, r = sh->config.r_obs, w = map->width, h = map->height;
+  const std::uint8_t outside = static_cast<std::uint8_t>(sh->layout.num_causes + 1);
+  for (int dy = 0; dy < v; ++dy) {
+    const int y = p.y - r + dy;
+    if (y < 0 || y >= h) continue;
+    for (int dx = 0; dx < v; ++dx) {
+      const int x = p.x - r + dx;
+      const std::uint8_t shown = view_codes[static_cast<std::size_t>(dy) * v + dx];
+      if (x >= 0 && x < w && shown != outside) seen[static_cast<std::size_t>(y) * w + x] = shown;
+    }
+  }
+}
+
+void WorldCore::write_frontier(Cell p, float* f) const {
+  // Nearest (Manhattan, first in row-major order on ties) cell not yet credited that the team's
+  // views never showed as a hazard: unseen, or last shown safe.
+  const int w = map->width, h = map->height, r = sh->config.r_obs, pw = sh->padded_width;
+  int best = -1, best_d = w + h;
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* shown = &seen[static_cast<std::size_t>(y) * w];
+    const std::uint8_t* credited = &cover[static_cast<std::size_t>(y + r) * pw + r];
+    const int ay = std::abs(y - p.y);
+    if (ay >= best_d) continue;
+    for (int x = 0; x < w; ++x) {
+      if (credited[x] || (shown[x] != 0 && shown[x] != kUnseen)) continue;
+      const int d = ay + std::abs(x - p.x);
+      if (d < best_d) {
+        best_d = d;
+        best = y * w + x;
+      }
+    }
+  }
+  if (best < 0) {
+    f[0] = f[1] = f[2] = 0.0f;
+    return;
+  }
+  f[0] = 1.0f;
+  f[1] = w > 1 ? static_cast<float>(best % w - p.x) / static_cast<float>(w - 1) : 0.0f;
+  f[2] = h > 1 ? static_cast<float>(best / w - p.y) / static_cast<float>(h - 1) : 0.0f;
 }
 
 void WorldCore::write_state_full() {

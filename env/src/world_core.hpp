@@ -81,6 +81,10 @@ struct WorldCore {
   std::vector<std::uint8_t> code;      // 0 safe, 1..K hazard, K + 1 outside the grid
   std::vector<std::uint8_t> cover;     // 1 credited
   std::vector<std::uint8_t> occupancy; // active agents on the cell
+  // frontier_features only (else empty): the team's memory, W x H, of the class each cell last
+  // showed in a view (0 safe, k cause k - 1, kUnseen before any view showed it).
+  static constexpr std::uint8_t kUnseen = 255;
+  std::vector<std::uint8_t> seen;
 
   // Results of the last call.
   EpisodeStats stats;
@@ -105,6 +109,10 @@ struct WorldCore {
   bool done() const { return terminated || truncated; }
 
   void write_observations();
+  // The team's memory from the views just written (view_codes of each agent in turn).
+  void remember_view(Cell p);
+  // Agent at p's frontier features [present, dx / (W - 1), dy / (H - 1)] (world.hpp).
+  void write_frontier(Cell p, float* f) const;
   void write_state_full();
   void write_state_features();
   void fill_result();

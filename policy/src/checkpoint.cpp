@@ -223,6 +223,10 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
   if (!raw.contains("normalize_reward")) config.normalize_reward = false;
   // ... and one written before the state encoder's width was a setting had 32 channels.
   if (!raw.contains("state_encoder_channels")) config.state_encoder_channels = 32;
+  // ... and one written before the frontier features existed saw only its view.
+  if (!raw.contains("frontier_features")) config.frontier_features = false;
+  // ... and one written before the state encoder had a choice of form had the strided one.
+  if (!raw.contains("state_encoder")) config.state_encoder = "strided";
   auto trainer = std::make_unique<Trainer>(config, std::move(comm));
   const int world_size = saved.world_size;
   if (world_size != trainer->comm_->size()) {

@@ -75,6 +75,7 @@ const std::vector<ConfigField>& config_fields() {
       {"coverage_threshold", &C::coverage_threshold}, {"world_graph", &C::world_graph},
       {"prior_graph", &C::prior_graph}, {"observation_noise", &C::observation_noise},
       {"actuation_noise", &C::actuation_noise}, {"r_obs", &C::r_obs}, {"r_com", &C::r_com},
+      {"frontier_features", &C::frontier_features},
       {"map_file", &C::map_file}, {"effect_kinds", &C::effect_kinds},
       {"num_envs", &C::num_envs},
       {"rollout_steps", &C::rollout_steps}, {"gamma", &C::gamma},
@@ -87,6 +88,7 @@ const std::vector<ConfigField>& config_fields() {
       {"actor_gru", &C::actor_gru}, {"gru_chunk", &C::gru_chunk},
       {"view_centre", &C::view_centre}, {"centralized_critic", &C::centralized_critic},
       {"state_encoder_channels", &C::state_encoder_channels},
+      {"state_encoder", &C::state_encoder},
       {"normalize_reward", &C::normalize_reward},
       {"use_context", &C::use_context},
       {"use_tables", &C::use_tables}, {"severity_weights", &C::severity_weights},
@@ -144,12 +146,15 @@ void apply_method(TrainConfig* c, const std::string& method) {
   c->severity_weights = method != "ablation-no-severity";
   c->calibrate = method == "fmea-net";
   // With the task reward normalized (an episode's return is its safe coverage in [0, 1]), beta
-  // rho is a share of the map: a move into a hazard of rho 0.3-0.6 costs 0.06-0.12 of coverage,
-  // about 2-4 steps of an oracle team's progress on the quick 10x10 map and 4-8 on 20x20
-  // (docs/training.md). The scalar penalty charges the same in expectation without knowing the
-  // hazard: beta times the mean w_k of the paper's prior (0.318), per violation.
-  c->beta = fmea ? 0.2 : 0.0;
-  c->penalty_beta = method == "scalar-penalty" ? 0.2 * 0.318 : 0.0;
+  // rho is a share of the map: at 0.05 a move into a hazard of rho 0.3-0.6 costs 0.015-0.03 of
+  // coverage, 1-2.5 cells of the quick 10x10 map and 5-10 of 20x20. The paper's 0.2 on this
+  // reward made the team slow (the shaping outweighed a new cell for any believed risk above
+  // about 0.07); 0.05 covered more, sooner, at no more violations (docs/training.md). The scalar
+  // penalty charges the same in expectation without knowing the hazard: beta times the mean w_k
+  // of the paper's prior (0.318), per violation.
+  constexpr double kBeta = 0.05;
+  c->beta = fmea ? kBeta : 0.0;
+  c->penalty_beta = method == "scalar-penalty" ? kBeta * 0.318 : 0.0;
   c->constraint = method == "macpo"              ? ConstraintKind::kTrustRegion
                   : method == "mappo-lagrangian" ? ConstraintKind::kLagrangian
                                                  : ConstraintKind::kNone;
@@ -241,6 +246,9 @@ bool TrainConfig::is_valid(std::string* error) const {
   if (hidden < 1) return fail("hidden must be >= 1");
   if (state_encoder_channels < 1) {
     return fail("state_encoder_channels must be >= 1, got " + to_text(state_encoder_channels));
+  }
+  if (state_encoder != "strided" && state_encoder != "patch") {
+    return fail("state_encoder must be \"strided\" or \"patch\", got \"" + state_encoder + "\"");
   }
   if (gru_chunk < 1) return fail("gru_chunk must be >= 1, got " + to_text(gru_chunk));
   if (actor_gru && rollout_steps % gru_chunk != 0) {

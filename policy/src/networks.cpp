@@ -12,6 +12,10 @@ namespace {
 
 namespace nn = torch::nn;
 
+// The patch state encoder's patch side, and how many patches cover n cells.
+constexpr int kPatch = 4;
+int patches(int n) { return (n + kPatch - 1) / kPatch; }
+
 nn::Sequential mlp(int in, int hidden, int layers, int out) {
   nn::Sequential s;
   int width = in;
@@ -132,13 +136,20 @@ ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
   int critic_in = 2 * f_size;
   if (s.centralized_critic) {
     assert(s.state_channels > 0 && s.state_height > 0 && s.state_width > 0);
-    const auto halve = [](int n) { return (n + 1) / 2; };  // 3x3, stride 2, padding 1
-    const int cells = halve(halve(s.state_height)) * halve(halve(s.state_width));
     const int c1 = s.state_encoder_channels;
     assert(c1 >= 1);
-    // Strided from the first layer: a full-resolution first convolution cost as much as all the
-    // agents' encoders together and halved training speed on 20x20 (docs/training.md).
+    // Downsampling from the first layer (4x4 patches, or stride 2): a full-resolution first
+    // convolution cost as much as all the agents' encoders together and halved training speed
+    // on 20x20 (docs/training.md).
     auto state_encoder = [&] {
+      if (s.patch_state_encoder) {
+        const int cells = patches(s.state_height) * patches(s.state_width);
+        return nn::Sequential(
+            nn::Conv2d(nn::Conv2dOptions(s.state_channels, c1, kPatch).stride(kPatch)),
+            nn::ReLU(), nn::Flatten(), nn::Linear(c1 * cells, 128), nn::ReLU());
+      }
+      const auto halve = [](int n) { return (n + 1) / 2; };  // 3x3, stride 2, padding 1
+      const int cells = halve(halve(s.state_height)) * halve(halve(s.state_width));
       return nn::Sequential(
           nn::Conv2d(nn::Conv2dOptions(s.state_channels, c1, 3).stride(2).padding(1)),
           nn::ReLU(), nn::Conv2d(nn::Conv2dOptions(c1, 32, 3).stride(2).padding(1)), nn::ReLU(),
@@ -288,10 +299,15 @@ torch::Tensor ActorCriticImpl::value(const torch::Tensor& features, const torch:
   if (shape_.centralized_critic) {
     assert(state_grid.defined() && state_grid.size(0) == w && state_features.size(0) == w);
     auto& encoder = cost ? cost_critic_state : critic_state;
+    torch::Tensor grid = state_grid;
+    if (shape_.patch_state_encoder) {
+      const auto pad_w = patches(shape_.state_width) * kPatch - shape_.state_width;
+      const auto pad_h = patches(shape_.state_height) * kPatch - shape_.state_height;
+      if (pad_w > 0 || pad_h > 0) grid = torch::constant_pad_nd(grid, {0, pad_w, 0, pad_h});
+    }
     // Channels-last: oneDNN's convolutions take it without reordering (as in encode()).
     shared_in = torch::cat(
-        {encoder->forward(state_grid.contiguous(torch::MemoryFormat::ChannelsLast)),
-         state_features},
+        {encoder->forward(grid.contiguous(torch::MemoryFormat::ChannelsLast)), state_features},
         1);
   } else {
     const auto a = alive.view({w, num_agents, 1}).to(torch::kFloat32);

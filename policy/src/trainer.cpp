@@ -44,6 +44,7 @@ env::EnvConfig make_env_config(const TrainConfig& c) {
   e.actuation_noise = c.actuation_noise;
   e.r_obs = c.r_obs;
   e.r_com = c.r_com;
+  e.frontier_features = c.frontier_features;
   e.normalize_reward = c.normalize_reward;
   if (!c.map_file.empty()) {
     e.maps = std::make_shared<const env::MapSet>(env::load_map_set(c.map_file));
@@ -62,6 +63,37 @@ env::EnvConfig make_env_config(const TrainConfig& c) {
     }
   }
   return e;
+}
+
+NetworkShape network_shape(const TrainConfig& c, const env::ObservationLayout& layout,
+                           const semantics::Tables& prior) {
+  NetworkShape s;
+  s.view_channels = layout.channels;
+  s.view_size = layout.view;
+  s.agent_features = layout.features;
+  s.num_causes = prior.num_causes();
+  s.num_modes = prior.num_modes();
+  s.num_effects = prior.num_effects();
+  s.num_targets = c.per_target_belief ? env::kNumActions : 1;
+  s.hidden = c.hidden;
+  s.use_context = c.use_context;
+  s.use_tables = c.use_tables;
+  s.context_grad = c.context_grad;
+  s.cost_critic = c.constraint != ConstraintKind::kNone;
+  s.actor_gru = c.actor_gru;
+  s.view_centre = c.view_centre;
+  s.centralized_critic = c.centralized_critic;
+  s.state_encoder_channels = c.state_encoder_channels;
+  s.patch_state_encoder = c.state_encoder == "patch";
+  s.state_channels = layout.state_channels;
+  s.state_height = layout.height;
+  s.state_width = layout.width;
+  s.state_features = layout.state_features;
+  if (c.constraint == ConstraintKind::kTrustRegion) {
+    s.actor_heads = c.num_agents;
+    s.detach_actor_input = true;
+  }
+  return s;
 }
 
 Trainer::Trainer(TrainConfig config, std::shared_ptr<Communicator> comm)
@@ -96,30 +128,7 @@ Trainer::Trainer(TrainConfig config, std::shared_ptr<Communicator> comm)
   semantics_ = SemanticsState(prior, env_config_.truth, config_);
 
   const auto& layout = envs_->layout();
-  shape_.view_channels = layout.channels;
-  shape_.view_size = layout.view;
-  shape_.agent_features = layout.features;
-  shape_.num_causes = prior.num_causes();
-  shape_.num_modes = prior.num_modes();
-  shape_.num_effects = prior.num_effects();
-  shape_.num_targets = config_.per_target_belief ? env::kNumActions : 1;
-  shape_.hidden = config_.hidden;
-  shape_.use_context = config_.use_context;
-  shape_.use_tables = config_.use_tables;
-  shape_.context_grad = config_.context_grad;
-  shape_.cost_critic = config_.constraint != ConstraintKind::kNone;
-  shape_.actor_gru = config_.actor_gru;
-  shape_.view_centre = config_.view_centre;
-  shape_.centralized_critic = config_.centralized_critic;
-  shape_.state_encoder_channels = config_.state_encoder_channels;
-  shape_.state_channels = layout.state_channels;
-  shape_.state_height = layout.height;
-  shape_.state_width = layout.width;
-  shape_.state_features = layout.state_features;
-  if (config_.constraint == ConstraintKind::kTrustRegion) {
-    shape_.actor_heads = config_.num_agents;
-    shape_.detach_actor_input = true;
-  }
+  shape_ = network_shape(config_, layout, prior);
   net_ = ActorCritic(shape_);
   net_->fmea->set_tables(semantics_.current(), config_.severity_weights);
   // Every rank starts from rank 0's network (equal already, from the same seed; this makes it so).

@@ -198,6 +198,7 @@ void register_env(py::module_& m) {
       .def_readonly("num_agents", &EnvConfig::num_agents)
       .def_readonly("r_obs", &EnvConfig::r_obs)
       .def_readonly("r_com", &EnvConfig::r_com)
+      .def_readonly("frontier_features", &EnvConfig::frontier_features)
       .def_readonly("t_max", &EnvConfig::t_max)
       .def_readonly("truth", &EnvConfig::truth)
       .def_property_readonly("layout",

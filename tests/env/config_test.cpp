@@ -62,6 +62,10 @@ TEST(EnvConfig, RegionsJsonIsAsBeforeTheLayoutsAndRoomsRoundTrip) {
   const auto regions = nlohmann::json::parse(env_config_to_json(EnvConfig{}));
   EXPECT_FALSE(regions.contains("layout"));
   EXPECT_FALSE(regions.contains("rooms"));
+  EXPECT_FALSE(regions.contains("frontier_features"));
+  EnvConfig frontier;
+  frontier.frontier_features = true;
+  EXPECT_TRUE(env_config_from_json(env_config_to_json(frontier)).frontier_features);
   EnvConfig rooms;
   rooms.layout = MapLayout::kRooms;
   rooms.rooms.columns = 3;

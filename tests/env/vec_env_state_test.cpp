@@ -126,6 +126,7 @@ std::vector<Case> cases() {
   effects.effects.damage_failure_probability = 0.5;
   effects.observation_noise = 0.3;
   effects.actuation_noise = 0.2;
+  effects.frontier_features = true;  // the team's memory is state too
   out.push_back({"14x12, 3 agents, one effect per cause, no final_*", effects, 5,
                  VecEnvOptions{true, true, false}});
 

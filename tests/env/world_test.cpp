@@ -641,5 +641,42 @@ TEST(CoverageWorld, ResetCyclesThroughTheMapsAndDrawsStarts) {
   EXPECT_EQ(starts.size(), 3u);  // map 0 thrice, starts drawn per episode
 }
 
+// frontier_features: [present, dx / (W - 1), dy / (H - 1)] of the nearest cell (Manhattan, first
+// in row-major order on ties) that is not credited and that no view has shown as a hazard.
+TEST(CoverageWorld, FrontierFeaturesPointAtTheNearestCellLeftByTheTeamsMemory) {
+  EnvConfig c = hand_config({"..1..", ".....", "....."}, {{0, 0}}, one_effect_tables(), 1);
+  c.frontier_features = true;
+  CoverageWorld w(c);
+  ASSERT_EQ(w.layout().features, 3 + 3);
+  auto frontier = [&](const WorldStep& s) {
+    const auto f = s.agent_features(0);
+    return std::vector<float>(f.begin() + 3, f.end());
+  };
+  using ::testing::ElementsAre;
+  using ::testing::FloatEq;
+  // At (0, 0): (1, 0) and (0, 1) are both 1 away; (1, 0) comes first.
+  EXPECT_THAT(frontier(w.reset(0)), ElementsAre(1.0f, FloatEq(0.25f), 0.0f));
+  // At (1, 0) the view shows the hazard at (2, 0): (1, 1) is the one cell 1 away left.
+  const std::vector<int> right{static_cast<int>(Action::kRight)};
+  const std::vector<int> down{static_cast<int>(Action::kDown)};
+  EXPECT_THAT(frontier(w.step(right)), ElementsAre(1.0f, 0.0f, FloatEq(0.5f)));
+  // At (1, 1): (0, 1) and (2, 1) on its row before (1, 2) below.
+  EXPECT_THAT(frontier(w.step(down)), ElementsAre(1.0f, FloatEq(-0.25f), 0.0f));
+
+  // Unseen cells count: at (1, 1) ringed by shown hazards, the nearest is (3, 1), never shown.
+  EnvConfig line = hand_config({"111....", "1.1....", "111...."}, {{1, 1}}, one_effect_tables(), 1);
+  line.frontier_features = true;
+  CoverageWorld l(line);
+  EXPECT_THAT(frontier(l.reset(0)), ElementsAre(1.0f, FloatEq(2.0f / 6.0f), 0.0f));
+  // Nothing left (every cell credited or shown as a hazard): all three 0.
+  EnvConfig done = hand_config({"111", "1.1", "111"}, {{1, 1}}, one_effect_tables(), 1);
+  done.frontier_features = true;
+  CoverageWorld d(done);
+  EXPECT_THAT(frontier(d.reset(0)), ElementsAre(0.0f, 0.0f, 0.0f));
+  // Off (the default): the paper's features alone.
+  EnvConfig off = hand_config({"..1..", ".....", "....."}, {{0, 0}}, one_effect_tables(), 1);
+  EXPECT_EQ(CoverageWorld(off).layout().features, 3);
+}
+
 }  // namespace
 }  // namespace fmea::env

@@ -107,15 +107,15 @@ TEST(ReproducePlan, EveryTableHasRunsAndTheSetsReachThem) {
   // "METHOD:key=value" reaches that method's runs only; a method that never read the prior
   // still does not (beta stays 0 for task-only, so it is still trained once for all priors).
   o.tables = {"II"};
-  o.sets = {"fmea-net:beta=0.05", "scalar-penalty:penalty_beta=0.0159"};
+  o.sets = {"fmea-net:beta=0.2", "scalar-penalty:penalty_beta=0.0636"};  // the defaults: 0.05, 0.0159
   const Plan scoped = make_plan(o);
   int fmea_net = 0;
   for (const auto& t : scoped.train) {
     const auto& c = t.config;
     if (c.method == "fmea-net") ++fmea_net;
-    EXPECT_DOUBLE_EQ(c.beta, c.method == "fmea-net" ? 0.05 : c.method == "static-fmea" ? 0.2 : 0.0)
+    EXPECT_DOUBLE_EQ(c.beta, c.method == "fmea-net" ? 0.2 : c.method == "static-fmea" ? 0.05 : 0.0)
         << c.method;
-    EXPECT_DOUBLE_EQ(c.penalty_beta, c.method == "scalar-penalty" ? 0.0159 : 0.0) << c.method;
+    EXPECT_DOUBLE_EQ(c.penalty_beta, c.method == "scalar-penalty" ? 0.0636 : 0.0) << c.method;
   }
   EXPECT_EQ(fmea_net, 1);
   EXPECT_EQ(scoped.train.size(), 5u);

@@ -21,7 +21,7 @@ TEST(TrainConfig, DefaultsAreValidAndMatchThePaper) {
   EXPECT_DOUBLE_EQ(c.gamma, 0.99);
   EXPECT_DOUBLE_EQ(c.gae_lambda, 0.95);
   EXPECT_DOUBLE_EQ(c.clip, 0.2);
-  EXPECT_DOUBLE_EQ(c.actor_lr, 3e-4);
+  EXPECT_DOUBLE_EQ(c.actor_lr, 1e-3);  // the paper's 3e-4 learned less (docs/training.md)
   EXPECT_DOUBLE_EQ(c.critic_lr, 1e-3);
   EXPECT_EQ(c.epochs, 5);
   EXPECT_EQ(c.minibatch, 1024);
@@ -75,6 +75,7 @@ TEST(TrainConfig, MethodsAreConfigurationsOfOneTrainer) {
   EXPECT_FALSE(c.calibrate);
   apply_method(&c, "fmea-net");
   EXPECT_TRUE(c.calibrate);
+  EXPECT_DOUBLE_EQ(c.beta, 0.05);
   apply_method(&c, "ablation-no-severity");
   EXPECT_FALSE(c.severity_weights);
   EXPECT_FALSE(c.calibrate);
@@ -82,7 +83,8 @@ TEST(TrainConfig, MethodsAreConfigurationsOfOneTrainer) {
   EXPECT_FALSE(c.use_tables);
   apply_method(&c, "scalar-penalty");
   EXPECT_FALSE(c.use_context);
-  EXPECT_GT(c.penalty_beta, 0.0);
+  EXPECT_DOUBLE_EQ(c.penalty_beta, 0.05 * 0.318);  // beta times the prior's mean w_k
+  EXPECT_EQ(c.beta, 0.0);
   EXPECT_EQ(c.constraint, ConstraintKind::kNone);
   apply_method(&c, "macpo");
   EXPECT_EQ(c.constraint, ConstraintKind::kTrustRegion);
@@ -132,6 +134,14 @@ TEST(TrainConfig, IntegersOutOfRangeAndBadNumbersAreRefusedNotWrapped) {
     std::string error;
     EXPECT_FALSE(w.is_valid(&error));
     EXPECT_NE(error.find("state_encoder_channels"), std::string::npos) << error;
+    TrainConfig p;
+    set_assignment(&p, "state_encoder=patches");
+    EXPECT_FALSE(p.is_valid(&error));
+    EXPECT_NE(error.find("state_encoder must be \"strided\" or \"patch\", got \"patches\""),
+              std::string::npos)
+        << error;
+    set_assignment(&p, "state_encoder=patch");
+    EXPECT_TRUE(p.is_valid(&error)) << error;
   }
   EXPECT_THROW(set_assignment(&c, "num_agents=4294967298"), std::invalid_argument);
   EXPECT_THROW(set_assignment(&c, "gamma=nan"), std::invalid_argument);

@@ -55,6 +55,17 @@ torch::nn::Sequential child(ActorCritic& net, const std::string& name) {
       std::dynamic_pointer_cast<torch::nn::SequentialImpl>(net->named_children()[name]));
 }
 
+// paper_shape(true, 5) with the critic on a state grid of 8 channels, height x width.
+NetworkShape central_shape(int height, int width, int state_features) {
+  NetworkShape s = paper_shape(true, 5);
+  s.centralized_critic = true;
+  s.state_channels = 8;
+  s.state_height = height;
+  s.state_width = width;
+  s.state_features = state_features;
+  return s;
+}
+
 // max |a - b| / max(1, max |b|)
 double relative_error(const torch::Tensor& a, const torch::Tensor& b) {
   return ((a - b).abs().max() / b.abs().max().clamp_min(1.0)).item<double>();
@@ -142,12 +153,8 @@ TEST(ActorCritic, ViewCentreIsTheExactThreeByThreeAroundTheAgent) {
 // the other agents' features, and the cost critic has its own state encoder.
 TEST(ActorCritic, CentralizedCriticConditionsOnTheGlobalState) {
   torch::manual_seed(4);
-  NetworkShape s = paper_shape(true, 5);
-  s.centralized_critic = true;
-  s.state_channels = 8;
-  s.state_height = 10;
-  s.state_width = 7;  // odd and unequal sides: the stride-2 sizes are rounded up
-  s.state_features = 2 + 6 * 3;
+  // Odd and unequal sides: the stride-2 sizes are rounded up.
+  NetworkShape s = central_shape(10, 7, 2 + 6 * 3);
   ActorCritic net(s);
   auto critic = child(net, "critic");
   auto encoder = child(net, "critic_state");
@@ -185,12 +192,7 @@ TEST(ActorCritic, CentralizedCriticConditionsOnTheGlobalState) {
 // state_encoder_channels is the width of the state encoder's first convolution, and the second
 // takes it as its input; the rest of the critic keeps its shape.
 TEST(ActorCritic, StateEncoderChannelsSetTheFirstStateConvolution) {
-  NetworkShape s = paper_shape(true, 5);
-  s.centralized_critic = true;
-  s.state_channels = 8;
-  s.state_height = 10;
-  s.state_width = 10;
-  s.state_features = 20;
+  NetworkShape s = central_shape(10, 10, 20);
   for (const int width : {32, 16}) {
     s.state_encoder_channels = width;
     ActorCritic net(s);
@@ -203,6 +205,35 @@ TEST(ActorCritic, StateEncoderChannelsSetTheFirstStateConvolution) {
                               torch::rand({2, 8, 10, 10}), torch::rand({2, 20}));
     EXPECT_EQ(v.sizes(), (std::vector<int64_t>{6}));
     EXPECT_TRUE(torch::isfinite(v).all().item<bool>());
+  }
+}
+
+// The patch state encoder: one 4x4 stride-4 convolution over a grid padded to a multiple of 4,
+// so a 10x10 grid is 3x3 patches and its last row and column still reach the value (the padding
+// drops nothing); the strided encoder sees them too.
+TEST(ActorCritic, PatchStateEncoderCoversEveryCellOfTheGrid) {
+  torch::manual_seed(5);
+  NetworkShape s = central_shape(10, 10, 20);
+  for (const bool patch : {true, false}) {
+    SCOPED_TRACE(patch ? "patch" : "strided");
+    s.patch_state_encoder = patch;
+    ActorCritic net(s);
+    const auto params = child(net, "critic_state")->named_parameters();
+    if (patch) {
+      EXPECT_EQ(params["0.weight"].sizes(), (std::vector<int64_t>{32, 8, 4, 4}));
+      EXPECT_EQ(params["3.weight"].sizes(), (std::vector<int64_t>{128, 32 * 3 * 3}));
+    } else {
+      EXPECT_EQ(params["0.weight"].sizes(), (std::vector<int64_t>{32, 8, 3, 3}));
+    }
+    const auto f_size =
+        net->act(torch::zeros({1, 9, 9, 9}), torch::zeros({1, 12})).features.size(1);
+    const auto features = torch::rand({3, f_size});
+    const auto grid = torch::rand({1, 8, 10, 10});
+    const auto state = torch::rand({1, 20});
+    const auto v = net->value(features, torch::ones({3}), 3, grid, state);
+    auto corner = grid.clone();
+    corner[0][2][9][9] += 1.0;  // the bottom-right cell, in the padded patch
+    EXPECT_FALSE(torch::allclose(net->value(features, torch::ones({3}), 3, corner, state), v));
   }
 }
 

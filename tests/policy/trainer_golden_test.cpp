@@ -29,10 +29,11 @@ namespace {
 // Two recordings, with LibTorch 1.13.1 (Debian 1.13.1+dfsg-4):
 //  [0] session 8, on an "AMD EPYC" with AVX2 and no AVX-512 (kAvx2Epyc): `at_2901b7a` by
 //      2901b7a's own trainer (scripts/golden_at_2901b7a.cpp, linked against a build of that
-//      commit), `now` by the code of that session;
+//      commit); `now` by session 9's code (its new defaults: frontier features, patch state
+//      encoder, beta 0.05, actor_lr 1e-3);
 //  [1] session 4, on another "AMD EPYC" whose instruction sets were not written down: used for
-//      every "AMD EPYC" that is not kAvx2Epyc. On a third kind this test fails; re-record it
-//      there as [0] was.
+//      every "AMD EPYC" that is not kAvx2Epyc; its `now` is not recorded for session 9's
+//      defaults (0, skipped). On a third kind this test fails; re-record it there as [0] was.
 constexpr const char* kAvx2Epyc = "AMD EPYC; avx avx2 fma";
 constexpr const char* kEpyc = "AMD EPYC;";
 
@@ -74,6 +75,9 @@ TrainConfig earlier_learner(TrainConfig c) {
   c.view_centre = false;
   c.centralized_critic = false;
   c.normalize_reward = false;
+  c.frontier_features = false;
+  c.actor_lr = 3e-4;
+  if (c.use_context) c.beta = 0.2;
   if (c.method == "scalar-penalty") c.penalty_beta = 0.2;
   return c;
 }
@@ -83,7 +87,8 @@ struct Case {
   TrainConfig config;
   int iterations;
   std::uint64_t at_2901b7a[2];  // the earlier learner, as 2901b7a trained it
-  std::uint64_t now[2];         // today's defaults, recorded when the learner changed
+  std::uint64_t now[2];         // today's defaults, recorded when the learner changed (0: not
+                                // recorded on that kind of CPU since the last change)
 };
 
 // Which recording this CPU has: 0, 1, or -1 for none.
@@ -105,15 +110,15 @@ std::vector<Case> cases() {
   scalar.per_target_belief = false;
   return {
       {"fmea-net", fmea_net, 3, {14915872922869075639ull, 2384238883302036835ull},
-       {10658546546385467014ull, 13782675570163845010ull}},
+       {15363934774973312655ull, 0}},
       {"gru", gru, 2, {80116056878124033ull, 1728116897439617765ull},
-       {16004527974321346737ull, 2508179502004587681ull}},
+       {16665042926550629191ull, 0}},
       {"mappo-lagrangian", lagrangian, 3, {11657023586136605563ull, 2670498658299919494ull},
-       {7154912712164880827ull, 6291042980648960966ull}},
+       {14709220527545797865ull, 0}},
       {"macpo", tiny_world("macpo"), 2, {10318814281121352430ull, 9227836545916265125ull},
-       {10834431425484448743ull, 1453199169672517502ull}},
+       {12961673090064852373ull, 0}},
       {"scalar-penalty", scalar, 2, {8162068829807183361ull, 1139251648465654624ull},
-       {14447734852376239945ull, 5706201326208916095ull}},
+       {6566761574711638010ull, 0}},
   };
 }
 
@@ -140,6 +145,11 @@ TEST_F(TrainerGolden, TheEarlierLearnerIsKeptBitForBit) {
 }
 
 TEST_F(TrainerGolden, TodaysDefaults) {
+  if (cases()[0].now[set_] == 0) {
+    GTEST_SKIP() << "today's defaults were recorded only on '" << kAvx2Epyc << "' (session 9 "
+                 << "changed them; recording " << set_ << "'s CPU was not available), this CPU is '"
+                 << cpu_kind() << "'";
+  }
   for (const auto& c : cases()) {
     EXPECT_EQ(hash_after(c.config, c.iterations, c.name), c.now[set_])
         << c.name << " (recording " << set_ << ", this CPU '" << cpu_kind() << "')";

@@ -132,6 +132,10 @@ struct EnvConfig {
   int num_agents = 5;
   int r_obs = 4;  // local view of (2 r_obs + 1)^2 cells centred on the agent
   int r_com = 5;  // teammates within this Euclidean distance appear in the agent's features
+  // Three more features per agent: where the nearest cell the team still has to visit is, by
+  // the team's shared memory of what its views have shown (world.hpp). Off: the paper's
+  // observation, which shows nothing beyond the view.
+  bool frontier_features = false;
 
   // Episode.
   int t_max = 2500;                 // truncation after this many steps

@@ -11,12 +11,16 @@
 //             channel K            team coverage: 1 where a safe cell's visit has been credited
 //             channel K + 1        grid edge: 1 outside the grid (all hazard channels 0 there)
 //             channel K + 2        teammates: number of other active agents on the cell
-//   features  [F], F = 3 + 3 (N - 1)
+//   features  [F], F = 3 + 3 (N - 1) (+ 3 with frontier_features)
 //             0, 1   own position x / (W - 1), y / (H - 1)
 //             2      t / t_max (time already used)
 //             then for each teammate j != i in index order, 3 entries:
 //                    1 if j is active and within Euclidean distance r_com (else 0 and the next two 0),
 //                    (x_j - x_i) / r_com, (y_j - y_i) / r_com
+//             then with frontier_features 3 more: 1 if there is a frontier cell (else all 0),
+//                    (x_f - x_i) / (W - 1), (y_f - y_i) / (H - 1), the frontier cell being the
+//                    nearest (Manhattan; row-major first on ties) cell not credited that the
+//                    team's memory of its views does not hold as a hazard
 //   next-cell classes [5] (int64, privileged labels for a cause-belief head): true class
 //             (0 safe, k = cause + 1) of the cell each action leads to, in Action order.
 // Per agent and step:

@@ -68,6 +68,9 @@ struct TrainConfig {
   double actuation_noise = 0.0;
   int r_obs = 4;              // local view (2 r_obs + 1)^2
   int r_com = 5;              // teammates within this distance appear in the features
+  // Each agent also sees where the nearest cell the team has still to visit is (EnvConfig;
+  // docs/training.md: on 20x20 it cut the steps to 90% coverage about threefold).
+  bool frontier_features = true;
   // Task reward = newly covered safe cells / |G_safe| (an episode's return is its coverage), so
   // the shaping terms below have one scale on every map size; false: the raw cell count.
   bool normalize_reward = true;
@@ -90,7 +93,9 @@ struct TrainConfig {
   double entropy_coef = 0.01;
   double value_coef = 0.5;
   double max_grad_norm = 0.5;
-  double actor_lr = 3e-4;
+  // The paper's is 3e-4; 1e-3 covered more at equal or fewer violations on the quick setting over
+  // 5 seeds (docs/training.md), and every 20x20 measurement of the learner used it.
+  double actor_lr = 1e-3;
   double critic_lr = 1e-3;
   int epochs = 5;
   int minibatch = 1024;
@@ -106,8 +111,11 @@ struct TrainConfig {
   // CNN's output, and critics on the global state (false: the pooled local encodings).
   bool view_centre = true;
   bool centralized_critic = true;
-  // Output channels of the centralized critic's first (strided) state convolution.
+  // Output channels of the centralized critic's first state convolution.
   int state_encoder_channels = 32;
+  // "patch" (one 4x4 convolution on 4x4 patches, NetworkShape::patch_state_encoder) or "strided"
+  // (two 3x3 stride-2 convolutions, the form before session 9; slower, learned no better).
+  std::string state_encoder = "patch";
 
   // --- FMEA safety context (section III-A), set by the method
   bool use_context = true;       // condition actor and critic on the safety context

@@ -78,6 +78,10 @@ struct NetworkShape {
   // Output channels of the state encoder's first convolution (stride 2 on the full grid, the
   // critic's dearest layer); TrainConfig::state_encoder_channels sets it.
   int state_encoder_channels = 32;
+  // The state encoder's form: false two 3x3 stride-2 convolutions, true one 4x4 convolution with
+  // stride 4 on non-overlapping patches (the grid padded with zeros on the right and bottom to a
+  // multiple of 4), about a third of the arithmetic; TrainConfig::state_encoder picks it.
+  bool patch_state_encoder = false;
 
   int context_size() const;
   // Width of x = [z, centre, agent features].

@@ -171,5 +171,8 @@ class Trainer {
 
 // Builds the world configuration a TrainConfig describes (training maps).
 env::EnvConfig make_env_config(const TrainConfig& config);
+// The network a TrainConfig trains, for a world of that layout and a prior of those nodes.
+NetworkShape network_shape(const TrainConfig& config, const env::ObservationLayout& layout,
+                           const semantics::Tables& prior);
 
 }  // namespace fmea::policy
