@@ -232,5 +232,44 @@ TEST_F(CheckpointTest, SavingReplacesTheOldCheckpointWholeAndNeverAFile) {
   EXPECT_EQ(read_bytes(file), "not a folder");
 }
 
+// A checkpoint written before session 9 has no "frontier_features" and no "state_encoder" in its
+// config.json; it was trained without the features and with the strided encoder, and loads so
+// (with today's defaults instead its network would not match model.pt).
+TEST(CheckpointConfig, KeysAddedSinceLoadAsTheCheckpointWasTrained) {
+  TrainConfig c = tiny_world("fmea-net");
+  c.num_envs = 2;
+  c.seed = 12;
+  c.frontier_features = false;
+  c.state_encoder = "strided";
+  c.out = ::testing::TempDir() + "/fmeanet-checkpoint-keys";
+  fs::remove_all(c.out);
+  Trainer trainer(c);
+  trainer.iterate();
+  const std::string dir = c.out + "/checkpoint";
+  trainer.save_checkpoint(dir);
+
+  auto config = nlohmann::json::parse(read_bytes(dir + "/config.json"));
+  ASSERT_TRUE(config.contains("frontier_features") && config.contains("state_encoder"));
+  config.erase("frontier_features");
+  config.erase("state_encoder");
+  const std::string text = config.dump(2);
+  write_bytes(dir + "/config.json", text);
+  auto state = nlohmann::json::parse(read_bytes(dir + "/state.json"));
+  char hex[9];
+  std::snprintf(hex, sizeof hex, "%08lx",
+                ::crc32(0L, reinterpret_cast<const Bytef*>(text.data()),
+                        static_cast<uInt>(text.size())));
+  state["files"]["config.json"] = {{"bytes", text.size()}, {"crc32", hex}};
+  reseal(&state);
+  write_bytes(dir + "/state.json", state.dump(2));
+
+  const auto resumed = Trainer::resume(dir);
+  EXPECT_FALSE(resumed->config().frontier_features);
+  EXPECT_EQ(resumed->config().state_encoder, "strided");
+  EXPECT_EQ(resumed->parameter_hash(), trainer.parameter_hash());
+  ASSERT_TRUE(TrainConfig{}.frontier_features);  // the defaults differ, so this tests the loader
+  ASSERT_EQ(TrainConfig{}.state_encoder, "patch");
+}
+
 }  // namespace
 }  // namespace fmea::policy

@@ -75,8 +75,8 @@ struct NetworkShape {
   int state_height = 0;
   int state_width = 0;
   int state_features = 0;
-  // Output channels of the state encoder's first convolution (stride 2 on the full grid, the
-  // critic's dearest layer); TrainConfig::state_encoder_channels sets it.
+  // Output channels of the state encoder's first convolution (on the full grid, the critic's
+  // dearest layer); TrainConfig::state_encoder_channels sets it.
   int state_encoder_channels = 32;
   // The state encoder's form: false two 3x3 stride-2 convolutions, true one 4x4 convolution with
   // stride 4 on non-overlapping patches (the grid padded with zeros on the right and bottom to a
