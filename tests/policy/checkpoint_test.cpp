@@ -35,14 +35,18 @@ void write_bytes(const std::string& path, const std::string& bytes) {
 
 // state.json's own "crc32" recomputed after a change (docs/formats.md: the CRC-32 of the compact
 // dump of every other key), so that the checks behind it are reached.
-void reseal(nlohmann::json* state) {
-  state->erase("crc32");
-  const std::string text = state->dump();
+// CRC-32 of `text` as state.json writes it (8 lowercase hex digits).
+std::string crc_hex(const std::string& text) {
   char hex[9];
   std::snprintf(hex, sizeof hex, "%08lx",
                 ::crc32(0L, reinterpret_cast<const Bytef*>(text.data()),
                         static_cast<uInt>(text.size())));
-  (*state)["crc32"] = hex;
+  return hex;
+}
+
+void reseal(nlohmann::json* state) {
+  state->erase("crc32");
+  (*state)["crc32"] = crc_hex(state->dump());
 }
 
 // A checkpoint of one iteration of a tiny GRU-actor run (so that every kind of file is there),
@@ -255,11 +259,7 @@ TEST(CheckpointConfig, KeysAddedSinceLoadAsTheCheckpointWasTrained) {
   const std::string text = config.dump(2);
   write_bytes(dir + "/config.json", text);
   auto state = nlohmann::json::parse(read_bytes(dir + "/state.json"));
-  char hex[9];
-  std::snprintf(hex, sizeof hex, "%08lx",
-                ::crc32(0L, reinterpret_cast<const Bytef*>(text.data()),
-                        static_cast<uInt>(text.size())));
-  state["files"]["config.json"] = {{"bytes", text.size()}, {"crc32", hex}};
+  state["files"]["config.json"] = {{"bytes", text.size()}, {"crc32", crc_hex(text)}};
   reseal(&state);
   write_bytes(dir + "/state.json", state.dump(2));
 
