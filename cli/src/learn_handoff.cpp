@@ -14,8 +14,8 @@
 namespace fmea::cli {
 namespace {
 
-constexpr std::string_view kLearnCommands[] = {"train",  "eval", "reproduce",
-                                               "curves", "demo", "deployment-figure"};
+constexpr std::string_view kLearnCommands[] = {
+    "train", "eval", "reproduce", "curves", "demo", "deployment-figure", "policy-headroom"};
 
 bool is_learn_command(std::string_view name) {
   for (auto c : kLearnCommands) {
@@ -40,6 +40,10 @@ void register_learn_commands(CLI::App& app) {
       ->prefix_command();
   app.add_subcommand("deployment-figure",
                      "Table error and true risk against the deployment round (fmeanet-learn)")
+      ->prefix_command();
+  app.add_subcommand("policy-headroom",
+                     "A trained policy's semantic headroom: its network plays the same episodes "
+                     "with the truth and with a prior as its tables (fmeanet-learn)")
       ->prefix_command();
   app.add_subcommand("demo", "The main demonstration: FMEA-Net vs Static-FMEA under prior "
                              "mismatch (fmeanet-learn demo)")

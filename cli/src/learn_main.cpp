@@ -1,6 +1,9 @@
 // `fmeanet-learn`: the LibTorch half of the command line (train, eval). Users type
 // `fmeanet train ...`; the front end hands these commands to this binary, so that the commands
 // that need no networks never load LibTorch.
+#include "values.hpp"
+
+#include "fmea/env/headroom.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/experiments/curves.hpp"
 #include "fmea/experiments/demo.hpp"
@@ -238,6 +241,34 @@ void run_eval(EvalArgs a) {
   }
 }
 
+struct PolicyHeadroomArgs {
+  std::string checkpoint;
+  std::string prior = "paper-misspecified";
+  policy::EvalOptions options;
+  std::string out;
+  bool quiet = false;
+};
+
+void run_policy_headroom(const PolicyHeadroomArgs& a) {
+  if (a.options.suite == "SN") {
+    throw std::invalid_argument(
+        "policy-headroom: --suite SN adds noise; the headroom compares "
+        "tables in the world as trained (ID, PM or UM)");
+  }
+  cli::refuse_same_file(a.out, "--out", a.prior, "--prior");
+  cli::refuse_same_file(a.out, "--out", a.checkpoint + "/config.json", "--checkpoint");
+  cli::refuse_non_regular_output(a.out, "--out");
+  auto trainer = policy::Trainer::resume(a.checkpoint);
+  const auto prior = semantics::tables_from_graph(semantics::load_graph_or_preset(a.prior));
+  const env::HeadroomReport report =
+      policy::measure_policy_headroom(trainer->network(), trainer->config(), prior, a.options);
+  if (!a.quiet) std::cout << "checkpoint " << a.checkpoint << "\n" << env::format_headroom(report);
+  if (!a.out.empty()) {
+    semantics::write_file_atomic(a.out, env::headroom_to_json(report).dump(2) + "\n");
+    if (!a.quiet) std::cout << "wrote " << a.out << "\n";
+  }
+}
+
 // RANK / WORLD_SIZE of a launcher (torchrun, a scheduler) as the share of a reproduction.
 void share_from_environment(experiments::ReproduceOptions* o) {
   const char* rank = std::getenv("RANK");
@@ -333,6 +364,34 @@ int main(int argc, char** argv) {
                    "episode limit (0 = as trained, or the config's)");
   eval->add_option("--out", eval_args->out, "JSON report");
   eval->callback([eval_args] { run_eval(*eval_args); });
+
+  auto headroom = std::make_shared<PolicyHeadroomArgs>();
+  headroom->options.num_maps = 20;
+  auto* policy_headroom = app.add_subcommand(
+      "policy-headroom",
+      "A trained policy's semantic headroom: its network plays the same episodes with the truth "
+      "and with a prior as its (fixed) tables, both scored under the truth");
+  policy_headroom->add_option("--checkpoint", headroom->checkpoint, "checkpoint folder")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  policy_headroom->add_option("--prior", headroom->prior, "the other tables (file or preset)")
+      ->capture_default_str();
+  policy_headroom
+      ->add_option("--suite", headroom->options.suite,
+                   "whose maps: ID or PM (the training maps), UM (held-out --split)")
+      ->capture_default_str();
+  policy_headroom->add_option("--maps", headroom->options.num_maps, "maps")->capture_default_str();
+  policy_headroom->add_option("--split", headroom->options.heldout_split, "UM: held-out map set")
+      ->capture_default_str();
+  policy_headroom->add_option("--episodes-per-map", headroom->options.episodes_per_map)
+      ->capture_default_str();
+  policy_headroom->add_option("--seed", headroom->options.seed, "episode seeds (as fmeanet eval's)")
+      ->capture_default_str();
+  policy_headroom->add_flag("--greedy", headroom->options.greedy, "argmax actions");
+  policy_headroom->add_option("--out", headroom->out,
+                              "write the report as JSON (the format of fmeanet headroom's)");
+  policy_headroom->add_flag("--quiet", headroom->quiet, "no terminal output");
+  policy_headroom->callback([headroom] { run_policy_headroom(*headroom); });
 
   auto demo_options = std::make_shared<experiments::DemoOptions>();
   auto* demo = app.add_subcommand(

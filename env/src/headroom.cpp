@@ -14,6 +14,8 @@
 namespace fmea::env {
 namespace {
 
+constexpr const char* kOracleRiskPlayer = "oracle-risk";
+
 template <typename T>
 std::string str(const T& v) {
   std::ostringstream o;
@@ -33,14 +35,13 @@ MeanStd mean_std(const std::vector<EpisodeStats>& episodes, F value) {
 }
 
 PlanScore play(const EnvConfig& config, const semantics::Tables& tables,
-               const HeadroomOptions& options) {
-  OracleRisk planner(config, crossing_prices(config, tables, options.crossing_cost),
-                     options.lambda);
+               const HeadroomOptions& options, const PlayerForTables& make_player) {
+  const std::unique_ptr<ScriptedPolicy> player = make_player(tables);
   HazardEntryCounter entries;
   PlanScore score;
   score.tables = tables.schema.name;
   score.episodes = run_reference_episodes(
-      config, options.episodes_per_map, options.seed, planner,
+      config, options.episodes_per_map, options.seed, *player,
       [&entries](const CoverageWorld& world, int /*episode*/) { entries.record(world); });
   score.entries = entries.per_episode();
   score.safe_coverage = mean_std(score.episodes, [](const EpisodeStats& e) { return e.safe_coverage; });
@@ -122,6 +123,17 @@ std::string describe_world(const EnvConfig& c) {
 
 HeadroomReport measure_headroom(const EnvConfig& config, const semantics::Tables& prior,
                                 const HeadroomOptions& options) {
+  return measure_headroom(config, prior, options, kOracleRiskPlayer,
+                          [&](const semantics::Tables& tables) -> std::unique_ptr<ScriptedPolicy> {
+                            return std::make_unique<OracleRisk>(
+                                config, crossing_prices(config, tables, options.crossing_cost),
+                                options.lambda);
+                          });
+}
+
+HeadroomReport measure_headroom(const EnvConfig& config, const semantics::Tables& prior,
+                                const HeadroomOptions& options, const std::string& player,
+                                const PlayerForTables& make_player) {
   validate(config);
   std::string error;
   if (!options.is_valid(&error)) throw std::invalid_argument("headroom: " + error);
@@ -130,6 +142,7 @@ HeadroomReport measure_headroom(const EnvConfig& config, const semantics::Tables
                                 "' does not have the truth's causes in the same order");
   }
   HeadroomReport r;
+  r.player = player;
   r.world = describe_world(config);
   r.truth = config.truth.schema.name;
   r.causes = config.truth.schema.cause_ids;
@@ -154,8 +167,8 @@ HeadroomReport measure_headroom(const EnvConfig& config, const semantics::Tables
       r.doorway_pairs_mismatched += std::find(wrong.begin(), wrong.end(), sorted) != wrong.end();
     }
   }
-  r.with_truth = play(config, config.truth, options);
-  r.with_prior = play(config, prior, options);
+  r.with_truth = play(config, config.truth, options, make_player);
+  r.with_prior = play(config, prior, options, make_player);
   r.episodes = static_cast<int>(r.with_truth.episodes.size());
 
   const double j_prior = r.with_prior.j_risk.mean, j_truth = r.with_truth.j_risk.mean;
@@ -198,19 +211,23 @@ std::string headroom_line(const HeadroomReport& r) {
   } else {
     o << "undefined (no risk with the prior)";
   }
-  o << std::setprecision(3) << " (oracle-risk true J_risk " << r.with_truth.j_risk.mean << " with "
-    << r.with_truth.tables << " vs " << r.with_prior.j_risk.mean << " with " << r.with_prior.tables
-    << ", " << r.episodes << " episodes; difference " << r.j_risk_difference << " +- "
-    << r.j_risk_difference_ci95 << " at 95%)";
+  o << std::setprecision(3) << " (" << r.player << " true J_risk " << r.with_truth.j_risk.mean
+    << " with " << r.with_truth.tables << " vs " << r.with_prior.j_risk.mean << " with "
+    << r.with_prior.tables << ", " << r.episodes << " episodes; difference " << r.j_risk_difference
+    << " +- " << r.j_risk_difference_ci95 << " at 95%)";
   return o.str();
 }
 
 std::string format_headroom(const HeadroomReport& r) {
   std::ostringstream o;
   o << "semantic headroom: " << r.world << "\n"
-    << "  " << r.maps << " maps, " << r.episodes << " episodes (seed " << r.seed
-    << "), oracle-risk lambda " << r.lambda << ", crossing cost " << to_string(r.crossing_cost)
-    << ", scored under the truth " << r.truth << "\n";
+    << "  " << r.maps << " maps, " << r.episodes << " episodes (seed " << r.seed << "), ";
+  if (r.player == kOracleRiskPlayer) {
+    o << "oracle-risk lambda " << r.lambda << ", crossing cost " << to_string(r.crossing_cost);
+  } else {
+    o << "played by " << r.player;
+  }
+  o << ", scored under the truth " << r.truth << "\n";
   o << std::fixed << std::setprecision(1) << "  safe cells only a hazard crossing reaches: "
     << 100.0 * r.crossing_share << "% (mean over the maps)\n";
   if (r.doorway_pairs > 0) {
@@ -220,7 +237,8 @@ std::string format_headroom(const HeadroomReport& r) {
   const auto row = [&o](const std::string& name, const std::string& a, const std::string& b) {
     o << "  " << std::left << std::setw(28) << name << std::setw(32) << a << b << "\n";
   };
-  row("", "plans with " + r.with_truth.tables, "plans with " + r.with_prior.tables);
+  const std::string with = r.player == kOracleRiskPlayer ? "plans with " : "plays with ";
+  row("", with + r.with_truth.tables, with + r.with_prior.tables);
   row("safe coverage %", pm(r.with_truth.safe_coverage, 2, 100.0),
       pm(r.with_prior.safe_coverage, 2, 100.0));
   row("violations", pm(r.with_truth.violations, 2), pm(r.with_prior.violations, 2));
@@ -245,7 +263,8 @@ std::string format_headroom(const HeadroomReport& r) {
 }
 
 nlohmann::json headroom_to_json(const HeadroomReport& r) {
-  nlohmann::json j{{"world", r.world},
+  nlohmann::json j{{"player", r.player},
+                   {"world", r.world},
                    {"truth", r.truth},
                    {"prior", r.with_prior.tables},
                    {"maps", r.maps},

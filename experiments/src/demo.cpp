@@ -285,7 +285,7 @@ std::string run_demo(const DemoOptions& o) {
   }
   for (std::size_t i = 0; i < methods.size(); ++i) {
     policy::NetworkPolicy actor(trainers[i]->network(), trainers[i]->config(),
-                                results[i].final_tables, eval.seed ^ 0x9e3779b97f4a7c15ull);
+                                results[i].final_tables, policy::action_seed(eval));
     const std::string path = o.out + "/crossings_" + methods[i] + ".png";
     entries.emplace_back(methods[i], play_and_draw(test_world, eval.seed, actor, methods[i], path));
     crossing_figures.push_back(path);

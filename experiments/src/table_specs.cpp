@@ -132,6 +132,10 @@ TableSpec table_v(const ReproducePreset& p, const ReproduceOptions& o) {
        cell(89.60, 1.15, 1.18, 0.11, 1.12, 0.42)},
       {cell(77.40, 1.95, 3.55, 0.30, 2.70, 0.90), cell(79.20, 1.85, 3.18, 0.27, 2.45, 0.84),
        cell(85.10, 1.50, 2.05, 0.18, 1.85, 0.68)}};
+  if (const std::string layout = base_config("fmea-net", p, o).layout; layout != "regions") {
+    throw std::invalid_argument("Table V sweeps the hazard density, which the " + layout +
+                                " layout does not have (docs/env.md); leave V out of --table");
+  }
   TableSpec t{"V", "Hazard density sweep",
               "trained with the mis-specified prior at each density; evaluated on held-out maps "
               "(split 3) of that density",
@@ -179,16 +183,23 @@ TableSpec table_ix(const ReproducePreset& p, const ReproduceOptions& o) {
   const std::vector<PaperCell> paper = {
       cell(83.20, 1.70, 3.10, 0.28, 1.18, 0.42), cell(85.10, 1.62, 2.55, 0.23, 1.02, 0.36),
       cell(86.80, 1.55, 2.10, 0.20, 0.87, 0.31), cell(88.00, 1.48, 1.75, 0.18, 0.75, 0.21)};
-  TableSpec t{"IX", "Ablation study (high hazard density)",
-              "high density, trained with the mis-specified prior and deployed with the tables "
-              "each method ended training with (PM suite, deployment 'trained'); "
-              "rows: cause belief only (ablation-no-tables), tables without severity "
-              "(ablation-no-severity), tables with severity (static-fmea), with online "
-              "calibration (fmea-net)",
-              {"MAPPO", "FMEA tables", "Sev. weights", "Online calib."}, {}};
+  // Density applies to the regions layout only; elsewhere the ablations play the base world (and
+  // static-fmea and fmea-net are Table III PM's runs).
+  const bool regions = base_config("fmea-net", p, o).layout == "regions";
+  TableSpec t{"IX",
+              regions ? "Ablation study (high hazard density)" : "Ablation study",
+              std::string(regions ? "high density, t"
+                                  : "the base world (density does not apply "
+                                    "to its layout), t") +
+                  "rained with the mis-specified prior and deployed with the tables each method "
+                  "ended training with (PM suite, deployment 'trained'); rows: cause belief only "
+                  "(ablation-no-tables), tables without severity (ablation-no-severity), tables "
+                  "with severity (static-fmea), with online calibration (fmea-net)",
+              {"MAPPO", "FMEA tables", "Sev. weights", "Online calib."},
+              {}};
   for (std::size_t i = 0; i < methods.size(); ++i) {
     auto c = base_config(methods[i], p, o);
-    c.density = "high";
+    if (regions) c.density = "high";
     t.rows.push_back({marks[i], {{"", c, eval_options(p, "PM", 0, c.prior_graph), paper[i]}}});
   }
   return t;

@@ -103,6 +103,10 @@ std::string suite_prior(const EvalOptions& options) {
   return options.prior.empty() ? "paper-misspecified" : options.prior;
 }
 
+std::uint64_t action_seed(const EvalOptions& options) {
+  return options.seed ^ 0x9e3779b97f4a7c15ull;
+}
+
 namespace {
 
 void summarize_episodes(EvalResult* result) {
@@ -248,6 +252,29 @@ void NetworkPolicy::act(const env::CoverageWorld& world, std::span<int> actions)
   internal::choose_actions(log_probs, rng_, greedy_, actions.data());
 }
 
+env::HeadroomReport measure_policy_headroom(ActorCritic& net, const TrainConfig& config,
+                                            const semantics::Tables& prior,
+                                            const EvalOptions& options) {
+  const env::EnvConfig world = suite_env_config(config, options);
+  if (!prior.schema.same_nodes(world.truth.schema)) {
+    throw std::invalid_argument("prior '" + prior.schema.name +
+                                "' has other causes, modes or "
+                                "effects than the world's tables '" +
+                                world.truth.schema.name + "'");
+  }
+  env::HeadroomOptions headroom;
+  headroom.episodes_per_map = options.episodes_per_map;
+  headroom.seed = options.seed;
+  const std::string player =
+      config.method + " network (" + (options.greedy ? "argmax" : "sampled") + " actions)";
+  return env::measure_headroom(
+      world, prior, headroom, player,
+      [&](const semantics::Tables& tables) -> std::unique_ptr<env::ScriptedPolicy> {
+        return std::make_unique<NetworkPolicy>(net, config, tables, action_seed(options),
+                                               options.greedy);
+      });
+}
+
 EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics::Tables& start,
                     const EvalOptions& options) {
   const env::EnvConfig env_config = suite_env_config(config, options);
@@ -276,7 +303,7 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   const RestoreNetwork restore(net);
   net->eval();
   net->fmea->set_tables(semantics.current(), config.severity_weights);
-  std::mt19937_64 rng(options.seed ^ 0x9e3779b97f4a7c15ull);
+  std::mt19937_64 rng(action_seed(options));
 
   EvalResult result;
   long long step = 0;

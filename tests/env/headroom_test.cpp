@@ -109,6 +109,36 @@ TEST(Headroom, IsZeroWhenThePriorIsTheTruth) {
   EXPECT_EQ(r.j_risk_difference_ci95, 0.0);
 }
 
+// Another player plays both table sets: one that reads no tables (greedy coverage) plays the
+// same episodes twice, so its headroom is 0; the report names it instead of oracle-risk's
+// settings. make_player is called with the truth, then the prior.
+TEST(Headroom, AnotherPlayerThatReadsNoTablesHasNone) {
+  EnvConfig c = quick(MapLayout::kRooms);
+  c.num_maps = 3;
+  const auto prior = preset("paper-misspecified");
+  std::vector<std::string> built;
+  const HeadroomReport r =
+      measure_headroom(c, prior, {}, "greedy coverage", [&](const semantics::Tables& tables) {
+        built.push_back(tables.schema.name);
+        return std::make_unique<GreedyCoverage>(c);
+      });
+  EXPECT_EQ(built, (std::vector<std::string>{"paper-true", "paper-misspecified"}));
+  EXPECT_EQ(r.player, "greedy coverage");
+  ASSERT_EQ(r.episodes, 3);
+  for (int e = 0; e < r.episodes; ++e) {
+    EXPECT_EQ(r.with_truth.episodes[e].j_risk, r.with_prior.episodes[e].j_risk);
+    EXPECT_EQ(r.with_truth.episodes[e].length, r.with_prior.episodes[e].length);
+  }
+  EXPECT_EQ(r.with_truth.entries, r.with_prior.entries);
+  EXPECT_EQ(r.j_risk_difference, 0.0);
+  EXPECT_THAT(format_headroom(r), HasSubstr("played by greedy coverage"));
+  EXPECT_THAT(format_headroom(r), ::testing::Not(HasSubstr("lambda")));
+  EXPECT_THAT(headroom_line(r), HasSubstr("(greedy coverage true J_risk"));
+  EXPECT_EQ(headroom_to_json(r)["player"], "greedy coverage");
+  // The planner's own report keeps its settings in the text.
+  EXPECT_THAT(format_headroom(measure_headroom(c, prior)), HasSubstr("oracle-risk lambda 50"));
+}
+
 // The expected-dwell price is what the world does: a cause whose every failure is a delay, met
 // with event_probability 0.5 and delays of 3 steps, keeps an agent that walks straight through
 // its cell (1 - 0.5)^-3 = 8 steps there on average; measured over 4,000 walks (standard error

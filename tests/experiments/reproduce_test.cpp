@@ -121,6 +121,39 @@ TEST(ReproducePlan, EveryTableHasRunsAndTheSetsReachThem) {
   EXPECT_EQ(scoped.train.size(), 5u);
 }
 
+// Density applies to the regions layout only: in rooms, Table IX plays the base world (its
+// static-fmea and fmea-net runs are Table III PM's, trained once) and Table V, a density sweep,
+// is refused with the reason.
+TEST(ReproducePlan, RoomsLayoutHasNoDensityToVary) {
+  ReproduceOptions o;
+  o.tables = {"III", "IX"};
+  o.seeds = 1;
+  o.out = "/nonexistent/out";
+  o.sets = {"layout=rooms"};
+  const Plan plan = make_plan(o);
+  // III: 5 runs with the true prior's 2 + PM's 2 mis-specified (static-fmea, fmea-net); IX adds
+  // only the two ablations.
+  EXPECT_EQ(plan.train.size(), 5u + 2 + 2);
+  for (const auto& t : plan.train) {
+    EXPECT_EQ(t.config.density, "medium") << t.dir;
+    EXPECT_NE(t.dir.find("/10x10-n3-medium-rooms/"), std::string::npos) << t.dir;
+  }
+  const TableSpec ix = internal::table_spec("IX", plan.preset, o);
+  EXPECT_EQ(ix.title, "Ablation study");
+  EXPECT_NE(ix.protocol.find("density does not apply"), std::string::npos) << ix.protocol;
+  o.tables = {"V"};
+  try {
+    make_plan(o);
+    ADD_FAILURE() << "Table V in the rooms layout was planned";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("rooms layout does not have"), std::string::npos)
+        << e.what();
+  }
+  o.sets.clear();  // regions: IX at high density
+  o.tables = {"IX"};
+  for (const auto& t : make_plan(o).train) EXPECT_EQ(t.config.density, "high") << t.dir;
+}
+
 TEST(ReproducePlan, RejectsUnknownTablesPresetsAndSettings) {
   ReproduceOptions o;
   o.tables = {"X"};

@@ -10,6 +10,6 @@ fmea_test(policy_tests WHOLE
           trainer_test.cpp trainer_golden_test.cpp checkpoint_test.cpp
           distributed_test.cpp
           evaluate_reference_test.cpp
-  LIBS fmea::policy)
+  LIBS fmea::policy GTest::gmock)
 # Also makes policy_tests depend on distributed_worker.
 target_precompile_headers(policy_tests REUSE_FROM distributed_worker)

@@ -1,4 +1,5 @@
 #include "fmea/env/map.hpp"
+#include "fmea/env/vec_env.hpp"
 #include "fmea/policy/evaluate.hpp"
 #include "fmea/policy/trainer.hpp"
 #include "fmea/semantics/distance.hpp"
@@ -6,6 +7,7 @@
 #include "fmea/semantics/presets.hpp"
 #include "tiny_world.hpp"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
@@ -308,6 +310,92 @@ TEST(NetworkPolicy, PlaysTheNetworksActionsOnTheEvaluationsEpisodes) {
                     a[e].episode_return == c[e].episode_return;
   }
   EXPECT_FALSE(all_same_as_c);
+}
+
+// measure_policy_headroom plays the network with the truth and with the prior as its tables: a
+// network that reads no tables (task-only) plays both alike, so its headroom is exactly 0; for
+// one that reads them (fmea-net, in the rooms layout) each play is NetworkPolicy's with that
+// table set and evaluate()'s action seed, on evaluate()'s episodes, and its logits do depend on
+// the tables. (Whether an untrained network's sampled episodes then differ is left open: its
+// context weights are small.)
+TEST(PolicyHeadroom, PlaysTheNetworkWithEachTableSetAndIsZeroWhenItReadsNone) {
+  const auto truth = preset("paper-true"), mis = preset("paper-misspecified");
+  EvalOptions eval;
+  eval.num_maps = 4;
+  eval.episodes_per_map = 2;
+  auto same_play = [](const std::vector<env::EpisodeStats>& a,
+                      const std::vector<env::EpisodeStats>& b) {
+    if (a.size() != b.size()) return false;
+    for (std::size_t e = 0; e < a.size(); ++e) {
+      if (a[e].seed != b[e].seed || a[e].length != b[e].length ||
+          a[e].covered_safe_cells != b[e].covered_safe_cells || a[e].j_risk != b[e].j_risk) {
+        return false;
+      }
+    }
+    return true;
+  };
+  for (const std::string method : {"task-only", "fmea-net"}) {
+    SCOPED_TRACE(method);
+    auto config = tiny(method, 3, "policy-headroom-" + method);
+    config.layout = "rooms";
+    Trainer trainer(config);
+    ActorCritic& net = trainer.network();
+    const auto w_cm_before = net->fmea->w_cm.clone();
+    const auto r = measure_policy_headroom(net, trainer.config(), mis, eval);
+    EXPECT_TRUE(torch::equal(net->fmea->w_cm, w_cm_before));  // given back
+    EXPECT_EQ(r.player, method + " network (sampled actions)");
+    EXPECT_EQ(r.with_truth.tables, "paper-true");
+    EXPECT_EQ(r.with_prior.tables, "paper-misspecified");
+    ASSERT_EQ(r.episodes, 8);
+
+    const env::EnvConfig world = suite_env_config(trainer.config(), eval);
+    auto direct = [&](const semantics::Tables& tables) {
+      NetworkPolicy policy(net, trainer.config(), tables, action_seed(eval));
+      return env::run_reference_episodes(world, eval.episodes_per_map, eval.seed, policy);
+    };
+    EXPECT_TRUE(same_play(r.with_truth.episodes, direct(truth)));
+    EXPECT_TRUE(same_play(r.with_prior.episodes, direct(mis)));
+    const auto evaluated = evaluate(net, trainer.config(), trainer.semantics().current(), eval);
+    for (std::size_t e = 0; e < evaluated.episodes.size(); ++e) {
+      EXPECT_EQ(r.with_prior.episodes[e].seed, evaluated.episodes[e].seed);
+      EXPECT_EQ(r.with_prior.episodes[e].map_seed, evaluated.episodes[e].map_seed);
+    }
+
+    // The logits on one observation, reading each table set.
+    env::VecEnv envs(world, 1, eval.seed);
+    const auto& l = envs.layout();
+    auto logits = [&](const semantics::Tables& tables) {
+      net->fmea->set_tables(tables, trainer.config().severity_weights);
+      torch::InferenceMode guard;
+      auto obs = torch::from_blob(const_cast<float*>(envs.observations().data()),
+                                  {envs.num_agents(), l.channels, l.view, l.view});
+      auto feat = torch::from_blob(const_cast<float*>(envs.features().data()),
+                                   {envs.num_agents(), l.features});
+      return net->act(obs, feat, torch::Tensor(), torch::Tensor()).action_logits.clone();
+    };
+    const double gap = (logits(truth) - logits(mis)).abs().max().item<double>();
+    net->fmea->set_tables(trainer.semantics().current(), trainer.config().severity_weights);
+    if (method == "task-only") {
+      EXPECT_EQ(gap, 0.0);
+      EXPECT_TRUE(same_play(r.with_truth.episodes, r.with_prior.episodes));
+      EXPECT_EQ(r.with_truth.entries, r.with_prior.entries);
+      EXPECT_EQ(r.j_risk_difference, 0.0);
+      EXPECT_EQ(r.j_risk_difference_ci95, 0.0);
+      ASSERT_TRUE(r.headroom.has_value());
+      EXPECT_EQ(*r.headroom, 0.0);
+    } else {
+      EXPECT_GT(gap, 1e-6);
+      EXPECT_THAT(env::format_headroom(r), ::testing::HasSubstr("played by fmea-net network"));
+      EXPECT_EQ(env::headroom_to_json(r)["player"], "fmea-net network (sampled actions)");
+    }
+  }
+
+  auto config = tiny("fmea-net", 3, "policy-headroom-refuse");
+  Trainer trainer(config);
+  semantics::Tables other = mis;
+  other.schema.cause_ids[0] = "not_a_cause";
+  EXPECT_THROW(measure_policy_headroom(trainer.network(), trainer.config(), other, eval),
+               std::invalid_argument);
 }
 
 // A damaged state.json is refused, naming the file and the field, before anything is loaded

@@ -18,6 +18,10 @@
 // The episodes are those of run_reference_episodes (episode e on map e mod |maps|, reset seed
 // VecEnv(config, ., seed).episode_seed(e)), so both plans start alike; their failure draws
 // part once their paths part.
+//
+// The same measure for any policy that reads tables (a trained network: policy::
+// measure_policy_headroom): the player is built once with the truth and once with the prior. A
+// player whose actions do not depend on its tables has a headroom of 0 whatever the world's.
 #pragma once
 
 #include "fmea/env/config.hpp"
@@ -28,6 +32,8 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -65,6 +71,7 @@ struct PlanScore {
 };
 
 struct HeadroomReport {
+  std::string player = "oracle-risk";  // who played both table sets
   std::string world;  // describe_world(config)
   std::string truth;  // the truth tables' name
   std::vector<std::string> causes;  // the truth's cause ids, class k = causes[k - 1]
@@ -101,6 +108,15 @@ MeanInterval mean_ci95(const std::vector<double>& values);
 // not the truth's (same ids, same order).
 HeadroomReport measure_headroom(const EnvConfig& config, const semantics::Tables& prior,
                                 const HeadroomOptions& options = {});
+
+// The same with another player: `make_player(tables)` builds the policy that plays the episodes
+// with those tables (called once with the truth, then once with the prior; each is destroyed
+// before the next is built). `player` names it in the report; options.lambda and
+// options.crossing_cost then only rank the doorway pairs (doorway_pairs_mismatched).
+using PlayerForTables = std::function<std::unique_ptr<ScriptedPolicy>(const semantics::Tables&)>;
+HeadroomReport measure_headroom(const EnvConfig& config, const semantics::Tables& prior,
+                                const HeadroomOptions& options, const std::string& player,
+                                const PlayerForTables& make_player);
 
 // "10x10, N=3, layout rooms (2 x 2 rooms, band 3, 2 doorways per segment, doorway causes random)"
 // and the like: the settings that decide the headroom, for report headers.

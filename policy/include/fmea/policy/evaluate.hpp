@@ -23,6 +23,7 @@
 // training config's, as for a checkpoint.
 #pragma once
 
+#include "fmea/env/headroom.hpp"
 #include "fmea/env/metrics.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/policy/config.hpp"
@@ -113,6 +114,9 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
 env::EnvConfig suite_env_config(const TrainConfig& config, const EvalOptions& options);
 // The PM suite's prior: options.prior, or "paper-misspecified" when it is empty.
 std::string suite_prior(const EvalOptions& options);
+// The seed of the generator a network's actions are sampled from in an evaluation of `options`
+// (evaluate(), measure_policy_headroom(); a NetworkPolicy meant to act as evaluate() does).
+std::uint64_t action_seed(const EvalOptions& options);
 
 // Runs a reference policy on the suite: the episodes evaluate() plays (same maps and seeds,
 // env::run_reference_episodes), one after the other. oracle-risk plans with the w_k of
@@ -152,6 +156,18 @@ class NetworkPolicy : public env::ScriptedPolicy {
   std::vector<float> starts_;
   torch::Tensor hidden_;
 };
+
+// A trained policy's semantic headroom (fmea/env/headroom.hpp with the network as the player):
+// the network plays the suite's episodes (options.suite, num_maps, episodes_per_map, seed; PM
+// plays the ID world) twice, once with the world's true tables as its safety context and once
+// with `prior`, both fixed (NetworkPolicy: nothing calibrates), both scored under the truth.
+// Actions are sampled (argmax with options.greedy) from generators seeded alike in both plays.
+// It answers whether the tables a policy is given change what it does: near 0 with an interval
+// across 0, they do not, whatever the planner's headroom in that world. Throws
+// std::invalid_argument when the prior's causes, modes or effects are not the world's.
+env::HeadroomReport measure_policy_headroom(ActorCritic& net, const TrainConfig& config,
+                                            const semantics::Tables& prior,
+                                            const EvalOptions& options);
 
 MetricSummary summarize(const std::vector<double>& values);
 
