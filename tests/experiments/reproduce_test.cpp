@@ -138,7 +138,7 @@ TEST(ReproducePlan, RoomsLayoutHasNoDensityToVary) {
     EXPECT_EQ(t.config.density, "medium") << t.dir;
     EXPECT_NE(t.dir.find("/10x10-n3-medium-rooms/"), std::string::npos) << t.dir;
   }
-  const TableSpec ix = internal::table_spec("IX", plan.preset, o);
+  const internal::TableSpec ix = internal::table_spec("IX", plan.preset, o);
   EXPECT_EQ(ix.title, "Ablation study");
   EXPECT_NE(ix.protocol.find("density does not apply"), std::string::npos) << ix.protocol;
   o.tables = {"V"};
