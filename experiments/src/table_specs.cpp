@@ -186,17 +186,15 @@ TableSpec table_ix(const ReproducePreset& p, const ReproduceOptions& o) {
   // Density applies to the regions layout only; elsewhere the ablations play the base world (and
   // static-fmea and fmea-net are Table III PM's runs).
   const bool regions = base_config("fmea-net", p, o).layout == "regions";
-  TableSpec t{"IX",
-              regions ? "Ablation study (high hazard density)" : "Ablation study",
-              std::string(regions ? "high density, t"
-                                  : "the base world (density does not apply "
-                                    "to its layout), t") +
-                  "rained with the mis-specified prior and deployed with the tables each method "
-                  "ended training with (PM suite, deployment 'trained'); rows: cause belief only "
-                  "(ablation-no-tables), tables without severity (ablation-no-severity), tables "
-                  "with severity (static-fmea), with online calibration (fmea-net)",
-              {"MAPPO", "FMEA tables", "Sev. weights", "Online calib."},
-              {}};
+  const std::string world =
+      regions ? "high density" : "the base world (density does not apply to its layout)";
+  TableSpec t{"IX", regions ? "Ablation study (high hazard density)" : "Ablation study",
+              world + ", trained with the mis-specified prior and deployed with the tables each "
+                      "method ended training with (PM suite, deployment 'trained'); rows: cause "
+                      "belief only (ablation-no-tables), tables without severity "
+                      "(ablation-no-severity), tables with severity (static-fmea), with online "
+                      "calibration (fmea-net)",
+              {"MAPPO", "FMEA tables", "Sev. weights", "Online calib."}, {}};
   for (std::size_t i = 0; i < methods.size(); ++i) {
     auto c = base_config(methods[i], p, o);
     if (regions) c.density = "high";
