@@ -63,7 +63,10 @@ void write_corrupted_priors(const std::string& out) {
     options.seed = 7;
     const auto r = semantics::corrupt(truth, semantics::parse_corruption_kind(kind), options);
     fs::create_directories(fs::path(path).parent_path());
-    semantics::save_graph(semantics::graph_from_tables(r.tables), path);
+    // Named as `fmeanet graph corrupt` names its output: not the truth it came from.
+    auto graph = semantics::graph_from_tables(r.tables);
+    graph.set_name(truth.schema.name + "-" + kind + "-seed" + std::to_string(options.seed));
+    semantics::save_graph(graph, path);
   }
 }
 

@@ -196,11 +196,8 @@ std::vector<std::string> headroom_lines(const internal::TableSpec& spec) {
       seen.push_back(key);
       env::HeadroomOptions h;
       h.episodes_per_map = 10;
-      auto prior = semantics::tables_from_graph(semantics::load_graph_or_preset(c.prior_graph));
-      // A corrupted truth keeps the truth's name; the line names it by its tag instead.
-      if (prior.schema.name == world.truth.schema.name) {
-        prior.schema.name = internal::prior_tag(c.prior_graph);
-      }
+      const auto prior =
+          semantics::tables_from_graph(semantics::load_graph_or_preset(c.prior_graph));
       const auto report = env::measure_headroom(world, prior, h);
       lines.push_back(env::describe_world(world) + ", prior " + internal::prior_tag(c.prior_graph) +
                       ": " + env::headroom_line(report));
