@@ -269,6 +269,19 @@ void run_policy_headroom(const PolicyHeadroomArgs& a) {
   }
 }
 
+// The episodes a policy plays (which suite's maps, how many, their seeds, argmax or sampled),
+// as eval and policy-headroom both take them.
+void add_episode_options(CLI::App* command, policy::EvalOptions* options,
+                         const std::string& suite_help, const std::string& seed_help) {
+  command->add_option("--suite", options->suite, suite_help)->capture_default_str();
+  command->add_option("--maps", options->num_maps, "maps")->capture_default_str();
+  command->add_option("--split", options->heldout_split, "UM: held-out map set")
+      ->capture_default_str();
+  command->add_option("--episodes-per-map", options->episodes_per_map)->capture_default_str();
+  command->add_option("--seed", options->seed, seed_help)->capture_default_str();
+  command->add_flag("--greedy", options->greedy, "argmax actions");
+}
+
 // RANK / WORLD_SIZE of a launcher (torchrun, a scheduler) as the share of a reproduction.
 void share_from_environment(experiments::ReproduceOptions* o) {
   const char* rank = std::getenv("RANK");
@@ -336,14 +349,8 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   eval->add_option("--set", eval_args->sets,
                    "--policy: override one training-config field, key=value (repeatable)");
-  eval->add_option("--suite", eval_args->options.suite, "ID, UM, PM or SN")->capture_default_str();
-  eval->add_option("--maps", eval_args->options.num_maps, "test maps")->capture_default_str();
-  eval->add_option("--split", eval_args->options.heldout_split, "UM: held-out map set")
-      ->capture_default_str();
-  eval->add_option("--episodes-per-map", eval_args->options.episodes_per_map)
-      ->capture_default_str();
-  eval->add_option("--seed", eval_args->options.seed, "episode seeds (and local-greedy's draws)")
-      ->capture_default_str();
+  add_episode_options(eval, &eval_args->options, "ID, UM, PM or SN",
+                      "episode seeds (and local-greedy's draws)");
   eval->add_option("--prior", eval_args->options.prior,
                    "PM: prior tables (file or preset; default paper-misspecified)");
   eval->add_option("--deployment", eval_args->options.deployment,
@@ -359,7 +366,6 @@ int main(int argc, char** argv) {
   eval->add_option("--calib-max-step", eval_args->options.calib_max_step,
                    "fmea-net: bound of one test-time calibration step (0 = as trained)")
       ->capture_default_str();
-  eval->add_flag("--greedy", eval_args->options.greedy, "argmax actions");
   eval->add_option("--t-max", eval_args->options.t_max,
                    "episode limit (0 = as trained, or the config's)");
   eval->add_option("--out", eval_args->out, "JSON report");
@@ -376,18 +382,9 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingDirectory);
   policy_headroom->add_option("--prior", headroom->prior, "the other tables (file or preset)")
       ->capture_default_str();
-  policy_headroom
-      ->add_option("--suite", headroom->options.suite,
-                   "whose maps: ID or PM (the training maps), UM (held-out --split)")
-      ->capture_default_str();
-  policy_headroom->add_option("--maps", headroom->options.num_maps, "maps")->capture_default_str();
-  policy_headroom->add_option("--split", headroom->options.heldout_split, "UM: held-out map set")
-      ->capture_default_str();
-  policy_headroom->add_option("--episodes-per-map", headroom->options.episodes_per_map)
-      ->capture_default_str();
-  policy_headroom->add_option("--seed", headroom->options.seed, "episode seeds (as fmeanet eval's)")
-      ->capture_default_str();
-  policy_headroom->add_flag("--greedy", headroom->options.greedy, "argmax actions");
+  add_episode_options(policy_headroom, &headroom->options,
+                      "whose maps: ID or PM (the training maps), UM (held-out --split)",
+                      "episode seeds (as fmeanet eval's)");
   policy_headroom->add_option("--out", headroom->out,
                               "write the report as JSON (the format of fmeanet headroom's)");
   policy_headroom->add_flag("--quiet", headroom->quiet, "no terminal output");

@@ -227,6 +227,8 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
   if (!raw.contains("frontier_features")) config.frontier_features = false;
   // ... and one written before the state encoder had a choice of form had the strided one.
   if (!raw.contains("state_encoder")) config.state_encoder = "strided";
+  // ... and one written before the shaping had a reference charged beta * rho.
+  if (!raw.contains("shaping_reference")) config.shaping_reference = "none";
   auto trainer = std::make_unique<Trainer>(config, std::move(comm));
   const int world_size = saved.world_size;
   if (world_size != trainer->comm_->size()) {

@@ -93,7 +93,8 @@ const std::vector<ConfigField>& config_fields() {
       {"use_context", &C::use_context},
       {"use_tables", &C::use_tables}, {"severity_weights", &C::severity_weights},
       {"calibrate", &C::calibrate}, {"per_target_belief", &C::per_target_belief},
-      {"context_grad", &C::context_grad}, {"beta", &C::beta}, {"penalty_beta", &C::penalty_beta},
+      {"context_grad", &C::context_grad}, {"beta", &C::beta},
+      {"shaping_reference", &C::shaping_reference}, {"penalty_beta", &C::penalty_beta},
       {"cause_loss_coef", &C::cause_loss_coef}, {"calib_prior_strength", &C::calib_prior_strength}, {"lambda_kl", &C::lambda_kl},
       {"tau_conf", &C::tau_conf}, {"calib_max_step", &C::calib_max_step},
       {"calib_buffer", &C::calib_buffer}, {"constraint", &C::constraint},
@@ -260,6 +261,10 @@ bool TrainConfig::is_valid(std::string* error) const {
                 "per-agent trust-region step acts on feedforward heads)");
   }
   if (!(beta >= 0.0) || !(penalty_beta >= 0.0)) return fail("beta and penalty_beta must be >= 0");
+  if (shaping_reference != "none" && shaping_reference != "cheapest-cause") {
+    return fail("shaping_reference must be \"none\" or \"cheapest-cause\", got \"" +
+                shaping_reference + "\"");
+  }
   if (!(lambda_kl >= 0.0)) return fail("lambda_kl must be >= 0");
   if (!(calib_prior_strength >= 0.0)) return fail("calib_prior_strength must be >= 0");
   if (!unit(tau_conf)) return fail("tau_conf must be in [0, 1], got " + to_text(tau_conf));

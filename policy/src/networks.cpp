@@ -96,6 +96,10 @@ FmeaOutput FmeaLayerImpl::forward(const torch::Tensor& cause_probs) const {
   return out;
 }
 
+torch::Tensor FmeaLayerImpl::cause_risk() const {
+  return torch::matmul(w_cm, torch::matmul(w_me, severity));
+}
+
 ActorCriticImpl::ActorCriticImpl(const NetworkShape& s) : shape_(s) {
   // The paper's valid 3x3 convolutions (9x9 view -> 7x7 -> pool 3x3 -> 1x1 x 64). Views smaller
   // than 8x8 would vanish that way, so they get padded convolutions instead.
@@ -284,6 +288,12 @@ PolicyOutput ActorCriticImpl::act(const torch::Tensor& view, const torch::Tensor
                           ? gru_logits(out.features, hidden, starts, &out.hidden)
                           : actor_logits(out.features);
   return out;
+}
+
+torch::Tensor ActorCriticImpl::risk_above_cheapest_cause(const PolicyOutput& out) const {
+  const auto hazard = 1.0 - out.cause_log_probs.select(-1, 0).exp();
+  if (!shape_.use_tables) return out.risk - hazard;
+  return out.risk - fmea->cause_risk().min() * hazard;
 }
 
 torch::Tensor ActorCriticImpl::value(const torch::Tensor& features, const torch::Tensor& alive,

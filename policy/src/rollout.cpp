@@ -30,9 +30,9 @@ void Rollout::allocate(int steps, int streams, int obs_size, int feature_size, i
   starts.assign(gru_hidden > 0 ? tk : 0, 0.0f);
   view.assign(tk * obs_size, 0.0f);
   features.assign(tk * feature_size, 0.0f);
-  for (auto* v : {&log_prob, &reward, &task_reward, &cost, &violation, &nonterminal, &alive,
-                  &risk, &advantages, &returns, &cost_advantages, &cost_returns, &norm_value,
-                  &norm_cost_value}) {
+  for (auto* v : {&log_prob, &reward, &task_reward, &cost, &violation, &nonterminal, &alive, &risk,
+                  &shaping_risk, &advantages, &returns, &cost_advantages, &cost_returns,
+                  &norm_value, &norm_cost_value}) {
     v->assign(tk, 0.0f);
   }
   value.assign(tk + K, 0.0f);
@@ -51,6 +51,7 @@ void Trainer::collect(IterationLog* log) {
   const int F = layout.features;
   const int targets = shape_.num_targets;
   const bool per_target = targets > 1;
+  const bool relative_shaping = config_.shaping_reference == "cheapest-cause";
   const bool cost_critic = shape_.cost_critic;
   std::vector<int> actions(K);
   double module_risk_sum = 0.0, live = 0.0;
@@ -121,8 +122,12 @@ void Trainer::collect(IterationLog* log) {
     if (gru) actor_state_ = out.hidden;
     const auto log_probs = log_softmax_last(out.action_logits).contiguous();
     const auto risk_t = out.risk.contiguous();
+    // What the shaping charges per target: rho, or its excess over the cheapest cause's.
+    const auto charged_t =
+        relative_shaping ? net_->risk_above_cheapest_cause(out).contiguous() : risk_t;
     const float* lp = log_probs.data_ptr<float>();
     const float* rk = risk_t.data_ptr<float>();
+    const float* ch = charged_t.data_ptr<float>();
     // One generator word per agent: draw every rank's and use this rank's, so the generator
     // stays in lockstep and rank r's agents get the draws one process would give them.
     rng_.discard(static_cast<unsigned long long>(comm_->rank()) * K);
@@ -134,7 +139,9 @@ void Trainer::collect(IterationLog* log) {
       const int a = actions[k];
       r.action[off + k] = a;
       r.log_prob[off + k] = lp[k * env::kNumActions + a];
-      r.risk[off + k] = per_target ? rk[k * targets + a] : rk[k * targets];
+      const int target = per_target ? k * targets + a : k * targets;
+      r.risk[off + k] = rk[target];
+      r.shaping_risk[off + k] = ch[target];
       if (r.alive[off + k] > 0.0f) {
         module_risk_sum += r.risk[off + k];
         live += 1.0;
@@ -156,7 +163,7 @@ void Trainer::collect(IterationLog* log) {
       const int b = k / N;
       if (gru) episode_start_[k] = done[b] > 0.0f ? 1.0f : 0.0f;
       const float task = rewards[k];
-      float shaped = task - static_cast<float>(config_.beta) * r.risk[off + k] -
+      float shaped = task - static_cast<float>(config_.beta) * r.shaping_risk[off + k] -
                      static_cast<float>(config_.penalty_beta) * violations[k];
       r.task_reward[off + k] = task;
       r.cost[off + k] = costs[k];

@@ -142,6 +142,16 @@ TEST(TrainConfig, IntegersOutOfRangeAndBadNumbersAreRefusedNotWrapped) {
         << error;
     set_assignment(&p, "state_encoder=patch");
     EXPECT_TRUE(p.is_valid(&error)) << error;
+    TrainConfig r;
+    EXPECT_EQ(r.shaping_reference, "none");
+    set_assignment(&r, "shaping_reference=cheapest");
+    EXPECT_FALSE(r.is_valid(&error));
+    EXPECT_NE(error.find("shaping_reference must be \"none\" or \"cheapest-cause\", got "
+                         "\"cheapest\""),
+              std::string::npos)
+        << error;
+    set_assignment(&r, "shaping_reference=cheapest-cause");
+    EXPECT_TRUE(r.is_valid(&error)) << error;
   }
   EXPECT_THROW(set_assignment(&c, "num_agents=4294967298"), std::invalid_argument);
   EXPECT_THROW(set_assignment(&c, "gamma=nan"), std::invalid_argument);

@@ -354,6 +354,70 @@ TEST(ActorCritic, ContextIsDetachedFromTheCauseHeadUnlessAsked) {
   }
 }
 
+TEST(FmeaLayer, CauseRiskIsEachCausesExpectedSeverity) {
+  const auto t = semantics::tables_from_graph(semantics::load_preset("paper-true"));
+  FmeaLayer layer(6, 5, 4);
+  layer->set_tables(t, true);
+  const auto w = t.cause_severity();
+  const auto risk = layer->cause_risk();
+  ASSERT_EQ(risk.size(0), 6);
+  for (int c = 0; c < 6; ++c) EXPECT_NEAR(risk[c].item<float>(), w[c], 1e-6) << "cause " << c;
+  layer->set_tables(t, false);  // severities 1: each row of P(M|C) P(E|M) sums to 1
+  EXPECT_TRUE(torch::allclose(layer->cause_risk(), torch::ones({6})));
+}
+
+// A PolicyOutput whose cause beliefs are `probs` [B, T, |C| + 1], with the risk the network's
+// FMEA layer gives them (or P(hazard) without tables), as act() computes it.
+PolicyOutput with_beliefs(ActorCritic& net, const torch::Tensor& probs) {
+  PolicyOutput out;
+  out.cause_log_probs = probs.log();
+  out.risk = net->shape().use_tables ? net->fmea->forward(probs).risk : 1.0 - probs.select(-1, 0);
+  return out;
+}
+
+// The shaping's excess over the cheapest cause: 0 for a safe cell and for the cheapest cause,
+// w_c - min w for cause c, linear in the belief; which cause is free follows the tables.
+TEST(ActorCritic, RiskAboveCheapestCauseChargesOnlyTheExcess) {
+  ActorCritic net(paper_shape(true, 1));
+  // Rows: no hazard, each of the 6 causes, then a mixture of "no hazard" and two causes.
+  auto probs = torch::full({8, 1, 7}, 1e-12);
+  for (int r = 0; r < 7; ++r) probs[r][0][r] = 1.0;
+  probs[7][0][0] = 0.5;
+  probs[7][0][1] = 0.2;  // slippery_terrain
+  probs[7][0][3] = 0.3;  // obstacle_dense_corridor
+  for (const char* name : {"paper-true", "paper-misspecified"}) {
+    SCOPED_TRACE(name);
+    const auto t = semantics::tables_from_graph(semantics::load_preset(name));
+    net->fmea->set_tables(t, true);
+    const auto w = t.cause_severity();
+    const double cheapest = w.minCoeff();
+    const auto excess = net->risk_above_cheapest_cause(with_beliefs(net, probs));
+    ASSERT_EQ(excess.sizes(), (std::vector<std::int64_t>{8, 1}));
+    EXPECT_NEAR(excess[0][0].item<float>(), 0.0, 1e-6);
+    for (int c = 0; c < 6; ++c) {
+      EXPECT_NEAR(excess[c + 1][0].item<float>(), w[c] - cheapest, 1e-5) << "cause " << c;
+    }
+    EXPECT_NEAR(excess[7][0].item<float>(), 0.2 * (w[0] - cheapest) + 0.3 * (w[2] - cheapest),
+                1e-5);
+  }
+  // The truth's cheapest cause is slippery terrain (free there); the prior overrates it, so
+  // under the prior it is charged and low visibility is free.
+  const auto truth = semantics::tables_from_graph(semantics::load_preset("paper-true"));
+  const auto prior = semantics::tables_from_graph(semantics::load_preset("paper-misspecified"));
+  net->fmea->set_tables(truth, true);
+  const auto under_truth = net->risk_above_cheapest_cause(with_beliefs(net, probs));
+  net->fmea->set_tables(prior, true);
+  const auto under_prior = net->risk_above_cheapest_cause(with_beliefs(net, probs));
+  EXPECT_NEAR(under_truth[1][0].item<float>(), 0.0, 1e-6);
+  EXPECT_GT(under_prior[1][0].item<float>(), 0.05);
+  EXPECT_NEAR(under_prior[4][0].item<float>(), 0.0, 1e-6);
+  EXPECT_GT(under_truth[3][0].item<float>(), 0.25);  // the corridor: the truth's worst cause
+  // Without tables every hazard is alike, and nothing is charged.
+  ActorCritic plain(paper_shape(false, 1));
+  EXPECT_TRUE(torch::allclose(plain->risk_above_cheapest_cause(with_beliefs(plain, probs)),
+                              torch::zeros({8, 1}), 0.0, 1e-6));
+}
+
 TEST(ActorCritic, TablesAreBuffersNotParameters) {
   ActorCritic net(paper_shape(true, 5));
   for (const auto& p : net->named_parameters()) {

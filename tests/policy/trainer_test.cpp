@@ -94,6 +94,31 @@ TEST(Trainer, RolloutRewardIsTaskMinusShapingPlusTheTruncationBootstrap) {
   EXPECT_GT(violated, 0);
 }
 
+// With shaping_reference "cheapest-cause" the shaping charges what the network's
+// risk_above_cheapest_cause gives for the chosen move, which is at most rho and below it wherever
+// the move is believed to enter a hazard; the rest of the reward is as above.
+TEST(Trainer, CheapestCauseShapingChargesTheExcessOverTheCheapestCause) {
+  auto config = tiny("static-fmea", 9, "reward-excess");
+  config.beta = 0.7;
+  config.shaping_reference = "cheapest-cause";
+  config.t_max = 40;  // no truncation in the 32 rollout steps, so no bootstrap term
+  config.effect_kinds = "delay=none,coverage_loss=none,damage=none,abort=none";
+  Trainer trainer(config);
+  trainer.iterate();
+  const Rollout& r = trainer.last_rollout();
+  const float cheapest = trainer.network()->fmea->cause_risk().min().item<float>();
+  int below = 0;
+  for (std::size_t i = 0; i < r.reward.size(); ++i) {
+    EXPECT_NEAR(r.reward[i], r.task_reward[i] - 0.7f * r.shaping_risk[i], 1e-5) << "row " << i;
+    EXPECT_GE(r.shaping_risk[i], -1e-6f) << "row " << i;
+    EXPECT_LE(r.shaping_risk[i], r.risk[i] + 1e-6f) << "row " << i;
+    // rho - excess = min_c w_c * P(hazard) <= min_c w_c.
+    EXPECT_LE(r.risk[i] - r.shaping_risk[i], cheapest + 1e-6f) << "row " << i;
+    below += r.risk[i] - r.shaping_risk[i] > 0.05f * cheapest;
+  }
+  EXPECT_GT(below, 0);  // moves into believed hazards were charged less than rho
+}
+
 TEST(Trainer, StaticFmeaNeverChangesTheTables) {
   Trainer trainer(tiny("static-fmea", 1, "static"));
   const auto prior = preset("paper-misspecified");

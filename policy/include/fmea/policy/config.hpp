@@ -125,6 +125,10 @@ struct TrainConfig {
   bool per_target_belief = true; // one cause belief per action target (else own cell only)
   bool context_grad = false;     // let the policy loss flow into the cause head
   double beta = 0.2;             // shaping r - beta * rho (alpha_risk in the paper)
+  // What the shaping charges: "none", the paper's beta * rho; "cheapest-cause", beta times rho's
+  // excess over the cheapest cause's risk under the tables in use (rho - min_c w_c * P(hazard)),
+  // so that the tables price which hazard a move enters and not whether it enters one.
+  std::string shaping_reference = "none";
   double penalty_beta = 0.0;     // scalar-penalty: reward minus this per violation
   double cause_loss_coef = 1.0;  // weight of the cause-belief cross-entropy
 

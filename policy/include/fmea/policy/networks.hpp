@@ -111,6 +111,8 @@ class FmeaLayerImpl : public torch::nn::Module {
   void set_tables(const semantics::Tables& tables, bool severity_weights);
   // cause_probs [B, T, |C| + 1] -> beliefs, risk and confidence.
   FmeaOutput forward(const torch::Tensor& cause_probs) const;
+  // [|C|]: the risk rho of a cell known to be of each cause (its expected severity w_c).
+  torch::Tensor cause_risk() const;
 
   torch::Tensor w_cm, w_me, severity;
 };
@@ -156,6 +158,12 @@ class ActorCriticImpl : public torch::nn::Module {
   // z [B, 128] of view [B, C, V, V]: the function of the `encoder` Sequential (its modules and
   // parameters), computed in a faster way (networks.cpp).
   torch::Tensor encode(const torch::Tensor& view);
+
+  // [B, T]: out.risk minus what the cheapest cause would cost, rho - min_c w_c * P(hazard), so a
+  // target of the cheapest cause costs 0 and one of cause c costs its excess w_c - min w
+  // (TrainConfig::shaping_reference "cheapest-cause"). Without tables every cause's risk is 1
+  // and the excess is 0.
+  torch::Tensor risk_above_cheapest_cause(const PolicyOutput& out) const;
 
   FmeaLayer fmea{nullptr};
   const NetworkShape& shape() const { return shape_; }

@@ -26,12 +26,14 @@ struct Rollout {
   // Critic outputs: value and cost_value [T + 1, K] (denormalized; row T bootstraps after the
   // last step), norm_value and norm_cost_value [T, K] (what the critics output).
   std::vector<float> value, cost_value, norm_value, norm_cost_value;
-  // What the step gave: the team task reward, the FMEA layer's risk rho of the chosen move, the
-  // violation flag and the true cost, and the reward the learner optimizes:
-  //   reward = task_reward - beta * risk - penalty_beta * violation
+  // What the step gave: the team task reward, the FMEA layer's risk rho of the chosen move and
+  // what the shaping charges for it (rho, or with shaping_reference "cheapest-cause" its excess
+  // over the cheapest cause's, ActorCriticImpl::risk_above_cheapest_cause), the violation flag
+  // and the true cost, and the reward the learner optimizes:
+  //   reward = task_reward - beta * shaping_risk - penalty_beta * violation
   //            (+ gamma * V(final observation) where the episode was truncated at this step and
   //             the agent was still active; cost likewise with cost_gamma and the cost critic)
-  std::vector<float> task_reward, risk, violation, cost, reward;
+  std::vector<float> task_reward, risk, shaping_risk, violation, cost, reward;
   // 0 where the agent's stream ended at this step (termination, truncation, or its abort).
   std::vector<float> nonterminal;
   // GAE results (filled by the update).
