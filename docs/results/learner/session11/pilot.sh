@@ -6,8 +6,27 @@
 # evaluations as reproduce makes them, and fmeanet policy-headroom as session 10 measured it
 # (20 training maps x 5 episodes, truth vs paper-misspecified as the network's fixed tables).
 # Usage: TAG=beta0.2 SETS="--set shaping_reference=cheapest-cause --set beta=0.2" pilot.sh SEED...
+# (TAG=beta0.2-true ROOMS=.../true: the runs trained with paper-true). pilot.sh s10-true: the PM
+# and UM split 1 evaluations of session 10's runs trained with paper-true, which its tables did
+# not need, written under OUT/../s10-true-evals for pilot.py.
 set -euo pipefail
 bin=${FMEANET:-build/cli/fmeanet}
+if [ "${1:-}" = s10-true ]; then
+  true_runs=${ROOMS:-/work/runs/s9/rooms-ii/runs/10x10-n3-medium-rooms/true}
+  for method in static-fmea fmea-net; do
+    for seed in 1 2 3 4 5; do
+      d="${OUT:-/work/runs/s11/pilot}/../s10-true-evals/true/$method/seed$seed"
+      mkdir -p "$d"
+      "$bin" eval --checkpoint "$true_runs/$method/seed$seed/checkpoint" --suite PM --maps 5 \
+        --episodes-per-map 2 --split 0 --seed 2024 --prior paper-misspecified --deployment \
+        trained --deployment-rounds 1 --out "$d/eval-PM-mis.json" > "$d/eval-PM-mis.log" 2>&1
+      "$bin" eval --checkpoint "$true_runs/$method/seed$seed/checkpoint" --suite UM --maps 5 \
+        --episodes-per-map 2 --split 1 --seed 2024 --out "$d/eval-UM-split1.json" \
+        > "$d/eval-UM-split1.log" 2>&1
+    done
+  done
+  exit 0
+fi
 rooms=${ROOMS:-/work/runs/s9/rooms-ii/runs/10x10-n3-medium-rooms/mis}
 out=${OUT:-/work/runs/s11/pilot}/${TAG:?}
 read -r -a sets <<< "${SETS:?}"
