@@ -196,7 +196,7 @@ void register_graph_commands(CLI::App& app) {
       throw CliError(std::string("graph corrupt: ") + e.what());
     }
     FmeaGraph g = graph_from_tables(r.tables);
-    g.set_name(t.schema.name + "-" + args->kind + "-seed" + std::to_string(args->corruption.seed));
+    g.set_name(corrupted_name(t.schema.name, kind, args->corruption.seed));
     // Never write a graph that `graph validate` would refuse.
     try {
       g.validate();

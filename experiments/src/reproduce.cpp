@@ -61,11 +61,12 @@ void write_corrupted_priors(const std::string& out) {
     const std::string path = internal::corrupted_prior_path(out, kind);
     semantics::CorruptionOptions options;
     options.seed = 7;
-    const auto r = semantics::corrupt(truth, semantics::parse_corruption_kind(kind), options);
+    const auto operation = semantics::parse_corruption_kind(kind);
+    const auto r = semantics::corrupt(truth, operation, options);
     fs::create_directories(fs::path(path).parent_path());
     // Named as `fmeanet graph corrupt` names its output: not the truth it came from.
     auto graph = semantics::graph_from_tables(r.tables);
-    graph.set_name(truth.schema.name + "-" + kind + "-seed" + std::to_string(options.seed));
+    graph.set_name(semantics::corrupted_name(truth.schema.name, operation, options.seed));
     semantics::save_graph(graph, path);
   }
 }

@@ -222,4 +222,8 @@ CorruptionResult corrupt(const Tables& tables, CorruptionKind kind,
   return result;
 }
 
+std::string corrupted_name(const std::string& source, CorruptionKind kind, std::uint64_t seed) {
+  return source + "-" + std::string(to_string(kind)) + "-seed" + std::to_string(seed);
+}
+
 }  // namespace fmea::semantics

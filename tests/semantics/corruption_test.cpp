@@ -379,5 +379,13 @@ TEST(Corruption, TablesTooSmallAreRejected) {
   EXPECT_NO_THROW(corrupt(tiny, CorruptionKind::kSeverity, CorruptionOptions()));
 }
 
+// What `fmeanet graph corrupt` and `fmeanet reproduce` name a corrupted copy (corrupt() keeps
+// the source's schema, so the name must come from here).
+TEST(CorruptedName, SourceKindAndSeed) {
+  EXPECT_EQ(corrupted_name("paper-true", CorruptionKind::kLinkFlip, 7),
+            "paper-true-link-flip-seed7");
+  EXPECT_EQ(corrupted_name("plant", CorruptionKind::kColumnPerm, 0), "plant-col-perm-seed0");
+}
+
 }  // namespace
 }  // namespace fmea::semantics

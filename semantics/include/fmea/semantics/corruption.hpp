@@ -54,6 +54,10 @@ struct CorruptionResult {
   std::string description;  // e.g. "row-perm: causes 0<-3 3<-1 1<-0"
 };
 
+// The name of a corrupted copy of graph `source`: "<source>-<kind>-seed<seed>", as `fmeanet graph
+// corrupt` and `fmeanet reproduce` name what they write (corrupt() itself keeps the schema).
+std::string corrupted_name(const std::string& source, CorruptionKind kind, std::uint64_t seed);
+
 // Throws std::invalid_argument if options are invalid or the tables too small for the operator.
 CorruptionResult corrupt(const Tables& tables, CorruptionKind kind,
                          const CorruptionOptions& options);
