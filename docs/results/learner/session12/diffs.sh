@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Session 12: the paired differences quoted in docs/RESULTS.md, from the run folders of
+# session11/regions.sh (REGIONS) and regions_cheapest.sh (CHEAPEST).
+set -euo pipefail
+here=$(dirname "$0")
+R=${REGIONS:-/work/runs/s11/regions}/runs/10x10-n3-medium
+C=${CHEAPEST:-/work/runs/s12/regions-cheapest}/runs/10x10-n3-medium
+# Table VI (regions): FMEA-Net trained with each corrupted prior (PM) minus trained with the truth (ID)
+set --
+for r in link-flip severity row-perm col-perm joint; do
+  set -- "$@" "$r" "$R/corrupt-$r/fmea-net/seed{s}/eval-PM-corrupt-$r.json" "$R/true/fmea-net/seed{s}/eval-ID.json"
+done
+python3 "$here/paired_diff.py" "$@" \
+  paper-misspecified "$R/mis/fmea-net/seed{s}/eval-PM-mis.json" "$R/true/fmea-net/seed{s}/eval-ID.json"
+# Table II (regions): each table-shaped method with cheapest-cause shaping at beta 0.2 minus the
+# same method at the default (plain shaping, beta 0.05)
+python3 "$here/paired_diff.py" \
+  static-fmea "$C/mis/static-fmea/seed{s}/eval-UM-split1.json" "$R/mis/static-fmea/seed{s}/eval-UM-split1.json" \
+  fmea-net "$C/mis/fmea-net/seed{s}/eval-UM-split1.json" "$R/mis/fmea-net/seed{s}/eval-UM-split1.json"
