@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Session 12: Table II (and III PM, the same runs on the training maps) in the regions layout (the
-# default: every safe cell reachable through safe cells, semantic headroom 0) with Static-FMEA
+# Session 12: Table II in the regions layout (the default: every safe cell reachable through safe
+# cells, semantic headroom 0) with Static-FMEA
 # and FMEA-Net shaped relative to the cheapest cause at beta 0.2, as session 11 did in rooms
 # (session11/rooms_cheapest.sh): what the option costs in a world where no hazard needs entering.
 # The baselines (task-only, scalar penalty, MACPO) have no table shaping; the folder starts with
