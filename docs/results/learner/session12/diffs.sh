@@ -17,3 +17,20 @@ python3 "$here/paired_diff.py" "$@" \
 python3 "$here/paired_diff.py" \
   static-fmea "$C/mis/static-fmea/seed{s}/eval-UM-split1.json" "$R/mis/static-fmea/seed{s}/eval-UM-split1.json" \
   fmea-net "$C/mis/fmea-net/seed{s}/eval-UM-split1.json" "$R/mis/fmea-net/seed{s}/eval-UM-split1.json"
+# Table VI (rooms, mismatch doorways) with cheapest-cause shaping at beta 0.2 (rooms_cheapest_vi.sh):
+# each corrupted prior minus the truth-trained runs of the same shaping (session11/rooms_cheapest.sh's
+# ID evaluations), then minus the same operator under the default shaping (session 10's Table VI)
+V=${CHEAPEST_VI:-/work/runs/s12/rooms-cheapest-vi}/runs/10x10-n3-medium-rooms
+T=${ROOMS_CHEAPEST:-/work/runs/s11/rooms-cheapest}/runs/10x10-n3-medium-rooms
+P=${ROOMS:-/work/runs/s9/rooms-ii}/runs/10x10-n3-medium-rooms
+if [ -d "$V" ]; then
+  set --
+  for r in link-flip severity row-perm col-perm joint; do
+    set -- "$@" "$r-vs-truth" "$V/corrupt-$r/fmea-net/seed{s}/eval-PM-corrupt-$r.json" "$T/true/fmea-net/seed{s}/eval-ID.json"
+  done
+  set -- "$@" paper-misspecified-vs-truth "$T/mis/fmea-net/seed{s}/eval-PM-mis.json" "$T/true/fmea-net/seed{s}/eval-ID.json"
+  for r in link-flip severity row-perm col-perm joint; do
+    set -- "$@" "$r-vs-plain" "$V/corrupt-$r/fmea-net/seed{s}/eval-PM-corrupt-$r.json" "$P/corrupt-$r/fmea-net/seed{s}/eval-PM-corrupt-$r.json"
+  done
+  python3 "$here/paired_diff.py" "$@"
+fi
