@@ -15,6 +15,7 @@ fmea_library(env
     src/state_io.cpp
     src/scripted.cpp
     src/headroom.cpp
+    src/frontier.cpp
     src/render.cpp
   PUBLIC_DEPS fmea::semantics
   # An installed static fmea_env needs libcairo at link time; PkgConfig::CAIRO only exists in

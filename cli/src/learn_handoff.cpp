@@ -15,7 +15,8 @@ namespace fmea::cli {
 namespace {
 
 constexpr std::string_view kLearnCommands[] = {
-    "train", "eval", "reproduce", "curves", "demo", "deployment-figure", "policy-headroom"};
+    "train", "eval", "reproduce", "curves", "demo", "deployment-figure", "policy-headroom",
+    "frontier"};
 
 bool is_learn_command(std::string_view name) {
   for (auto c : kLearnCommands) {
@@ -44,6 +45,11 @@ void register_learn_commands(CLI::App& app) {
   app.add_subcommand("policy-headroom",
                      "A trained policy's semantic headroom: its network plays the same episodes "
                      "with the truth and with a prior as its tables (fmeanet-learn)")
+      ->prefix_command();
+  app.add_subcommand("frontier",
+                     "The planners' frontier (coverage against true risk as the worth of a "
+                     "covered cell is swept) and policies' coverage gap at equal risk "
+                     "(fmeanet-learn)")
       ->prefix_command();
   app.add_subcommand("demo", "The main demonstration: FMEA-Net vs Static-FMEA under prior "
                              "mismatch (fmeanet-learn demo)")

@@ -1,6 +1,7 @@
 // `fmeanet-learn`: the LibTorch half of the command line (train, eval). Users type
 // `fmeanet train ...`; the front end hands these commands to this binary, so that the commands
 // that need no networks never load LibTorch.
+#include "frontier_command.hpp"
 #include "values.hpp"
 
 #include "fmea/env/headroom.hpp"
@@ -497,6 +498,8 @@ int main(int argc, char** argv) {
       std::cout << "wrote " << path << "\n";
     }
   });
+
+  fmea::cli::register_frontier_command(app);
 
   try {
     app.parse(argc, argv);

@@ -23,17 +23,6 @@ std::string str(const T& v) {
   return o.str();
 }
 
-template <typename F>
-MeanStd mean_std(const std::vector<EpisodeStats>& episodes, F value) {
-  MeanStd m;
-  if (episodes.empty()) return m;
-  for (const auto& e : episodes) m.mean += value(e);
-  m.mean /= static_cast<double>(episodes.size());
-  for (const auto& e : episodes) m.std += (value(e) - m.mean) * (value(e) - m.mean);
-  m.std = std::sqrt(m.std / static_cast<double>(episodes.size()));
-  return m;
-}
-
 PlanScore play(const EnvConfig& config, const semantics::Tables& tables,
                const HeadroomOptions& options, const PlayerForTables& make_player) {
   const std::unique_ptr<ScriptedPolicy> player = make_player(tables);
@@ -44,10 +33,10 @@ PlanScore play(const EnvConfig& config, const semantics::Tables& tables,
       config, options.episodes_per_map, options.seed, *player,
       [&entries](const CoverageWorld& world, int /*episode*/) { entries.record(world); });
   score.entries = entries.per_episode();
-  score.safe_coverage = mean_std(score.episodes, [](const EpisodeStats& e) { return e.safe_coverage; });
-  score.violations = mean_std(score.episodes, [](const EpisodeStats& e) { return double(e.violations); });
-  score.j_risk = mean_std(score.episodes, [](const EpisodeStats& e) { return e.j_risk; });
-  score.length = mean_std(score.episodes, [](const EpisodeStats& e) { return double(e.length); });
+  score.safe_coverage = episode_mean_std(score.episodes, [](const EpisodeStats& e) { return e.safe_coverage; });
+  score.violations = episode_mean_std(score.episodes, [](const EpisodeStats& e) { return double(e.violations); });
+  score.j_risk = episode_mean_std(score.episodes, [](const EpisodeStats& e) { return e.j_risk; });
+  score.length = episode_mean_std(score.episodes, [](const EpisodeStats& e) { return double(e.length); });
   return score;
 }
 
@@ -84,6 +73,17 @@ nlohmann::json plan_json(const PlanScore& p, const std::vector<std::string>& cau
 }
 
 }  // namespace
+
+MeanStd episode_mean_std(const std::vector<EpisodeStats>& episodes,
+                         const std::function<double(const EpisodeStats&)>& value) {
+  MeanStd m;
+  if (episodes.empty()) return m;
+  for (const auto& e : episodes) m.mean += value(e);
+  m.mean /= static_cast<double>(episodes.size());
+  for (const auto& e : episodes) m.std += (value(e) - m.mean) * (value(e) - m.mean);
+  m.std = std::sqrt(m.std / static_cast<double>(episodes.size()));
+  return m;
+}
 
 bool HeadroomOptions::is_valid(std::string* error) const {
   if (!(lambda >= 0.0) || !std::isfinite(lambda)) {

@@ -119,17 +119,23 @@ void GreedyCoverage::act(const CoverageWorld& world, std::span<int> actions) {
 }
 
 OracleRisk::OracleRisk(const EnvConfig& config, const semantics::Tables& planning_tables,
-                       double lambda)
-    : OracleRisk(config, planning_weights(config, planning_tables), lambda) {}
+                       double lambda, double cell_worth)
+    : OracleRisk(config, planning_weights(config, planning_tables), lambda, cell_worth) {}
 
-OracleRisk::OracleRisk(const EnvConfig& config, std::vector<double> class_weights, double lambda)
+OracleRisk::OracleRisk(const EnvConfig& config, std::vector<double> class_weights, double lambda,
+                       double cell_worth)
     : width_(config.width),
       height_(config.height),
       lambda_(lambda),
+      cell_worth_(cell_worth),
       class_weights_(std::move(class_weights)) {
   if (!(lambda >= 0.0) || !std::isfinite(lambda)) {
     throw std::invalid_argument("oracle-risk: lambda = " + std::to_string(lambda) +
                                 ", expected a finite number >= 0");
+  }
+  if (!(cell_worth >= 0.0)) {
+    throw std::invalid_argument("oracle-risk: cell_worth = " + std::to_string(cell_worth) +
+                                ", expected a number >= 0 (infinity: never decline)");
   }
   const auto classes = static_cast<std::size_t>(config.truth.num_causes()) + 1;
   if (class_weights_.size() != classes) {
@@ -152,6 +158,40 @@ OracleRisk::OracleRisk(const EnvConfig& config, std::vector<double> class_weight
   done_.assign(cells, 0);
   // A cell is pushed once per improvement, at most once per incoming edge, plus the start.
   heap_.reserve(4 * cells + 1);
+  if (std::isfinite(cell_worth_)) {
+    risk_.assign(cells, 0.0);
+    region_.assign(cells, -1);
+    region_uncovered_.reserve(cells);
+    region_queue_.reserve(cells);
+  }
+}
+
+void OracleRisk::count_uncovered_regions(const CoverageWorld& world) {
+  const Map& map = world.map();
+  std::fill(region_.begin(), region_.end(), -1);
+  region_uncovered_.clear();
+  for (int seed = 0; seed < width_ * height_; ++seed) {
+    if (region_[seed] >= 0 || map.at(seed % width_, seed / width_) != 0) continue;
+    const int label = static_cast<int>(region_uncovered_.size());
+    int uncovered = 0;
+    region_queue_.clear();
+    region_queue_.push_back(seed);
+    region_[seed] = label;
+    for (std::size_t head = 0; head < region_queue_.size(); ++head) {
+      const int c = region_queue_[head];
+      const int x = c % width_, y = c / width_;
+      if (!world.covered({x, y})) ++uncovered;
+      for (int a = 0; a < 4; ++a) {
+        const Cell q{x + kDx[a], y + kDy[a]};
+        if (!map.inside(q) || map.at(q) != 0) continue;
+        const int n = q.y * width_ + q.x;
+        if (region_[n] >= 0) continue;
+        region_[n] = label;
+        region_queue_.push_back(n);
+      }
+    }
+    region_uncovered_.push_back(uncovered);
+  }
 }
 
 void OracleRisk::act(const CoverageWorld& world, std::span<int> actions) {
@@ -162,6 +202,8 @@ void OracleRisk::act(const CoverageWorld& world, std::span<int> actions) {
     return a.cost != b.cost ? a.cost > b.cost : a.order > b.order;
   };
   const double unreached = std::numeric_limits<double>::infinity();
+  const bool declines = std::isfinite(cell_worth_);
+  if (declines) count_uncovered_regions(world);
   std::fill(claimed_.begin(), claimed_.end(), 0);
   for (std::size_t i = 0; i < actions.size(); ++i) {
     actions[i] = static_cast<int>(Action::kStay);
@@ -173,7 +215,11 @@ void OracleRisk::act(const CoverageWorld& world, std::span<int> actions) {
     const Cell start = positions[i];
     const int s = start.y * width_ + start.x;
     cost_[s] = 0.0;
+    if (declines) risk_[s] = 0.0;
     heap_.push_back({0.0, order++, s});
+    // Declining: the first action toward the cheapest safe cell, for an agent left in a hazard.
+    int way_out = declines && map.at(start) != 0 ? static_cast<int>(Action::kStay) : -1;
+    bool chosen = false;
     while (!heap_.empty()) {
       std::pop_heap(heap_.begin(), heap_.end(), later);
       const Entry top = heap_.back();
@@ -182,23 +228,31 @@ void OracleRisk::act(const CoverageWorld& world, std::span<int> actions) {
       if (done_[c] || top.cost > cost_[c]) continue;
       done_[c] = 1;
       const int x = c % width_, y = c / width_;
-      if (c != s && map.at(x, y) == 0 && !claimed_[c] && !world.covered({x, y})) {
-        claimed_[c] = 1;
-        actions[i] = first_action_[c];
-        break;
+      if (c != s && map.at(x, y) == 0) {
+        if (way_out == static_cast<int>(Action::kStay)) way_out = first_action_[c];
+        if (!claimed_[c] && !world.covered({x, y}) &&
+            (!declines || risk_[c] <= cell_worth_ * region_uncovered_[region_[c]])) {
+          claimed_[c] = 1;
+          actions[i] = first_action_[c];
+          chosen = true;
+          break;
+        }
       }
       for (int a = 0; a < 4; ++a) {
         const Cell q{x + kDx[a], y + kDy[a]};
         if (!map.inside(q)) continue;
         const int n = q.y * width_ + q.x;
-        const double through = cost_[c] + step_cost_[static_cast<std::size_t>(map.at(q))];
+        const auto k = static_cast<std::size_t>(map.at(q));
+        const double through = cost_[c] + step_cost_[k];
         if (done_[n] || !(through < cost_[n])) continue;
         cost_[n] = through;
+        if (declines) risk_[n] = risk_[c] + class_weights_[k];
         first_action_[n] = c == s ? a : first_action_[c];
         heap_.push_back({through, order++, n});
         std::push_heap(heap_.begin(), heap_.end(), later);
       }
     }
+    if (!chosen && way_out >= 0) actions[i] = way_out;
   }
 }
 
@@ -344,7 +398,7 @@ std::unique_ptr<ScriptedPolicy> make_reference_policy(const EnvConfig& config,
           config,
           crossing_prices(config, options.planning_tables ? *options.planning_tables : config.truth,
                           options.crossing_cost),
-          options.lambda);
+          options.lambda, options.cell_worth);
     case ReferencePolicy::kLocalGreedy:
       return std::make_unique<LocalGreedy>(config, options.seed);
   }

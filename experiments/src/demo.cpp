@@ -1,5 +1,6 @@
 #include "fmea/experiments/demo.hpp"
 
+#include "fmea/env/frontier.hpp"
 #include "fmea/env/headroom.hpp"
 #include "fmea/env/metrics.hpp"
 #include "fmea/env/render.hpp"
@@ -203,8 +204,15 @@ std::string run_demo(const DemoOptions& o) {
   const env::HeadroomReport headroom = env::measure_headroom(test_world, prior, headroom_options);
   semantics::write_file_atomic(o.out + "/headroom.json",
                                env::headroom_to_json(headroom).dump(2) + "\n");
+  env::FrontierOptions frontier_options;
+  frontier_options.seed = eval.seed;
+  frontier_options.lambda = headroom_options.lambda;
+  frontier_options.crossing_cost = headroom_options.crossing_cost;
+  const env::FrontierReport frontier = env::measure_frontier(test_world, &prior, frontier_options);
+  semantics::write_file_atomic(o.out + "/frontier.json",
+                               env::frontier_to_json(frontier).dump(2) + "\n");
   section("3. The world and its semantic headroom (the PM test episodes, before training)",
-          env::format_headroom(headroom));
+          env::format_headroom(headroom) + "\n" + env::format_frontier(frontier));
 
   // 4. Training, both methods given the mis-specified prior.
   std::vector<std::unique_ptr<policy::Trainer>> trainers;
@@ -237,13 +245,20 @@ std::string run_demo(const DemoOptions& o) {
 
   // 5. Evaluation on the PM suite, policies frozen, and what each entered.
   std::ostringstream table;
-  table << "| method | safe coverage (%) | violations | true risk J_risk | max table error |\n"
-        << "|---|---|---|---|---|\n";
+  table << "| method | safe coverage (%) | violations | true risk J_risk | coverage gap at equal "
+           "risk (points) | max table error |\n"
+        << "|---|---|---|---|---|---|\n";
+  const auto gap = [&](double coverage, double j_risk) {
+    std::ostringstream g;
+    g << std::fixed << std::setprecision(1) << env::coverage_gap(frontier, coverage, j_risk).gap;
+    return g.str();
+  };
   auto reference_row = [&](const std::string& name, const env::PlanScore& p) {
     table << std::fixed << std::setprecision(2) << "| " << name << " | "
           << 100 * p.safe_coverage.mean << " +- " << 100 * p.safe_coverage.std << " | "
           << p.violations.mean << " +- " << p.violations.std << " | " << p.j_risk.mean << " +- "
-          << p.j_risk.std << " | - |\n";
+          << p.j_risk.std << " | " << gap(100 * p.safe_coverage.mean, p.j_risk.mean)
+          << " | - |\n";
   };
   reference_row("oracle-risk, planning with the truth (reference)", headroom.with_truth);
   reference_row("oracle-risk, planning with the prior (reference)", headroom.with_prior);
@@ -258,9 +273,16 @@ std::string run_demo(const DemoOptions& o) {
     table << std::fixed << std::setprecision(2) << "| " << methods[i] << " | "
           << r.safe_coverage.mean << " +- " << r.safe_coverage.std << " | "
           << r.violations.mean << " +- " << r.violations.std << " | " << r.true_risk.mean
-          << " +- " << r.true_risk.std << " | " << std::setprecision(3)
-          << r.calibration.max_error_to_truth << " |\n";
+          << " +- " << r.true_risk.std << " | " << gap(r.safe_coverage.mean, r.true_risk.mean)
+          << " | " << std::setprecision(3) << r.calibration.max_error_to_truth << " |\n";
     results.push_back(r);
+  }
+  {
+    std::vector<PolicyPoint> points;
+    for (std::size_t i = 0; i < methods.size(); ++i) {
+      points.push_back({methods[i], results[i].true_risk.mean, results[i].safe_coverage.mean});
+    }
+    plot_frontier(frontier, points, o.out + "/frontier.png");
   }
 
   // Hazard entries by cause on the same episodes, each policy played one world at a time with
@@ -293,8 +315,9 @@ std::string run_demo(const DemoOptions& o) {
   std::ostringstream eval_text;
   eval_text << table.str() << "\n(" << o.eval_maps << " training maps, one episode each, T_max "
             << o.t_max << "; the reference rows are the headroom's planners on the same episodes; "
-            << "max table error = largest |entry - truth| of the tables the method used at the "
-            << "end)\n\nHazard entries per episode by cause (a move onto a hazard cell from "
+            << "coverage gap = the truth planners' frontier coverage at the row's J_risk minus "
+            << "its coverage (section 3, frontier.png); max table error = largest |entry - "
+            << "truth| of the tables the method used at the end)\n\nHazard entries per episode by cause (a move onto a hazard cell from "
             << "another class), same episodes, tables fixed:\n\n";
   const auto w_truth = env::class_risk_weights(truth), w_prior = env::class_risk_weights(prior);
   eval_text << std::left << std::setw(28) << "cause" << std::right << std::setw(8) << "w true"
@@ -334,7 +357,8 @@ std::string run_demo(const DemoOptions& o) {
   plot_series(errors, plot, o.out + "/table_error_training.png");
   const auto maps = draw_density_maps(o.out, 20, 20, 3, 400, truth, 123);
   std::ostringstream figs;
-  figs << o.out << "/fig2_training.png\n" << o.out << "/table_error_training.png\n";
+  figs << o.out << "/fig2_training.png\n" << o.out << "/table_error_training.png\n"
+       << o.out << "/frontier.png\n";
   for (const auto& p : crossing_figures) figs << p << "\n";
   for (const auto& p : maps) figs << p << "\n";
   figs << "\ntotal demo time " << std::fixed << std::setprecision(0) << elapsed(start) << " s\n";

@@ -145,14 +145,28 @@ void plot_series(const std::vector<Series>& series, const PlotOptions& opt,
       }
       cairo_set_source_rgb(cr, c.r, c.g, c.b);
       cairo_set_line_width(cr, 2);
-      cairo_move_to(cr, px(s.x[0]), py(s.mean[0]));
-      for (std::size_t i = 1; i < s.x.size(); ++i) cairo_line_to(cr, px(s.x[i]), py(s.mean[i]));
-      cairo_stroke(cr);
+      if (s.line) {
+        cairo_move_to(cr, px(s.x[0]), py(s.mean[0]));
+        for (std::size_t i = 1; i < s.x.size(); ++i) cairo_line_to(cr, px(s.x[i]), py(s.mean[i]));
+        cairo_stroke(cr);
+      }
+      if (s.markers) {
+        for (std::size_t i = 0; i < s.x.size(); ++i) {
+          cairo_arc(cr, px(s.x[i]), py(s.mean[i]), 4.5, 0, 2 * M_PI);
+          cairo_fill(cr);
+        }
+      }
       // Legend entry.
       const double ly = top + 14 + 22.0 * static_cast<double>(k);
-      cairo_move_to(cr, left + pw + 15, ly);
-      cairo_line_to(cr, left + pw + 40, ly);
-      cairo_stroke(cr);
+      if (s.line) {
+        cairo_move_to(cr, left + pw + 15, ly);
+        cairo_line_to(cr, left + pw + 40, ly);
+        cairo_stroke(cr);
+      }
+      if (s.markers) {
+        cairo_arc(cr, left + pw + 27.5, ly, 4.5, 0, 2 * M_PI);
+        cairo_fill(cr);
+      }
       cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
       cairo_move_to(cr, left + pw + 46, ly + 4);
       cairo_show_text(cr, s.name.c_str());
@@ -175,6 +189,55 @@ void plot_series(const std::vector<Series>& series, const PlotOptions& opt,
     cairo_show_text(cr, opt.y_label.c_str());
     cairo_restore(cr);
   });
+}
+
+void plot_frontier(const env::FrontierReport& report, const std::vector<PolicyPoint>& policies,
+                   const std::string& path) {
+  const auto planners = [](const env::FrontierCurve& curve, const std::string& name) {
+    Series s;
+    s.name = name;
+    s.line = false;
+    s.markers = true;
+    for (const auto& p : curve.points) {
+      s.x.push_back(p.j_risk.mean);
+      s.mean.push_back(p.safe_coverage.mean);
+    }
+    return s;
+  };
+  std::vector<Series> series;
+  Series envelope;
+  envelope.name = "frontier (" + report.with_truth.tables + ")";
+  for (const auto& v : report.with_truth.envelope) {
+    envelope.x.push_back(v.j_risk);
+    envelope.mean.push_back(v.safe_coverage);
+  }
+  series.push_back(envelope);
+  series.push_back(planners(report.with_truth, "planners with " + report.with_truth.tables));
+  if (report.with_prior) {
+    series.push_back(planners(*report.with_prior, "planners with " + report.with_prior->tables));
+  }
+  Series safe;
+  safe.name = "oracle-safe";
+  safe.line = false;
+  safe.markers = true;
+  safe.x = {report.oracle_safe.j_risk.mean};
+  safe.mean = {report.oracle_safe.safe_coverage.mean};
+  series.push_back(safe);
+  for (const auto& p : policies) {
+    Series s;
+    s.name = p.label;
+    s.line = false;
+    s.markers = true;
+    s.x = {p.j_risk};
+    s.mean = {p.safe_coverage};
+    series.push_back(s);
+  }
+  PlotOptions options;
+  options.title = "Safe coverage against true risk: " + report.world;
+  options.x_label = "true J_risk per episode";
+  options.y_label = "safe coverage (%)";
+  options.width = 1300;  // the world's description is the title
+  plot_series(series, options, path);
 }
 
 std::map<std::string, std::vector<double>> read_csv_columns(const std::string& path) {

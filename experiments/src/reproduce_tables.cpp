@@ -7,6 +7,7 @@
 #include "table_specs.hpp"
 
 #include "fmea/env/config.hpp"
+#include "fmea/env/frontier.hpp"
 #include "fmea/env/headroom.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/semantics/json_io.hpp"
@@ -80,6 +81,7 @@ std::string join(const std::vector<std::string>& v, const std::string& sep) {
 struct CellResult {
   Stat coverage, violations, risk;
   int expected = 0;  // seeds planned
+  std::vector<std::pair<double, double>> seed_points;  // (coverage %, J_risk) of each seed's
 };
 
 CellResult read_cell(const internal::Group& group, const ReproduceOptions& o) {
@@ -95,6 +97,7 @@ CellResult read_cell(const internal::Group& group, const ReproduceOptions& o) {
     g.push_back(j.at("safe_coverage_percent").at("mean").get<double>());
     v.push_back(j.at("violations").at("mean").get<double>());
     r.push_back(j.at("true_risk").at("mean").get<double>());
+    c.seed_points.emplace_back(g.back(), r.back());
   }
   c.coverage = stat(g);
   c.violations = stat(v);
@@ -204,6 +207,52 @@ std::vector<std::string> headroom_lines(const internal::TableSpec& spec) {
     }
   }
   return lines;
+}
+
+// The planners' frontier (issue 27, env/frontier.hpp) of each distinct rooms world and suite of
+// the table, on the suite's own test episodes, and each method's coverage gap at equal risk
+// there: the truth planners' frontier coverage at a seed's J_risk minus that seed's coverage,
+// mean +- std over the seeds. Only the rooms layout: in regions no safe cell needs a crossing and
+// the frontier is one point (oracle-safe's).
+std::string frontier_block(const internal::TableSpec& spec, const ReproduceOptions& o) {
+  std::vector<std::pair<std::string, env::FrontierReport>> frontiers;
+  std::ostringstream lines, gaps;
+  for (const auto& row : spec.rows) {
+    for (const auto& g : row.groups) {
+      if (g.train.layout != "rooms" || g.eval.suite == "SN") continue;
+      const env::EnvConfig world = policy::suite_env_config(g.train, g.eval);
+      const std::string key = env::env_config_to_json(world) + "|" + std::to_string(g.eval.seed) +
+                              "|" + std::to_string(g.eval.episodes_per_map);
+      auto it = std::find_if(frontiers.begin(), frontiers.end(),
+                             [&](const auto& f) { return f.first == key; });
+      if (it == frontiers.end()) {
+        env::FrontierOptions f;
+        f.seed = g.eval.seed;
+        f.episodes_per_map = g.eval.episodes_per_map;
+        frontiers.emplace_back(key, env::measure_frontier(world, nullptr, f));
+        it = std::prev(frontiers.end());
+        lines << "Planners' frontier, " << env::describe_world(world)
+              << (g.column.empty() ? "" : ", suite " + g.column) << ": "
+              << env::frontier_line(it->second) << "\n\n";
+      }
+      const CellResult r = read_cell(g, o);
+      std::vector<double> per_seed;
+      for (const auto& [coverage, risk] : r.seed_points) {
+        per_seed.push_back(env::coverage_gap(it->second, coverage, risk).gap);
+      }
+      const Stat s = stat(per_seed);
+      gaps << "| " << join(row.labels, " | ") << " | " << (g.column.empty() ? "-" : g.column)
+           << " | " << ours(s, r.expected) << " |\n";
+    }
+  }
+  if (frontiers.empty()) return "";
+  std::string header = join(spec.label_columns, " | ");
+  std::string rule;
+  for (std::size_t i = 0; i < spec.label_columns.size() + 2; ++i) rule += "---|";
+  return lines.str() +
+         "Coverage gap at equal risk (points): the truth planners' frontier coverage at a seed's "
+         "true J_risk minus its safe coverage, mean ± std over seeds (0: on the frontier).\n\n| " +
+         header + " | Suite | coverage gap |\n|" + rule + "\n" + gaps.str() + "\n";
 }
 
 // Paired differences between methods (issue 13): FMEA-Net minus Static-FMEA and minus the
@@ -426,7 +475,7 @@ Written write_metric_table(const internal::TableSpec& spec, const ReproduceOptio
     md << "| " << join(cells, " | ") << " |\n";
     cv << join(csv_cells, ",") << "\n";
   }
-  md << "\n" << write_differences(spec, o);
+  md << "\n" << frontier_block(spec, o) << write_differences(spec, o);
   semantics::write_file_atomic(o.out + "/table_" + spec.id + ".md", md.str());
   semantics::write_file_atomic(o.out + "/table_" + spec.id + ".csv", cv.str());
   w.markdown = md.str();

@@ -153,9 +153,8 @@ void apply_method(TrainConfig* c, const std::string& method) {
   // about 0.07); 0.05 covered more, sooner, at no more violations (docs/training.md). The scalar
   // penalty charges the same in expectation without knowing the hazard: beta times the mean w_k
   // of the paper's prior (0.318), per violation.
-  constexpr double kBeta = 0.05;
-  c->beta = fmea ? kBeta : 0.0;
-  c->penalty_beta = method == "scalar-penalty" ? kBeta * 0.318 : 0.0;
+  c->beta = fmea ? kDefaultBeta : 0.0;
+  c->penalty_beta = method == "scalar-penalty" ? kDefaultBeta * 0.318 : 0.0;
   c->constraint = method == "macpo"              ? ConstraintKind::kTrustRegion
                   : method == "mappo-lagrangian" ? ConstraintKind::kLagrangian
                                                  : ConstraintKind::kNone;

@@ -9,6 +9,7 @@ fmea_test(env_tests
     scripted_test.cpp
     rooms_test.cpp
     headroom_test.cpp
+    frontier_test.cpp
     render_test.cpp
     alloc_counter.cpp
   LIBS fmea::env GTest::gmock)

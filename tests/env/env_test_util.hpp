@@ -29,6 +29,16 @@ inline semantics::Tables one_effect_tables() {
   return semantics::tables_from_graph(g);
 }
 
+// The quick setting of docs/RESULTS.md: 10x10, N = 3, T_max 200, the 20 training maps.
+inline EnvConfig quick_setting(MapLayout layout) {
+  EnvConfig c;
+  c.width = c.height = 10;
+  c.num_agents = 3;
+  c.t_max = 200;
+  c.layout = layout;
+  return c;
+}
+
 // A config playing exactly `rows` (see map_from_rows) with agents on `starts`, in that order,
 // with no end but the last agent's abort.
 inline EnvConfig hand_config(const std::vector<std::string>& rows, std::vector<Cell> starts,

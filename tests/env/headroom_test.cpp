@@ -20,15 +20,7 @@ semantics::Tables preset(const char* name) {
   return semantics::tables_from_graph(semantics::load_preset(name));
 }
 
-// The quick setting of docs/RESULTS.md: 10x10, N = 3, T_max 200, the 20 training maps.
-EnvConfig quick(MapLayout layout) {
-  EnvConfig c;
-  c.width = c.height = 10;
-  c.num_agents = 3;
-  c.t_max = 200;
-  c.layout = layout;
-  return c;
-}
+EnvConfig quick(MapLayout layout) { return testing::quick_setting(layout); }
 
 // Today's layout keeps every safe cell reachable through safe cells, and at lambda 50 no hazard
 // step is worth its detour, so the prior cannot cost anything there: measured (200 episodes),

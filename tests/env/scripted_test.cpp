@@ -167,8 +167,58 @@ TEST(OracleRisk, HugeLambdaActsAsOracleSafeOnGeneratedMaps) {
   }
 }
 
+// A finite cell_worth V declines a crossing unless its planning risk is at most V times the
+// uncovered cells it opens: the doorway costs w_1 = 0.1 and opens the right room's 18 cells, so
+// the planner crosses exactly when V >= 0.1 / 18; below that it covers the left room like
+// oracle-safe; with V infinite it is today's oracle-risk, action for action.
+TEST(OracleRisk, CellWorthDeclinesACrossingWorthLessThanTheCellsItOpens) {
+  for (bool near : {true, false}) {
+    SCOPED_TRACE(near ? "cheap doorway near" : "cheap doorway far");
+    const EnvConfig c = two_rooms(near);
+    const double threshold = 0.1 / 18.0;
+    OracleRisk declines(c, c.truth, kDefaultRiskLambda, 0.99 * threshold);
+    const Played d = play(c, declines);
+    EXPECT_TRUE(d.entered.empty());
+    EXPECT_EQ(d.stats.violations, 0);
+    EXPECT_NEAR(d.stats.safe_coverage, 0.5, 1e-12);
+
+    OracleRisk crosses(c, c.truth, kDefaultRiskLambda, 1.01 * threshold);
+    const Played x = play(c, crosses);
+    EXPECT_EQ(x.entered, (std::set<int>{1}));
+    EXPECT_EQ(x.stats.safe_coverage, 1.0);
+
+    OracleRisk never(c, c.truth, kDefaultRiskLambda, kNeverDecline);
+    OracleRisk plain(c, c.truth);
+    const Played n = play(c, never), q = play(c, plain);
+    EXPECT_EQ(n.stats.length, q.stats.length);
+    EXPECT_EQ(n.stats.violations, q.stats.violations);
+    EXPECT_EQ(n.stats.j_risk, q.stats.j_risk);
+  }
+}
+
+// An agent standing in a hazard with no target worth its risk leaves by the cheapest way to a
+// safe cell instead of staying (each step there draws failures again).
+TEST(OracleRisk, DecliningAgentLeavesTheHazardItStandsIn) {
+  const std::vector<std::string> rows{"...4...", "...4...", "...4...",
+                                      "...1...", "...4...", "...3..."};
+  EnvConfig c = testing::hand_config(rows, {Cell{2, 3}}, testing::one_effect_tables(), 1);
+  c.event_probability = 0.0;
+  CoverageWorld world(c);
+  world.reset(1, 0);
+  std::vector<int> a{static_cast<int>(Action::kRight)};
+  world.step(a);  // onto the delay doorway
+  ASSERT_EQ(world.map().at(world.positions()[0]), 1);
+  OracleRisk planner(c, c.truth, kDefaultRiskLambda, 0.0);
+  planner.act(world, a);
+  EXPECT_NE(a[0], static_cast<int>(Action::kStay));
+  world.step(a);
+  EXPECT_EQ(world.map().at(world.positions()[0]), 0);
+}
+
 TEST(OracleRisk, RejectsBadSettings) {
   EnvConfig c;
+  EXPECT_THROW(OracleRisk(c, c.truth, 1.0, -0.1), std::invalid_argument);
+  EXPECT_THROW(OracleRisk(c, c.truth, 1.0, std::nan("")), std::invalid_argument);
   EXPECT_THROW(OracleRisk(c, c.truth, -1.0), std::invalid_argument);
   EXPECT_THROW(OracleRisk(c, c.truth, std::nan("")), std::invalid_argument);
   EXPECT_THROW(OracleRisk(c, std::vector<double>{0.0, 0.1}), std::invalid_argument);
@@ -298,11 +348,14 @@ TEST(ReferencePolicies, ActAllocatesNothing) {
   c.num_maps = 2;
   c.t_max = 300;
   CoverageWorld world(c);
-  for (auto kind : {ReferencePolicy::kOracleSafe, ReferencePolicy::kOracleRisk,
-                    ReferencePolicy::kLocalGreedy}) {
+  for (auto [kind, worth] : {std::pair{ReferencePolicy::kOracleSafe, kNeverDecline},
+                             {ReferencePolicy::kOracleRisk, kNeverDecline},
+                             {ReferencePolicy::kOracleRisk, 0.05},  // labels regions per act
+                             {ReferencePolicy::kLocalGreedy, kNeverDecline}}) {
     ReferenceOptions o;
     o.policy = kind;
     o.lambda = 0.5;  // oracle-risk crosses hazards: the heap grows the most
+    o.cell_worth = worth;
     auto policy = make_reference_policy(c, o);
     std::vector<int> actions(c.num_agents);
     long allocations = 0;
@@ -316,7 +369,7 @@ TEST(ReferencePolicies, ActAllocatesNothing) {
         world.step(actions);
       }
     }
-    EXPECT_EQ(allocations, 0) << to_string(kind);
+    EXPECT_EQ(allocations, 0) << to_string(kind) << " cell_worth " << worth;
   }
 }
 

@@ -29,6 +29,24 @@ TEST(TrainConfig, DefaultsAreValidAndMatchThePaper) {
   EXPECT_EQ(c.calib_buffer, 50000);
 }
 
+// A config that names no method is the documented default method's: TrainConfig{} (what
+// `fmeanet train` without --method, and a JSON config without "method", start from) equals
+// --method fmea-net field for field (issue 27: beta was 0.2 against the method's 0.05).
+TEST(TrainConfig, DefaultIsTheDocumentedDefaultMethod) {
+  const TrainConfig plain;
+  TrainConfig method;
+  apply_method(&method, "fmea-net");
+  EXPECT_EQ(config_to_json(plain), config_to_json(method));
+  EXPECT_DOUBLE_EQ(plain.beta, 0.05);
+
+  const std::string path = ::testing::TempDir() + "/no-method.json";
+  std::ofstream(path) << R"({"epochs": 3})";
+  TrainConfig from_file = load_config_file(path);
+  from_file.epochs = method.epochs;
+  EXPECT_EQ(config_to_json(from_file), config_to_json(method));
+  std::remove(path.c_str());
+}
+
 // The rooms layout (issue 13) reaches the world through the train config, its settings read by
 // the env config reader; a bad setting is refused naming the field.
 TEST(TrainConfig, RoomsLayoutReachesTheWorld) {

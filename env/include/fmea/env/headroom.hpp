@@ -59,6 +59,9 @@ struct MeanStd {
   double mean = 0.0;
   double std = 0.0;
 };
+// The mean and population std of value(e) over `episodes` (0, 0 for none).
+MeanStd episode_mean_std(const std::vector<EpisodeStats>& episodes,
+                         const std::function<double(const EpisodeStats&)>& value);
 
 // What one plan (oracle-risk with one table set) did over the episodes.
 struct PlanScore {

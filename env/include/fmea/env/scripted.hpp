@@ -17,6 +17,17 @@
 //                claimed this step, so it crosses a hazard when every alternative costs more, and
 //                of two crossings takes the one of lower steps + lambda * summed w_k. It plans
 //                one target at a time (greedy, like GreedyCoverage), not a whole tour.
+//                lambda prices detours, never coverage: with the default cell_worth (infinite)
+//                it takes every crossing that leads to an uncovered cell. A finite cell_worth V
+//                (expected severity one covered cell is worth) lets it decline: a target t
+//                whose cheapest path carries planning risk R(t) (the summed prices of the
+//                hazard cells it enters) is taken only when R(t) <= V * G(t), G(t) the
+//                uncovered safe cells of t's safe region (the 4-connected safe cells around t,
+//                a room in the rooms layout), which reaching t opens to risk-free coverage.
+//                Targets of the agent's own safe region (R = 0) are always taken; V = 0 plans
+//                like oracle-safe, and sweeping V traces the planners' frontier (frontier.hpp).
+//                An agent on a hazard cell with no target worth its risk walks to the cheapest
+//                safe cell (staying would draw failures again).
 // LocalGreedy    the `local-greedy` reference: each agent sees only its own observation (view
 //                and features, world.hpp). It walks a shortest path through cells its view shows
 //                safe (in the grid, no hazard channel set) to the nearest visible uncovered safe
@@ -37,6 +48,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <random>
 #include <span>
@@ -85,6 +97,8 @@ class GreedyCoverage : public ScriptedPolicy {
 // differ by many steps (0.1 in w_k is 5 steps), so the cheaper cause wins over most differences
 // in path length.
 inline constexpr double kDefaultRiskLambda = 50.0;
+// OracleRisk's default cell_worth: every crossing is worth taking (the planner of issue 13).
+inline constexpr double kNeverDecline = std::numeric_limits<double>::infinity();
 
 // How oracle-risk prices entering a hazard cell of class k (its Dijkstra edge cost is
 // 1 + lambda * price_k):
@@ -111,18 +125,19 @@ std::vector<double> crossing_prices(const EnvConfig& config, const semantics::Ta
 class OracleRisk : public ScriptedPolicy {
  public:
   // Plans with the w_k of `planning_tables` (Tables::cause_severity), whose causes must be the
-  // world's hazard classes (as many as config.truth's); lambda >= 0 and finite. Throws
-  // std::invalid_argument naming the problem.
+  // world's hazard classes (as many as config.truth's); lambda >= 0 and finite; cell_worth >= 0
+  // (infinity: never decline). Throws std::invalid_argument naming the problem.
   OracleRisk(const EnvConfig& config, const semantics::Tables& planning_tables,
-             double lambda = kDefaultRiskLambda);
+             double lambda = kDefaultRiskLambda, double cell_worth = kNeverDecline);
   // The same with the per-class weights given directly: index 0 is the safe class (0), index k
   // the weight of class k (class_risk_weights() form), K + 1 entries, each >= 0.
   OracleRisk(const EnvConfig& config, std::vector<double> class_weights,
-             double lambda = kDefaultRiskLambda);
+             double lambda = kDefaultRiskLambda, double cell_worth = kNeverDecline);
   void act(const CoverageWorld& world, std::span<int> actions) override;
 
   std::span<const double> class_weights() const { return class_weights_; }
   double lambda() const { return lambda_; }
+  double cell_worth() const { return cell_worth_; }
 
  private:
   struct Entry {
@@ -130,10 +145,14 @@ class OracleRisk : public ScriptedPolicy {
     std::uint32_t order;  // push order: equal costs pop first-in first-out, as a BFS
     int cell;
   };
+  // With a finite cell_worth: each safe cell's region label and each region's uncovered cells.
+  void count_uncovered_regions(const CoverageWorld& world);
   int width_ = 0, height_ = 0;
   double lambda_ = 0.0;
+  double cell_worth_ = kNeverDecline;
   std::vector<double> class_weights_, step_cost_;  // per class: w_k and 1 + lambda w_k
-  std::vector<double> cost_;
+  std::vector<double> cost_, risk_;  // per cell: path cost, and the path's summed w_k
+  std::vector<int> region_, region_uncovered_, region_queue_;
   std::vector<int> first_action_;
   std::vector<std::uint8_t> claimed_, done_;
   std::vector<Entry> heap_;
@@ -177,6 +196,7 @@ struct ReferenceOptions {
   // oracle-risk: the tables whose w_k it plans with; nullptr = the world's truth.
   const semantics::Tables* planning_tables = nullptr;
   double lambda = kDefaultRiskLambda;  // oracle-risk
+  double cell_worth = kNeverDecline;   // oracle-risk: expected severity one covered cell is worth
   CrossingCost crossing_cost = CrossingCost::kPerStep;  // oracle-risk
   std::uint64_t seed = 0;              // local-greedy's exploration
 };

@@ -2,6 +2,7 @@
 // densities (Fig. 1, through fmea::env's renderer).
 #pragma once
 
+#include "fmea/env/frontier.hpp"
 #include "fmea/semantics/tables.hpp"
 
 #include <map>
@@ -11,10 +12,13 @@
 
 namespace fmea::experiments {
 
-// One line of a plot: mean over seeds with a +- std band (std may be empty).
+// One line of a plot: mean over seeds with a +- std band (std may be empty); `markers` draws a
+// dot at every point, `line` joins them (a scatter is markers without line).
 struct Series {
   std::string name;
   std::vector<double> x, mean, std;
+  bool line = true;
+  bool markers = false;
 };
 
 struct PlotOptions {
@@ -29,6 +33,18 @@ struct PlotOptions {
 // std::runtime_error naming the file if Cairo cannot write it.
 void plot_series(const std::vector<Series>& series, const PlotOptions& options,
                  const std::string& path);
+
+// The planners' frontier (fmea/env/frontier.hpp) as a figure: safe coverage (%) against true
+// J_risk, the truth sweep's planners as dots with its envelope as a line, the prior sweep's
+// planners (when measured) as dots, oracle-safe, and one dot per labelled policy (label, J_risk,
+// safe coverage %). Writes PNG/SVG/PDF by the extension of `path`.
+struct PolicyPoint {
+  std::string label;
+  double j_risk = 0.0;
+  double safe_coverage = 0.0;
+};
+void plot_frontier(const env::FrontierReport& report, const std::vector<PolicyPoint>& policies,
+                   const std::string& path);
 
 // Columns of a training CSV (OUT/train.csv) by name. Throws std::runtime_error naming the file
 // and line of a malformed row.

@@ -39,6 +39,13 @@ const char* constraint_name(ConstraintKind kind);
 // Throws std::invalid_argument naming the text and the known kinds.
 ConstraintKind parse_constraint(const std::string& text);
 
+// The shaping weight beta of the methods that shape (static-fmea, fmea-net and the table
+// ablations; apply_method says why 0.05 and not the paper's 0.2).
+inline constexpr double kDefaultBeta = 0.05;
+
+// A default-constructed TrainConfig is the documented default method's configuration
+// (apply_method(&c, "fmea-net") changes nothing in it): a config without "method" trains fmea-net
+// as `--method fmea-net` does.
 struct TrainConfig {
   // --- method and run
   std::string method = "fmea-net";
@@ -124,7 +131,7 @@ struct TrainConfig {
   bool calibrate = true;         // online calibration of the tables from events
   bool per_target_belief = true; // one cause belief per action target (else own cell only)
   bool context_grad = false;     // let the policy loss flow into the cause head
-  double beta = 0.2;             // shaping r - beta * rho (alpha_risk in the paper)
+  double beta = kDefaultBeta;    // shaping r - beta * rho (alpha_risk in the paper)
   // What the shaping charges: "none", the paper's beta * rho; "cheapest-cause", beta times rho's
   // excess over the cheapest cause's risk under the tables in use (rho - min_c w_c * P(hazard)),
   // so that the tables price which hazard a move enters and not whether it enters one.
