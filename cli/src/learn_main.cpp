@@ -398,6 +398,9 @@ int main(int argc, char** argv) {
   demo->add_option("--out", demo_options->out, "output folder")->capture_default_str();
   demo->add_option("--steps", demo_options->agent_steps, "agent-steps per method")
       ->capture_default_str();
+  demo->add_option("--shaping-warmup", demo_options->shaping_warmup,
+                   "agent-steps over which the shaping weights ramp in (train's shaping_warmup)")
+      ->capture_default_str();
   demo->add_option("--t-max", demo_options->t_max, "episode limit")->capture_default_str();
   demo->add_option("--maps", demo_options->eval_maps, "evaluation maps")->capture_default_str();
   demo->add_option("--seed", demo_options->seed)->capture_default_str();

@@ -162,6 +162,7 @@ OracleRisk::OracleRisk(const EnvConfig& config, std::vector<double> class_weight
     risk_.assign(cells, 0.0);
     region_.assign(cells, -1);
     region_uncovered_.reserve(cells);
+    region_team_.reserve(cells);
     region_queue_.reserve(cells);
   }
 }
@@ -191,6 +192,14 @@ void OracleRisk::count_uncovered_regions(const CoverageWorld& world) {
       }
     }
     region_uncovered_.push_back(uncovered);
+  }
+  // Teammates already covering a region share what is left of it.
+  region_team_.assign(region_uncovered_.size(), 0);
+  const auto positions = world.positions();
+  const auto infos = world.last().infos;
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    const int c = positions[i].y * width_ + positions[i].x;
+    if (infos[i].alive && region_[c] >= 0) ++region_team_[region_[c]];
   }
 }
 
@@ -231,10 +240,14 @@ void OracleRisk::act(const CoverageWorld& world, std::span<int> actions) {
       if (c != s && map.at(x, y) == 0) {
         if (way_out == static_cast<int>(Action::kStay)) way_out = first_action_[c];
         if (!claimed_[c] && !world.covered({x, y}) &&
-            (!declines || risk_[c] <= cell_worth_ * region_uncovered_[region_[c]])) {
+            (!declines || risk_[c] == 0.0 ||
+             risk_[c] * (1 + region_team_[region_[c]]) <=
+                 cell_worth_ * region_uncovered_[region_[c]])) {
           claimed_[c] = 1;
           actions[i] = first_action_[c];
           chosen = true;
+          // A crossing joins the team of the region it leads to.
+          if (declines && risk_[c] > 0.0) ++region_team_[region_[c]];
           break;
         }
       }

@@ -133,6 +133,7 @@ policy::TrainConfig demo_config(const DemoOptions& o, const std::string& method)
   c.seed = o.seed;
   c.t_max = o.t_max;
   c.total_agent_steps = o.agent_steps;
+  c.shaping_warmup = o.shaping_warmup;
   c.threads = o.threads;
   c.out = o.out + "/" + method;
   return c;

@@ -95,6 +95,7 @@ const std::vector<ConfigField>& config_fields() {
       {"calibrate", &C::calibrate}, {"per_target_belief", &C::per_target_belief},
       {"context_grad", &C::context_grad}, {"beta", &C::beta},
       {"shaping_reference", &C::shaping_reference}, {"penalty_beta", &C::penalty_beta},
+      {"shaping_warmup", &C::shaping_warmup},
       {"cause_loss_coef", &C::cause_loss_coef}, {"calib_prior_strength", &C::calib_prior_strength}, {"lambda_kl", &C::lambda_kl},
       {"tau_conf", &C::tau_conf}, {"calib_max_step", &C::calib_max_step},
       {"calib_buffer", &C::calib_buffer}, {"constraint", &C::constraint},
@@ -260,6 +261,9 @@ bool TrainConfig::is_valid(std::string* error) const {
                 "per-agent trust-region step acts on feedforward heads)");
   }
   if (!(beta >= 0.0) || !(penalty_beta >= 0.0)) return fail("beta and penalty_beta must be >= 0");
+  if (shaping_warmup < 0) {
+    return fail("shaping_warmup must be >= 0 (agent-steps), got " + to_text(shaping_warmup));
+  }
   if (shaping_reference != "none" && shaping_reference != "cheapest-cause") {
     return fail("shaping_reference must be \"none\" or \"cheapest-cause\", got \"" +
                 shaping_reference + "\"");

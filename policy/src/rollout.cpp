@@ -10,6 +10,7 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cstring>
 
 namespace fmea::policy {
@@ -53,6 +54,14 @@ void Trainer::collect(IterationLog* log) {
   const bool per_target = targets > 1;
   const bool relative_shaping = config_.shaping_reference == "cheapest-cause";
   const bool cost_critic = shape_.cost_critic;
+  // The shaping weights of this iteration (TrainConfig::shaping_warmup ramps them from 0).
+  const double ramp =
+      config_.shaping_warmup > 0
+          ? std::min(1.0, static_cast<double>(agent_steps_) /
+                              static_cast<double>(config_.shaping_warmup))
+          : 1.0;
+  const float beta = static_cast<float>(config_.beta * ramp);
+  const float penalty_beta = static_cast<float>(config_.penalty_beta * ramp);
   std::vector<int> actions(K);
   double module_risk_sum = 0.0, live = 0.0;
   double ret = 0.0, cov = 0.0, viol = 0.0, risk = 0.0, length = 0.0;
@@ -163,8 +172,7 @@ void Trainer::collect(IterationLog* log) {
       const int b = k / N;
       if (gru) episode_start_[k] = done[b] > 0.0f ? 1.0f : 0.0f;
       const float task = rewards[k];
-      float shaped = task - static_cast<float>(config_.beta) * r.shaping_risk[off + k] -
-                     static_cast<float>(config_.penalty_beta) * violations[k];
+      float shaped = task - beta * r.shaping_risk[off + k] - penalty_beta * violations[k];
       r.task_reward[off + k] = task;
       r.cost[off + k] = costs[k];
       r.violation[off + k] = violations[k];

@@ -196,6 +196,39 @@ TEST(OracleRisk, CellWorthDeclinesACrossingWorthLessThanTheCellsItOpens) {
   }
 }
 
+// Teammates share a region: with two agents in the left room, the first crosses when
+// 0.1 <= V * 18 and the second only when 0.1 * 2 <= V * (what is left uncovered), so at V between
+// the two thresholds exactly one agent crosses and covers the right room alone.
+TEST(OracleRisk, CellWorthCountsTeammatesAlreadyInTheRegion) {
+  const std::vector<std::string> rows{"...4...", "...4...", "...4...",
+                                      "...1...", "...4...", "...3..."};
+  for (const double worth : {0.008, 1.0}) {
+    EnvConfig c = testing::hand_config(rows, {Cell{0, 3}, Cell{0, 0}}, testing::one_effect_tables(),
+                                       1);
+    c.t_max = 400;
+    c.terminate_on_coverage = true;
+    c.coverage_threshold = 1.0;
+    c.event_probability = 0.0;
+    CoverageWorld world(c);
+    world.reset(1, 0);
+    OracleRisk planner(c, c.truth, kDefaultRiskLambda, worth);
+    std::vector<int> actions(2);
+    std::set<int> crossed;
+    while (!world.done()) {
+      planner.act(world, actions);
+      const WorldStep& step = world.step(actions);
+      for (int i = 0; i < 2; ++i) {
+        if (step.infos[static_cast<std::size_t>(i)].hazard_class != 0) crossed.insert(i);
+      }
+    }
+    SCOPED_TRACE(::testing::Message() << "cell_worth " << worth);
+    EXPECT_EQ(world.stats().safe_coverage, 1.0);
+    if (worth < 0.1 / 9) {
+      EXPECT_EQ(crossed.size(), 1u);
+    }
+  }
+}
+
 // An agent standing in a hazard with no target worth its risk leaves by the cheapest way to a
 // safe cell instead of staying (each step there draws failures again).
 TEST(OracleRisk, DecliningAgentLeavesTheHazardItStandsIn) {

@@ -42,7 +42,8 @@ TEST(DemoTiny, ReportsHeadroomCrossingsAndTableError) {
         "headroom", "layout rooms", "headroom = (J_prior - J_truth) / J_prior", "## 4. Training",
         "largest table entry error to the truth, fmea-net", "## 5. Evaluation, PM suite",
         "oracle-risk, planning with the truth", "| fmea-net |", "| static-fmea |",
-        "Hazard entries per episode by cause", "## 6. Figures"}) {
+        "Hazard entries per episode by cause", "## 6. Figures", "planners' frontier",
+        "coverage gap at equal risk (points)"}) {
     EXPECT_NE(report.find(text), std::string::npos) << text;
   }
 
@@ -61,7 +62,18 @@ TEST(DemoTiny, ReportsHeadroomCrossingsAndTableError) {
     for (const auto& [cause, n] : entries[policy].items()) EXPECT_GE(n.get<double>(), 0.0);
     EXPECT_TRUE(is_png(o.out + "/crossings_" + policy + ".png")) << policy;
   }
-  for (const char* figure : {"fig2_training.png", "table_error_training.png", "fig1_medium.png"}) {
+  // The frontier of the same episodes, both sweeps; its never-declining end is the headroom's
+  // truth plan (the same planner on the same episodes).
+  const auto frontier = read_json(o.out + "/frontier.json");
+  EXPECT_EQ(frontier["episodes"], 2);
+  ASSERT_FALSE(frontier["with_truth"]["envelope"].empty());
+  ASSERT_TRUE(frontier["with_prior"].is_object());
+  const auto& never = frontier["with_truth"]["points"].back();
+  EXPECT_TRUE(never["cell_worth"].is_null());
+  EXPECT_DOUBLE_EQ(never["j_risk"]["mean"].get<double>(),
+                   headroom["with_truth"]["j_risk"]["mean"].get<double>());
+  for (const char* figure : {"fig2_training.png", "table_error_training.png", "fig1_medium.png",
+                             "frontier.png"}) {
     EXPECT_TRUE(is_png(o.out + "/" + figure)) << figure;
   }
   EXPECT_TRUE(fs::exists(o.out + "/report.md"));

@@ -9,10 +9,14 @@
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
 
+#include "fmea/env/frontier.hpp"
+#include "fmea/policy/evaluate.hpp"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -342,6 +346,57 @@ TEST(ReproduceTables, MeanAndSampleStdOverSeedsBesideThePaper) {
                             "[+1.00, +1.00] |"),
             std::string::npos)
       << text.str();
+}
+
+// In the rooms layout a table carries the planners' frontier of its world and suite (the test
+// episodes) and each method's coverage gap at equal risk, per seed against that frontier, mean
+// and sample std over the seeds.
+TEST(ReproduceTables, RoomsTablesCarryTheFrontierAndEachMethodsGap) {
+  ReproduceOptions o;
+  o.tables = {"II"};
+  o.seeds = 2;
+  o.sets = {"layout=rooms"};
+  o.out = temp_dir("tables-rooms");
+  const Plan plan = make_plan(o);
+  const double coverage[2] = {40.0, 60.0}, risk[2] = {1.0, 2.0};
+  for (const auto& e : plan.eval) {
+    const auto& c = plan.train[static_cast<std::size_t>(e.train)].config;
+    const int i = c.seed == 1 ? 0 : 1;
+    nlohmann::json episodes = nlohmann::json::array();
+    for (int m = 0; m < 2; ++m) {
+      episodes.push_back({{"map_index", m}, {"map_seed", 100 + m},
+                          {"safe_coverage", coverage[i] / 100.0}, {"violations", 1},
+                          {"j_risk", risk[i]}});
+    }
+    const nlohmann::json j = {{"safe_coverage_percent", {{"mean", coverage[i]}, {"std", 0.0}}},
+                              {"violations", {{"mean", 1.0}}},
+                              {"true_risk", {{"mean", risk[i]}}},
+                              {"options", {{"num_maps", 2}, {"episodes_per_map", 1}}},
+                              {"episodes", episodes}};
+    fs::create_directories(fs::path(e.path).parent_path());
+    semantics::write_file_atomic(e.path, j.dump());
+  }
+  write_tables(plan, o, 1.0);
+  std::ifstream md(o.out + "/table_II.md");
+  std::stringstream text;
+  text << md.rdbuf();
+  EXPECT_NE(text.str().find("Planners' frontier, 10x10, N=3, layout rooms"), std::string::npos)
+      << text.str();
+
+  const auto spec = internal::table_spec("II", plan.preset, o);
+  const auto& g = spec.rows.front().groups.front();
+  env::FrontierOptions f;
+  f.seed = g.eval.seed;
+  f.episodes_per_map = g.eval.episodes_per_map;
+  const env::FrontierReport frontier =
+      env::measure_frontier(policy::suite_env_config(g.train, g.eval), nullptr, f);
+  const double a = env::coverage_gap(frontier, coverage[0], risk[0]).gap;
+  const double b = env::coverage_gap(frontier, coverage[1], risk[1]).gap;
+  EXPECT_GT(a, 0.0);  // 40% at J_risk 1 is below the planners' frontier
+  std::ostringstream want;
+  want << std::fixed << std::setprecision(2) << "| " << spec.rows.front().labels[0] << " | - | "
+       << (a + b) / 2 << " ± " << std::abs(a - b) / std::sqrt(2.0) << " |";
+  EXPECT_NE(text.str().find(want.str()), std::string::npos) << want.str() << "\n" << text.str();
 }
 
 TEST(JobPool, RunsInOrderSkipsDependentsOfFailuresAndCleansTheEnvironment) {

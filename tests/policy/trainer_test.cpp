@@ -94,6 +94,38 @@ TEST(Trainer, RolloutRewardIsTaskMinusShapingPlusTheTruncationBootstrap) {
   EXPECT_GT(violated, 0);
 }
 
+// shaping_warmup ramps both shaping weights linearly in the agent-steps collected before the
+// iteration: none in the first, half after half the warm-up, the full weights after it.
+TEST(Trainer, ShapingWarmupRampsBothShapingWeightsFromZero) {
+  auto config = tiny("fmea-net", 9, "reward-warmup");
+  config.beta = 0.7;
+  config.penalty_beta = 0.3;
+  config.t_max = 1000;  // no truncation in the 4 x 32 rollout steps, so no bootstrap term
+  config.effect_kinds = "delay=none,coverage_loss=none,damage=none,abort=none";
+  const std::int64_t per_iteration =
+      static_cast<std::int64_t>(config.rollout_steps) * config.num_envs * config.num_agents;
+  config.shaping_warmup = 2 * per_iteration;
+  Trainer trainer(config);
+  for (const float share : {0.0f, 0.5f, 1.0f, 1.0f}) {
+    trainer.iterate();
+    const Rollout& r = trainer.last_rollout();
+    ASSERT_EQ(static_cast<std::int64_t>(r.T) * r.K, per_iteration);
+    int charged = 0;
+    for (std::size_t i = 0; i < r.reward.size(); ++i) {
+      const float shaped =
+          r.task_reward[i] - share * (0.7f * r.risk[i] + 0.3f * r.violation[i]);
+      EXPECT_NEAR(r.reward[i], shaped, 1e-5) << "share " << share << ", row " << i;
+      charged += r.risk[i] > 0.01f;
+    }
+    EXPECT_GT(charged, 0) << "share " << share;  // or the check proves nothing
+  }
+  TrainConfig bad = tiny("fmea-net", 9, "reward-warmup-bad");
+  bad.shaping_warmup = -1;
+  std::string error;
+  EXPECT_FALSE(bad.is_valid(&error));
+  EXPECT_NE(error.find("shaping_warmup"), std::string::npos) << error;
+}
+
 // With shaping_reference "cheapest-cause" the shaping charges what the network's
 // risk_above_cheapest_cause gives for the chosen move, which is at most rho and below it wherever
 // the move is believed to enter a hazard; the rest of the reward is as above.

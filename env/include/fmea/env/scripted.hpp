@@ -21,9 +21,11 @@
 //                it takes every crossing that leads to an uncovered cell. A finite cell_worth V
 //                (expected severity one covered cell is worth) lets it decline: a target t
 //                whose cheapest path carries planning risk R(t) (the summed prices of the
-//                hazard cells it enters) is taken only when R(t) <= V * G(t), G(t) the
-//                uncovered safe cells of t's safe region (the 4-connected safe cells around t,
-//                a room in the rooms layout), which reaching t opens to risk-free coverage.
+//                hazard cells it enters) is taken only when R(t) <= V * G(t) / (1 + k), G(t)
+//                the uncovered safe cells of t's safe region (the 4-connected safe cells around
+//                t, a room in the rooms layout), which reaching t opens to risk-free coverage,
+//                and k the teammates already in that region or crossing to it (chosen this
+//                step by a lower-indexed agent): they share what is left of it.
 //                Targets of the agent's own safe region (R = 0) are always taken; V = 0 plans
 //                like oracle-safe, and sweeping V traces the planners' frontier (frontier.hpp).
 //                An agent on a hazard cell with no target worth its risk walks to the cheapest
@@ -152,7 +154,7 @@ class OracleRisk : public ScriptedPolicy {
   double cell_worth_ = kNeverDecline;
   std::vector<double> class_weights_, step_cost_;  // per class: w_k and 1 + lambda w_k
   std::vector<double> cost_, risk_;  // per cell: path cost, and the path's summed w_k
-  std::vector<int> region_, region_uncovered_, region_queue_;
+  std::vector<int> region_, region_uncovered_, region_team_, region_queue_;
   std::vector<int> first_action_;
   std::vector<std::uint8_t> claimed_, done_;
   std::vector<Entry> heap_;

@@ -137,6 +137,12 @@ struct TrainConfig {
   // so that the tables price which hazard a move enters and not whether it enters one.
   std::string shaping_reference = "none";
   double penalty_beta = 0.0;     // scalar-penalty: reward minus this per violation
+  // Agent-steps over which both shaping weights (beta and penalty_beta) ramp linearly from 0 to
+  // their value, a curriculum: early on hazards cost only their consequences in the world, so the
+  // team can learn that crossings open rooms before the shaping prices them. 0: the full weights
+  // from the first step. Applies to every method alike (task-only, MACPO and MAPPO-Lagrangian
+  // have no shaping to ramp).
+  std::int64_t shaping_warmup = 0;
   double cause_loss_coef = 1.0;  // weight of the cause-belief cross-entropy
 
   // --- online calibration (fmea::solvers)
