@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -96,10 +97,30 @@ Learner read_report(const std::string& label, const std::string& path,
 
 void run_frontier(const FrontierArgs& a) {
   if (a.out.empty()) throw CliError("--out DIR is required (frontier.json, frontier.png)");
+  // Nothing is written over an input or into a checkpoint folder.
+  const auto inside = [](const std::string& dir, const std::string& folder) {
+    namespace fs = std::filesystem;
+    const auto normal = [](const std::string& p) {
+      fs::path n = fs::weakly_canonical(p);
+      return n.filename().empty() ? n.parent_path() : n;  // "dir/" is "dir"
+    };
+    const fs::path d = normal(dir), f = normal(folder);
+    const auto [end, rest] = std::mismatch(f.begin(), f.end(), d.begin(), d.end());
+    return end == f.end();
+  };
+  for (const char* file : {"/frontier.json", "/frontier.png"}) {
+    refuse_same_file(a.out + file, "--out", a.config_file, "--config");
+    for (const auto& l : a.learners) {
+      const auto [label, path] = split_label(l);
+      refuse_same_file(a.out + file, "--out", path, "--learner");
+    }
+  }
   for (const auto& l : a.learners) {
     const auto [label, path] = split_label(l);
-    refuse_same_file(a.out + "/frontier.json", "--out", path, "--learner");
-    refuse_same_file(a.out + "/frontier.json", "--out", path + "/config.json", "--learner");
+    if (std::filesystem::is_directory(path) && inside(a.out, path)) {
+      throw CliError("--out " + a.out + " lies inside the checkpoint folder of --learner " +
+                     label + " (" + path + "); write the frontier elsewhere");
+    }
   }
   if (a.options.suite == "SN") {
     throw CliError("--suite SN adds noise the planners do not model; use ID, PM or UM");

@@ -150,11 +150,22 @@ void plot_series(const std::vector<Series>& series, const PlotOptions& opt,
         for (std::size_t i = 1; i < s.x.size(); ++i) cairo_line_to(cr, px(s.x[i]), py(s.mean[i]));
         cairo_stroke(cr);
       }
-      if (s.markers) {
-        for (std::size_t i = 0; i < s.x.size(); ++i) {
-          cairo_arc(cr, px(s.x[i]), py(s.mean[i]), 4.5, 0, 2 * M_PI);
+      const auto marker = [&](double x, double y) {
+        if (!s.square) {
+          cairo_arc(cr, x, y, 4.5, 0, 2 * M_PI);
           cairo_fill(cr);
+          return;
         }
+        cairo_rectangle(cr, x - 5, y - 5, 10, 10);
+        cairo_fill_preserve(cr);
+        cairo_set_source_rgb(cr, 0, 0, 0);
+        cairo_set_line_width(cr, 1);
+        cairo_stroke(cr);
+        cairo_set_source_rgb(cr, c.r, c.g, c.b);
+        cairo_set_line_width(cr, 2);
+      };
+      if (s.markers) {
+        for (std::size_t i = 0; i < s.x.size(); ++i) marker(px(s.x[i]), py(s.mean[i]));
       }
       // Legend entry.
       const double ly = top + 14 + 22.0 * static_cast<double>(k);
@@ -163,10 +174,7 @@ void plot_series(const std::vector<Series>& series, const PlotOptions& opt,
         cairo_line_to(cr, left + pw + 40, ly);
         cairo_stroke(cr);
       }
-      if (s.markers) {
-        cairo_arc(cr, left + pw + 27.5, ly, 4.5, 0, 2 * M_PI);
-        cairo_fill(cr);
-      }
+      if (s.markers) marker(left + pw + 27.5, ly);
       cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
       cairo_move_to(cr, left + pw + 46, ly + 4);
       cairo_show_text(cr, s.name.c_str());
@@ -228,6 +236,7 @@ void plot_frontier(const env::FrontierReport& report, const std::vector<PolicyPo
     s.name = p.label;
     s.line = false;
     s.markers = true;
+    s.square = true;
     s.x = {p.j_risk};
     s.mean = {p.safe_coverage};
     series.push_back(s);

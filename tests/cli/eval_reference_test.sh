@@ -46,5 +46,31 @@ check set-without-policy 1 "--set applies to --policy only" -- \
   "$bin" eval --checkpoint "$work" --set width=10
 check greedy-flag 1 "--greedy applies to a checkpoint's network" -- \
   "$bin" eval --policy local-greedy --greedy "${quick[@]}"
+# `fmeanet frontier`: the planners' frontier of the same world and episodes, and a policy's gap.
+# oracle-safe's own point is on the frontier (its first vertex), so its gap is exactly 0.
+rooms=(--set width=10 --set height=10 --set num_agents=3 --set t_max=200 --set layout=rooms
+       --set 'rooms={"doorway_causes":{"mismatch":"paper-misspecified"}}')
+"$bin" eval --policy oracle-safe "${rooms[@]}" --suite PM --maps 3 --out "$work/pm-safe.json" \
+    > /dev/null
+check frontier 0 "safe +coverage [0-9.]+% at J_risk 0.00; frontier [0-9.]+%, gap 0.00 points" -- \
+  "$bin" frontier "${rooms[@]}" --suite PM --maps 3 --learner safe="$work/pm-safe.json" \
+    --worths 0,0.05,inf --out "$work/frontier"
+check frontier-json 0 '"envelope"' -- cat "$work/frontier/frontier.json"
+check frontier-json-learner 0 '"label": "safe"' -- cat "$work/frontier/frontier.json"
+check frontier-json-never-declines 0 '"cell_worth": null' -- cat "$work/frontier/frontier.json"
+check frontier-png 0 "^PNG$" -- bash -c 'head -c 4 "$0" | tail -c 3' "$work/frontier/frontier.png"
+check frontier-other-episodes 1 "options.num_maps is 3, the frontier plays 4" -- \
+  "$bin" frontier "${rooms[@]}" --suite PM --maps 4 --learner safe="$work/pm-safe.json" \
+    --out "$work/frontier4"
+check frontier-no-world 1 "frontier needs the world" -- \
+  "$bin" frontier --learner safe="$work/pm-safe.json" --out "$work/frontier5"
+check frontier-bad-learner 1 "expected LABEL=CHECKPOINT_DIR or LABEL=REPORT.json" -- \
+  "$bin" frontier "${rooms[@]}" --learner "$work/pm-safe.json" --out "$work/frontier6"
+check frontier-negative-worth 1 "cell_worth -1, expected a number >= 0" -- \
+  "$bin" frontier "${rooms[@]}" --worths 0,-1 --out "$work/frontier7"
+mkdir -p "$work/ckpt"
+echo '{}' > "$work/ckpt/config.json"
+check frontier-out-inside-checkpoint 1 "lies inside the checkpoint folder of --learner c" -- \
+  "$bin" frontier "${rooms[@]}" --learner c="$work/ckpt" --out "$work/ckpt/f"
 echo "$passed passed, $failed failed"
 [[ $failed -eq 0 ]]

@@ -13,12 +13,14 @@
 namespace fmea::experiments {
 
 // One line of a plot: mean over seeds with a +- std band (std may be empty); `markers` draws a
-// dot at every point, `line` joins them (a scatter is markers without line).
+// dot at every point (an outlined square with `square`), `line` joins them (a scatter is markers
+// without line).
 struct Series {
   std::string name;
   std::vector<double> x, mean, std;
   bool line = true;
   bool markers = false;
+  bool square = false;
 };
 
 struct PlotOptions {
@@ -36,8 +38,8 @@ void plot_series(const std::vector<Series>& series, const PlotOptions& options,
 
 // The planners' frontier (fmea/env/frontier.hpp) as a figure: safe coverage (%) against true
 // J_risk, the truth sweep's planners as dots with its envelope as a line, the prior sweep's
-// planners (when measured) as dots, oracle-safe, and one dot per labelled policy (label, J_risk,
-// safe coverage %). Writes PNG/SVG/PDF by the extension of `path`.
+// planners (when measured) as dots, oracle-safe, and one outlined square per labelled policy
+// (label, J_risk, safe coverage %). Writes PNG/SVG/PDF by the extension of `path`.
 struct PolicyPoint {
   std::string label;
   double j_risk = 0.0;
