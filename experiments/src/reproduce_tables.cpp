@@ -81,7 +81,7 @@ std::string join(const std::vector<std::string>& v, const std::string& sep) {
 struct CellResult {
   Stat coverage, violations, risk;
   int expected = 0;  // seeds planned
-  std::vector<std::pair<double, double>> seed_points;  // (coverage %, J_risk) of each seed's
+  std::vector<std::pair<double, double>> seed_points;  // (coverage %, J_risk) per seed read
 };
 
 CellResult read_cell(const internal::Group& group, const ReproduceOptions& o) {
