@@ -15,7 +15,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include <algorithm>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -42,25 +41,37 @@ struct Learner {
   double safe_coverage = 0.0, j_risk = 0.0;  // percent, per episode
 };
 
-std::pair<std::string, std::string> split_label(const std::string& text) {
-  const auto eq = text.find('=');
-  if (eq == std::string::npos || eq == 0 || eq + 1 == text.size()) {
-    throw CliError("--learner '" + text + "': expected LABEL=CHECKPOINT_DIR or LABEL=REPORT.json");
+// A --learner value: LABEL and the checkpoint folder or report it names.
+struct LearnerSource {
+  std::string label, path;
+  bool checkpoint = false;  // path is a folder
+};
+
+std::vector<LearnerSource> learner_sources(const std::vector<std::string>& texts) {
+  std::vector<LearnerSource> out;
+  for (const auto& text : texts) {
+    const auto eq = text.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == text.size()) {
+      throw CliError("--learner '" + text +
+                     "': expected LABEL=CHECKPOINT_DIR or LABEL=REPORT.json");
+    }
+    const std::string path = text.substr(eq + 1);
+    out.push_back({text.substr(0, eq), path, std::filesystem::is_directory(path)});
   }
-  return {text.substr(0, eq), text.substr(eq + 1)};
+  return out;
 }
 
 // The world: --config / --set as train builds it, else the first checkpoint learner's.
-policy::TrainConfig frontier_world(const FrontierArgs& a) {
+policy::TrainConfig frontier_world(const FrontierArgs& a,
+                                   const std::vector<LearnerSource>& learners) {
   if (!a.config_file.empty() || !a.sets.empty()) {
     policy::TrainConfig c;
     if (!a.config_file.empty()) c = policy::load_config_file(a.config_file);
     for (const auto& s : a.sets) policy::set_assignment(&c, s);
     return c;
   }
-  for (const auto& l : a.learners) {
-    const auto [label, path] = split_label(l);
-    if (std::filesystem::is_directory(path)) return policy::load_config_file(path + "/config.json");
+  for (const auto& l : learners) {
+    if (l.checkpoint) return policy::load_config_file(l.path + "/config.json");
   }
   throw CliError("frontier needs the world: --config FILE / --set key=value (as train reads "
                  "them), or a --learner LABEL=CHECKPOINT_DIR whose config.json it is");
@@ -97,35 +108,19 @@ Learner read_report(const std::string& label, const std::string& path,
 
 void run_frontier(const FrontierArgs& a) {
   if (a.out.empty()) throw CliError("--out DIR is required (frontier.json, frontier.png)");
+  const std::vector<LearnerSource> sources = learner_sources(a.learners);
   // Nothing is written over an input or into a checkpoint folder.
-  const auto inside = [](const std::string& dir, const std::string& folder) {
-    namespace fs = std::filesystem;
-    const auto normal = [](const std::string& p) {
-      fs::path n = fs::weakly_canonical(p);
-      return n.filename().empty() ? n.parent_path() : n;  // "dir/" is "dir"
-    };
-    const fs::path d = normal(dir), f = normal(folder);
-    const auto [end, rest] = std::mismatch(f.begin(), f.end(), d.begin(), d.end());
-    return end == f.end();
-  };
   for (const char* file : {"/frontier.json", "/frontier.png"}) {
     refuse_same_file(a.out + file, "--out", a.config_file, "--config");
-    for (const auto& l : a.learners) {
-      const auto [label, path] = split_label(l);
-      refuse_same_file(a.out + file, "--out", path, "--learner");
-    }
+    for (const auto& l : sources) refuse_same_file(a.out + file, "--out", l.path, "--learner");
   }
-  for (const auto& l : a.learners) {
-    const auto [label, path] = split_label(l);
-    if (std::filesystem::is_directory(path) && inside(a.out, path)) {
-      throw CliError("--out " + a.out + " lies inside the checkpoint folder of --learner " +
-                     label + " (" + path + "); write the frontier elsewhere");
-    }
+  for (const auto& l : sources) {
+    if (l.checkpoint) refuse_output_inside(a.out, "--out", l.path, "--learner " + l.label);
   }
   if (a.options.suite == "SN") {
     throw CliError("--suite SN adds noise the planners do not model; use ID, PM or UM");
   }
-  const policy::TrainConfig config = frontier_world(a);
+  const policy::TrainConfig config = frontier_world(a, sources);
   const env::EnvConfig world = policy::suite_env_config(config, a.options);
   const std::string prior_name = !a.prior.empty()          ? a.prior
                                  : a.options.suite == "PM" ? policy::suite_prior(a.options)
@@ -147,21 +142,20 @@ void run_frontier(const FrontierArgs& a) {
 
   std::vector<Learner> learners;
   const std::string world_json = env::env_config_to_json(world);
-  for (const auto& text : a.learners) {
-    const auto [label, path] = split_label(text);
-    if (!std::filesystem::is_directory(path)) {
-      learners.push_back(read_report(label, path, a.options));
+  for (const auto& l : sources) {
+    if (!l.checkpoint) {
+      learners.push_back(read_report(l.label, l.path, a.options));
       continue;
     }
-    auto trainer = policy::Trainer::resume(path);
+    auto trainer = policy::Trainer::resume(l.path);
     if (env::env_config_to_json(policy::suite_env_config(trainer->config(), a.options)) !=
         world_json) {
-      throw CliError("--learner " + label + ": " + path + " was trained in another world than "
-                     "the frontier's (its config.json's env settings differ)");
+      throw CliError("--learner " + l.label + ": " + l.path + " was trained in another world "
+                     "than the frontier's (its config.json's env settings differ)");
     }
     const policy::EvalResult r = policy::evaluate(trainer->network(), trainer->config(),
                                                   trainer->semantics().current(), a.options);
-    learners.push_back({label, path, r.safe_coverage.mean, r.true_risk.mean});
+    learners.push_back({l.label, l.path, r.safe_coverage.mean, r.true_risk.mean});
   }
 
   nlohmann::json points = nlohmann::json::array();

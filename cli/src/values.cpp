@@ -4,6 +4,7 @@
 #include "fmea/semantics/strict_json.hpp"
 
 #include <charconv>
+#include <algorithm>
 #include <filesystem>
 #include <system_error>
 
@@ -75,6 +76,23 @@ void refuse_same_file(const std::string& out, const std::string& out_flag, const
   if (same) {
     throw CliError(out_flag + " '" + out + "' is the same file as " + in_flag + " '" + in +
                    "'; refusing to overwrite an input");
+  }
+}
+
+void refuse_output_inside(const std::string& out, const std::string& out_flag,
+                          const std::string& folder, const std::string& folder_flag) {
+  namespace fs = std::filesystem;
+  if (out.empty() || folder.empty()) return;
+  const auto normal = [](const std::string& p) {
+    std::error_code ec;
+    fs::path n = fs::weakly_canonical(p, ec);
+    if (ec) n = fs::absolute(p).lexically_normal();
+    return n.filename().empty() ? n.parent_path() : n;  // "dir/" is "dir"
+  };
+  const fs::path o = normal(out), f = normal(folder);
+  if (std::mismatch(f.begin(), f.end(), o.begin(), o.end()).first == f.end()) {
+    throw CliError(out_flag + " '" + out + "' lies inside " + folder_flag + " '" + folder +
+                   "'; refusing to write into an input folder");
   }
 }
 

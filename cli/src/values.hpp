@@ -25,6 +25,12 @@ CLI::Validator unsigned_in(std::uint64_t min, std::uint64_t max);
 void refuse_same_file(const std::string& out, const std::string& out_flag, const std::string& in,
                       const std::string& in_flag);
 
+// Throws CliError when the folder `out` is `folder` or lies inside it (through another spelling
+// or a link), so that no output is written into an input folder (a checkpoint). Empty paths are
+// ignored.
+void refuse_output_inside(const std::string& out, const std::string& out_flag,
+                          const std::string& folder, const std::string& folder_flag);
+
 // Throws CliError when `path` exists and is not a regular file (a folder, a device): checked
 // before any work, so that a long run does not end in "cannot replace". Empty paths are ignored.
 void refuse_non_regular_output(const std::string& path, const std::string& flag);

@@ -46,15 +46,13 @@ std::string worth_name(double worth) {
   return o.str();
 }
 
-nlohmann::json mean_std_json(const MeanStd& m) { return {{"mean", m.mean}, {"std", m.std}}; }
-
 nlohmann::json point_json(const FrontierPoint& p) {
   // JSON has no infinity: the planner that never declines is "cell_worth": null.
   return {{"cell_worth", std::isinf(p.cell_worth) ? nlohmann::json(nullptr)
                                                   : nlohmann::json(p.cell_worth)},
-          {"safe_coverage", mean_std_json(p.safe_coverage)},
-          {"violations", mean_std_json(p.violations)},
-          {"j_risk", mean_std_json(p.j_risk)}};
+          {"safe_coverage", mean_std_to_json(p.safe_coverage)},
+          {"violations", mean_std_to_json(p.violations)},
+          {"j_risk", mean_std_to_json(p.j_risk)}};
 }
 
 nlohmann::json curve_json(const FrontierCurve& c) {
@@ -89,13 +87,13 @@ bool FrontierOptions::is_valid(std::string* error) const {
       return fail("cell_worth " + worth_name(w) + ", expected a number >= 0 (inf: never decline)");
     }
   }
-  if (!(lambda >= 0.0) || !std::isfinite(lambda)) {
-    return fail("lambda = " + worth_name(lambda) + ", expected a finite number >= 0");
-  }
-  if (episodes_per_map < 1) {
-    return fail("episodes_per_map = " + std::to_string(episodes_per_map) + ", expected >= 1");
-  }
-  return true;
+  // lambda and episodes_per_map as the headroom checks them.
+  HeadroomOptions planner;
+  planner.lambda = lambda;
+  planner.crossing_cost = crossing_cost;
+  planner.episodes_per_map = episodes_per_map;
+  planner.seed = seed;
+  return planner.is_valid(error);
 }
 
 std::vector<FrontierVertex> frontier_envelope(const std::vector<FrontierPoint>& points,

@@ -48,7 +48,6 @@ std::string pm(const MeanStd& m, int precision, double scale = 1.0) {
 
 nlohmann::json plan_json(const PlanScore& p, const std::vector<std::string>& causes) {
   using nlohmann::json;
-  const auto ms = [](const MeanStd& m) { return json{{"mean", m.mean}, {"std", m.std}}; };
   json entries = json::object();
   for (std::size_t k = 1; k < p.entries.size(); ++k) entries[causes[k - 1]] = p.entries[k];
   json episodes = json::array();
@@ -64,15 +63,17 @@ nlohmann::json plan_json(const PlanScore& p, const std::vector<std::string>& cau
                         {"terminated", e.terminated}});
   }
   return {{"tables", p.tables},
-          {"safe_coverage", ms(p.safe_coverage)},
-          {"violations", ms(p.violations)},
-          {"j_risk", ms(p.j_risk)},
-          {"length", ms(p.length)},
+          {"safe_coverage", mean_std_to_json(p.safe_coverage)},
+          {"violations", mean_std_to_json(p.violations)},
+          {"j_risk", mean_std_to_json(p.j_risk)},
+          {"length", mean_std_to_json(p.length)},
           {"entries_per_episode", entries},
           {"episodes", episodes}};
 }
 
 }  // namespace
+
+nlohmann::json mean_std_to_json(const MeanStd& m) { return {{"mean", m.mean}, {"std", m.std}}; }
 
 MeanStd episode_mean_std(const std::vector<EpisodeStats>& episodes,
                          const std::function<double(const EpisodeStats&)>& value) {

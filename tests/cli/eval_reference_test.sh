@@ -70,7 +70,7 @@ check frontier-negative-worth 1 "cell_worth -1, expected a number >= 0" -- \
   "$bin" frontier "${rooms[@]}" --worths 0,-1 --out "$work/frontier7"
 mkdir -p "$work/ckpt"
 echo '{}' > "$work/ckpt/config.json"
-check frontier-out-inside-checkpoint 1 "lies inside the checkpoint folder of --learner c" -- \
+check frontier-out-inside-checkpoint 1 "lies inside --learner c '.*/ckpt'; refusing to write into an input folder" -- \
   "$bin" frontier "${rooms[@]}" --learner c="$work/ckpt" --out "$work/ckpt/f"
 echo "$passed passed, $failed failed"
 [[ $failed -eq 0 ]]

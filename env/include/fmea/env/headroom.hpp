@@ -59,6 +59,8 @@ struct MeanStd {
   double mean = 0.0;
   double std = 0.0;
 };
+// {"mean": m.mean, "std": m.std}, as the headroom and frontier reports write it.
+nlohmann::json mean_std_to_json(const MeanStd& m);
 // The mean and population std of value(e) over `episodes` (0, 0 for none).
 MeanStd episode_mean_std(const std::vector<EpisodeStats>& episodes,
                          const std::function<double(const EpisodeStats&)>& value);
