@@ -5,7 +5,7 @@ BUILD_TYPE ?= Release
 JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 
-.PHONY: all deps configure build test demo bench fuzz sanitize install clean format
+.PHONY: all deps configure build test replay-asan demo bench fuzz sanitize install clean format
 
 all: build
 
@@ -18,8 +18,29 @@ configure: deps
 build: configure
 	@cmake --build $(BUILD_DIR) -j $(JOBS)
 
+# The tests, then every fuzz corpus replayed under ASan + UBSan (replay-asan below).
 test: build
 	@cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
+	@$(MAKE) --no-print-directory replay-asan
+
+# The replay programs of the fuzz harnesses (tests/fuzz: fuzz_replay_<harness>) and the readers
+# they drive (semantics, env and two policy sources; no LibTorch, no tests) built with gcc, ASan +
+# UBSan, in their own folder, and ctest's fuzz.replay.* run there: every input of
+# tests/fuzz/corpus/<harness> (seeds and every input that ever crashed) through the sanitizers, in
+# every `make test`. -O0 -g1 (line tables only): the build is what costs, the replay takes a
+# second. Measured on the shared 2-core machine (load 3-4): 4 s to configure, 131 s to build from
+# scratch (43 objects; -O1 -g took 364 s at load 5), 1.1 s to replay the 7 corpora; after that, a few
+# seconds per `make test`.
+REPLAY_DIR ?= build-replay-asan
+HARNESSES  := graph_json event_line worksheet_csv env_config map_set train_config checkpoint_state
+replay-asan: deps
+	@cmake -S . -B $(REPLAY_DIR) -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-g1" \
+	  -DFMEA_SANITIZE=ON -DFMEA_BUILD_POLICY=OFF -DFMEA_BUILD_BENCH=OFF -DFMEA_BUILD_PYTHON=OFF >/dev/null
+	@cmake --build $(REPLAY_DIR) -j $(JOBS) --target $(addprefix fuzz_replay_,$(HARNESSES))
+	@cd $(REPLAY_DIR) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+	  LSAN_OPTIONS=suppressions=$(CURDIR)/tests/sanitize/lsan.supp:print_suppressions=0 \
+	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	  ctest -R '^fuzz\.replay\.' --output-on-failure -j $(JOBS)
 
 demo: build
 	@$(BUILD_DIR)/cli/fmeanet demo --out demo-out
@@ -35,7 +56,7 @@ bench: build
 FUZZ_SECONDS ?= 60
 FUZZ_RUNS    ?= -1
 FUZZ_DIR     ?= build-fuzz
-FUZZERS      ?= graph_json event_line worksheet_csv env_config map_set train_config checkpoint_state
+FUZZERS      ?= $(HARNESSES)
 fuzz:
 	@bash scripts/install-deps.sh --fuzz
 	@CC=clang-15 CXX=clang++-15 cmake -S . -B $(FUZZ_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo \

@@ -8,7 +8,8 @@ Python3_add_library(fmeanet_python MODULE WITH_SOABI
   src/module.cpp
   src/semantics_bindings.cpp
   src/solvers_bindings.cpp
-  src/env_bindings.cpp)
+  src/env_bindings.cpp
+  src/validate.cpp)
 target_link_libraries(fmeanet_python PRIVATE pybind11::headers Python3::NumPy
   fmea::semantics fmea::solvers fmea::env)
 set_target_properties(fmeanet_python PROPERTIES

@@ -23,7 +23,9 @@ fmea_library(semantics
     src/distance.cpp
     src/events.cpp
     src/strict_json.cpp
+    src/folder_lock.cpp
     src/csv.cpp
+    src/printable.cpp
     src/worksheet.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/preset_data.cpp
   PUBLIC_DEPS Eigen3::Eigen Boost::headers nlohmann_json::nlohmann_json

@@ -53,12 +53,30 @@ if(FMEA_BUILD_POLICY)
   set_tests_properties(cli.fault_injection PROPERTIES TIMEOUT 400)
 endif()
 
+# One run per folder (issue 30): a second train, resume or reproduce into a folder in use is
+# refused naming the first; a run killed with SIGKILL resumes (no stale lock).
+if(FMEA_BUILD_POLICY)
+  add_test(NAME cli.concurrent_runs
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/concurrent_runs_test.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(cli.concurrent_runs PROPERTIES TIMEOUT 600)
+endif()
+
+# Issue 30: no command writes over its inputs; control bytes in messages are escaped.
+add_test(NAME cli.outputs_over_inputs
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/outputs_over_inputs_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(cli.outputs_over_inputs PROPERTIES TIMEOUT 300)
+
 # `fmeanet eval --policy`: the reference policies through the front end, without a checkpoint.
 if(FMEA_BUILD_POLICY)
   add_test(NAME cli.eval_reference
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_reference_test.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(cli.eval_reference PROPERTIES TIMEOUT 300)
 endif()
+
+# `fmeanet report` on a graph too large to draw: refused before dot starts, no temporary file.
+add_test(NAME cli.report_limits
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/report_limits_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(cli.report_limits PROPERTIES TIMEOUT 120)
 
 # `fmeanet report` in headless Chromium (skipped, exit 77, only when chromium is absent).
 add_test(NAME cli.report_browser

@@ -92,19 +92,10 @@ Tables load_tables(const std::string& path_or_preset, const char* flag) {
 }
 
 void run_calibrate(const CalibrateArgs& a) {
-  // An output that is an input would destroy the input (or the first output) when written.
-  refuse_same_file(a.out, "--out", a.events, "--events");
-  refuse_same_file(a.out, "--out", a.prior, "--prior");
-  refuse_same_file(a.out, "--out", a.reference, "--reference");
-  refuse_same_file(a.report, "--report", a.out, "--out");
-  refuse_same_file(a.report, "--report", a.events, "--events");
-  refuse_same_file(a.report, "--report", a.prior, "--prior");
-  refuse_same_file(a.report, "--report", a.reference, "--reference");
-  for (const auto& [in, flag] : {std::pair{a.events, "--events"}, {a.prior, "--prior"},
-                                 {a.reference, "--reference"}, {a.out, "--out"},
-                                 {a.report, "--report"}, {a.scales, "--scales"}}) {
-    refuse_same_file(a.worksheet, "--worksheet", in, flag);
-  }
+  refuse_outputs_over_inputs(
+      {{a.out, "--out"}, {a.report, "--report"}, {a.worksheet, "--worksheet"}},
+      {{a.events, "--events"}, {a.prior, "--prior"}, {a.reference, "--reference"},
+       {a.scales, "--scales"}});
   refuse_non_regular_output(a.out, "--out");
   refuse_non_regular_output(a.report, "--report");
   refuse_non_regular_output(a.worksheet, "--worksheet");
@@ -253,7 +244,7 @@ void run_simulate(const SimulateArgs& a) {
     throw CliError("--belief-sharpness: expected a number in [0, 1), got " +
                    std::to_string(a.belief_sharpness));
   }
-  refuse_same_file(a.out, "--out", a.truth, "--truth");
+  refuse_outputs_over_inputs({{a.out, "--out"}}, {{a.truth, "--truth"}});
   refuse_non_regular_output(a.out, "--out");
   const Tables truth = load_tables(a.truth, "--truth");
   std::vector<Event> events = simulate_events(truth, a.n, a.seed, a.diagnostic);

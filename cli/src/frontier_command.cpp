@@ -110,13 +110,12 @@ void run_frontier(const FrontierArgs& a) {
   if (a.out.empty()) throw CliError("--out DIR is required (frontier.json, frontier.png)");
   const std::vector<LearnerSource> sources = learner_sources(a.learners);
   // Nothing is written over an input or into a checkpoint folder.
-  for (const char* file : {"/frontier.json", "/frontier.png"}) {
-    refuse_same_file(a.out + file, "--out", a.config_file, "--config");
-    for (const auto& l : sources) refuse_same_file(a.out + file, "--out", l.path, "--learner");
-  }
-  for (const auto& l : sources) {
-    if (l.checkpoint) refuse_output_inside(a.out, "--out", l.path, "--learner " + l.label);
-  }
+  std::vector<PathArg> inputs = {{a.config_file, "--config"}, {a.prior, "--prior"}};
+  for (const auto& l : sources) inputs.push_back({l.path, "--learner " + l.label, l.checkpoint});
+  refuse_outputs_over_inputs({{a.out, "--out", /*folder=*/false},
+                              {a.out + "/frontier.json", "--out"},
+                              {a.out + "/frontier.png", "--out"}},
+                             inputs);
   if (a.options.suite == "SN") {
     throw CliError("--suite SN adds noise the planners do not model; use ID, PM or UM");
   }

@@ -180,7 +180,7 @@ void register_graph_commands(CLI::App& app) {
       ->capture_default_str();
   corrupt_cmd->add_option("--out", args->out, "output graph JSON")->required();
   corrupt_cmd->callback([args] {
-    refuse_same_file(args->out, "--out", args->file, "the input graph");
+    refuse_outputs_over_inputs({{args->out, "--out"}}, {{args->file, "the input graph"}});
     refuse_non_regular_output(args->out, "--out");
     CorruptionKind kind;
     try {

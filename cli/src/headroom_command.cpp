@@ -40,9 +40,8 @@ struct HeadroomArgs {
 };
 
 void run_headroom(const HeadroomArgs& a, bool maps_given) {
-  refuse_same_file(a.out, "--out", a.config, "--config");
-  refuse_same_file(a.out, "--out", a.prior, "--prior");
-  refuse_same_file(a.out, "--out", a.truth, "--truth");
+  refuse_outputs_over_inputs({{a.out, "--out"}},
+                             {{a.config, "--config"}, {a.prior, "--prior"}, {a.truth, "--truth"}});
   refuse_non_regular_output(a.out, "--out");
   const CrossingCost crossing_cost =
       parse_flag("--crossing-cost", [&] { return parse_crossing_cost(a.crossing_cost); });

@@ -99,7 +99,8 @@ void run_train(const TrainArgs& a) {
                                     "/config.json (--steps may change its total)");
       }
     }
-    trainer = policy::Trainer::resume(a.resume, comm);
+    // Locks the run's folder before reading: a run still training there refuses this one.
+    trainer = policy::Trainer::resume(a.resume, comm, /*to_train=*/true);
     if (a.steps) trainer->set_total_agent_steps(*a.steps);
     if (lead) {
       std::cerr << "resuming " << trainer->config().method << " from " << a.resume
@@ -113,19 +114,20 @@ void run_train(const TrainArgs& a) {
       }
       return;
     }
-    if (lead && a.steps) {
-      semantics::write_file_atomic(trainer->config().out + "/config.json",
-                                   policy::config_to_json(trainer->config()).dump(2) + "\n");
-    }
   } else {
-    const auto config = build_config(a);
+    const policy::TrainConfig config = build_config(a);
+    // What a run writes in its folder never replaces what it reads (its config, its graphs).
+    const std::string& o = config.out;
+    cli::refuse_outputs_over_inputs(
+        {{o + "/config.json", "--out"}, {o + "/train.csv", "--out"},
+         {o + "/train.jsonl", "--out"}, {o + "/checkpoint", "--out", /*folder=*/true}},
+        {{a.config_file, "--config"}, {config.world_graph, "world_graph"},
+         {config.prior_graph, "prior_graph"}, {config.map_file, "map_file"}});
     trainer = std::make_unique<policy::Trainer>(config, comm);
-    if (lead) {
-      std::filesystem::create_directories(config.out);
-      semantics::write_file_atomic(config.out + "/config.json",
-                                   policy::config_to_json(config).dump(2) + "\n");
-    }
   }
+  // Nothing is written before the output folder's lock is taken (config.json comes with it): a
+  // second run into a folder in use is refused before it changes anything there.
+  trainer->claim_out_folder();
   const auto& c = trainer->config();
   if (!lead) {
     trainer->train(/*quiet=*/true);
@@ -193,6 +195,12 @@ policy::TrainConfig reference_world(const EvalArgs& a) {
 }
 
 void run_eval(EvalArgs a) {
+  cli::refuse_outputs_over_inputs({{a.out, "--out"}},
+                                  {{a.checkpoint, "--checkpoint", /*folder=*/true},
+                                   {a.config_file, "--config"},
+                                   {a.tables, "--tables"},
+                                   {a.options.prior, "--prior"}});
+  cli::refuse_non_regular_output(a.out, "--out");
   policy::EvalResult result;
   if (!a.policy.empty()) {
     const auto policy = env::parse_reference_policy(a.policy);
@@ -256,8 +264,9 @@ void run_policy_headroom(const PolicyHeadroomArgs& a) {
         "policy-headroom: --suite SN adds noise; the headroom compares "
         "tables in the world as trained (ID, PM or UM)");
   }
-  cli::refuse_same_file(a.out, "--out", a.prior, "--prior");
-  cli::refuse_same_file(a.out, "--out", a.checkpoint + "/config.json", "--checkpoint");
+  cli::refuse_outputs_over_inputs(
+      {{a.out, "--out"}},
+      {{a.checkpoint, "--checkpoint", /*folder=*/true}, {a.prior, "--prior"}});
   cli::refuse_non_regular_output(a.out, "--out");
   auto trainer = policy::Trainer::resume(a.checkpoint);
   const auto prior = semantics::tables_from_graph(semantics::load_graph_or_preset(a.prior));
@@ -497,6 +506,12 @@ int main(int argc, char** argv) {
       }
       labelled.emplace_back(r.substr(0, eq), r.substr(eq + 1));
     }
+    std::vector<cli::PathArg> outputs, inputs;
+    for (const auto& path : experiments::deployment_figure_paths(*deploy_prefix)) {
+      outputs.push_back({path, "--out"});
+    }
+    for (const auto& [label, path] : labelled) inputs.push_back({path, "report " + label});
+    cli::refuse_outputs_over_inputs(outputs, inputs);
     for (const auto& path : experiments::plot_deployment(labelled, *deploy_prefix)) {
       std::cout << "wrote " << path << "\n";
     }
@@ -507,10 +522,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    return cli::exit_on_parse_error(app, e);
   } catch (const std::exception& e) {
-    std::cerr << "fmeanet: error: " << e.what() << "\n";
-    return 1;
+    return cli::exit_on_error(e);
   }
   return 0;
 }

@@ -1,4 +1,5 @@
 #include "commands.hpp"
+#include "values.hpp"
 
 #include <exception>
 #include <iostream>
@@ -18,10 +19,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    return fmea::cli::exit_on_parse_error(app, e);
   } catch (const std::exception& e) {
-    std::cerr << "fmeanet: error: " << e.what() << "\n";
-    return 1;
+    return fmea::cli::exit_on_error(e);
   }
   return 0;
 }

@@ -52,16 +52,13 @@ struct RenderArgs {
 };
 
 void run_render(const RenderArgs& a, bool density_given) {
+  refuse_outputs_over_inputs(
+      {{a.out, "--out"}, {a.save_map, "--save-map"}, {a.events, "--events"}},
+      {{a.config, "--config"}, {a.map_file, "--map"}, {a.truth, "--truth"}});
   for (const auto& [out, out_flag] : {std::pair{a.out, "--out"}, std::pair{a.save_map, "--save-map"},
                                       std::pair{a.events, "--events"}}) {
-    refuse_same_file(out, out_flag, a.config, "--config");
-    refuse_same_file(out, out_flag, a.map_file, "--map");
-    refuse_same_file(out, out_flag, a.truth, "--truth");
     refuse_non_regular_output(out, out_flag);
   }
-  refuse_same_file(a.save_map, "--save-map", a.out, "--out");
-  refuse_same_file(a.events, "--events", a.out, "--out");
-  refuse_same_file(a.events, "--events", a.save_map, "--save-map");
   EnvConfig config = a.config.empty() ? EnvConfig{} : load_env_config(a.config);
   if (a.width != RenderArgs::kUnset) config.width = a.width;
   if (a.height != RenderArgs::kUnset) config.height = a.height;

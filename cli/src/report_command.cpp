@@ -36,10 +36,9 @@ FmeaGraph load_graph_flag(const std::string& path, const char* flag) {
 }
 
 void run_report(const ReportArgs& a) {
-  for (const auto& [in, flag] : {std::pair{a.prior, "--prior"}, {a.calibrated, "--calibrated"},
-                                 {a.events, "--events"}, {a.scales, "--scales"}}) {
-    refuse_same_file(a.out, "--out", in, flag);
-  }
+  refuse_outputs_over_inputs({{a.out, "--out"}},
+                             {{a.prior, "--prior"}, {a.calibrated, "--calibrated"},
+                              {a.events, "--events"}, {a.scales, "--scales"}});
   refuse_non_regular_output(a.out, "--out");
   if (!(a.level > 0.0 && a.level < 1.0)) {
     throw CliError("--intervals: level " + std::to_string(a.level) + ", expected (0, 1)");

@@ -1,11 +1,13 @@
 #include "values.hpp"
 
 #include "commands.hpp"
+#include "fmea/semantics/printable.hpp"
 #include "fmea/semantics/strict_json.hpp"
 
 #include <charconv>
 #include <algorithm>
 #include <filesystem>
+#include <iostream>
 #include <system_error>
 
 namespace fmea::cli {
@@ -17,6 +19,33 @@ bool all_digits(const std::string& s, std::size_t from) {
     if (s[i] < '0' || s[i] > '9') return false;
   }
   return true;
+}
+
+namespace fs = std::filesystem;
+
+// The same file through any spelling or link: the same inode when both exist, the same
+// normalized path when one does not exist yet. Empty paths are no file.
+bool same_file(const std::string& a, const std::string& b) {
+  if (a.empty() || b.empty()) return false;
+  std::error_code ec;
+  const bool same = fs::equivalent(a, b, ec);
+  if (!ec) return same;
+  std::error_code ec_a, ec_b;
+  const fs::path na = fs::weakly_canonical(a, ec_a), nb = fs::weakly_canonical(b, ec_b);
+  return !ec_a && !ec_b && na == nb;
+}
+
+// `path` is `folder` or lies inside it (links resolved where the path exists).
+bool lies_inside(const std::string& path, const std::string& folder) {
+  if (path.empty() || folder.empty()) return false;
+  const auto normal = [](const std::string& p) {
+    std::error_code ec;
+    fs::path n = fs::weakly_canonical(p, ec);
+    if (ec) n = fs::absolute(p).lexically_normal();
+    return n.filename().empty() ? n.parent_path() : n;  // "dir/" is "dir"
+  };
+  const fs::path p = normal(path), f = normal(folder);
+  return std::mismatch(f.begin(), f.end(), p.begin(), p.end()).first == f.end();
 }
 
 }  // namespace
@@ -61,43 +90,45 @@ CLI::Validator unsigned_in(std::uint64_t min, std::uint64_t max) {
       "UINT");
 }
 
-void refuse_same_file(const std::string& out, const std::string& out_flag, const std::string& in,
-                      const std::string& in_flag) {
-  namespace fs = std::filesystem;
-  if (out.empty() || in.empty()) return;
-  std::error_code ec;
-  bool same = fs::equivalent(out, in, ec);  // both exist: same inode
-  if (ec) {
-    // One does not exist yet: compare the normalized paths.
-    std::error_code ec_out, ec_in;
-    const fs::path a = fs::weakly_canonical(out, ec_out), b = fs::weakly_canonical(in, ec_in);
-    same = !ec_out && !ec_in && a == b;
-  }
-  if (same) {
-    throw CliError(out_flag + " '" + out + "' is the same file as " + in_flag + " '" + in +
-                   "'; refusing to overwrite an input");
+void refuse_outputs_over_inputs(const std::vector<PathArg>& outputs,
+                                const std::vector<PathArg>& inputs) {
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    const PathArg& out = outputs[i];
+    for (const PathArg& in : inputs) {
+      if (same_file(out.path, in.path)) {
+        throw CliError(out.flag + " '" + out.path + "' is the same file as " + in.flag + " '" +
+                       in.path + "'; refusing to overwrite an input");
+      }
+      if (in.folder && lies_inside(out.path, in.path)) {
+        throw CliError(out.flag + " '" + out.path + "' lies inside " + in.flag + " '" +
+                       in.path + "'; refusing to write into an input folder");
+      }
+      if (out.folder && lies_inside(in.path, out.path)) {
+        throw CliError(in.flag + " '" + in.path + "' lies inside " + out.flag + " '" + out.path +
+                       "', which this command writes; refusing to overwrite an input");
+      }
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      if (same_file(out.path, outputs[j].path)) {
+        throw CliError(out.flag + " '" + out.path + "' is the same file as " + outputs[j].flag +
+                       " '" + outputs[j].path + "'; each output needs its own file");
+      }
+    }
   }
 }
 
-void refuse_output_inside(const std::string& out, const std::string& out_flag,
-                          const std::string& folder, const std::string& folder_flag) {
-  namespace fs = std::filesystem;
-  if (out.empty() || folder.empty()) return;
-  const auto normal = [](const std::string& p) {
-    std::error_code ec;
-    fs::path n = fs::weakly_canonical(p, ec);
-    if (ec) n = fs::absolute(p).lexically_normal();
-    return n.filename().empty() ? n.parent_path() : n;  // "dir/" is "dir"
-  };
-  const fs::path o = normal(out), f = normal(folder);
-  if (std::mismatch(f.begin(), f.end(), o.begin(), o.end()).first == f.end()) {
-    throw CliError(out_flag + " '" + out + "' lies inside " + folder_flag + " '" + folder +
-                   "'; refusing to write into an input folder");
-  }
+int exit_on_parse_error(CLI::App& app, const CLI::ParseError& e) {
+  if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
+  std::cerr << semantics::printable(e.what()) << "\nRun with --help for more information.\n";
+  return e.get_exit_code();
+}
+
+int exit_on_error(const std::exception& e) {
+  std::cerr << "fmeanet: error: " << semantics::printable(e.what()) << "\n";
+  return 1;
 }
 
 void refuse_non_regular_output(const std::string& path, const std::string& flag) {
-  namespace fs = std::filesystem;
   if (path.empty()) return;
   std::error_code ec;
   const auto status = fs::status(path, ec);

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace fmea::cli {
 
@@ -20,16 +21,29 @@ CLI::Validator integer_in(std::int64_t min, std::int64_t max);
 // The same for unsigned options up to 2^64 - 1.
 CLI::Validator unsigned_in(std::uint64_t min, std::uint64_t max);
 
-// Throws CliError when `out` names the same file as `in` (also through another spelling or a
-// link), so that an output never overwrites an input. Empty paths are ignored.
-void refuse_same_file(const std::string& out, const std::string& out_flag, const std::string& in,
-                      const std::string& in_flag);
+// A path a command reads or writes, with the flag (or argument) that named it, for messages.
+// `folder`: an input folder (a checkpoint), or an output folder whose files the command replaces.
+struct PathArg {
+  std::string path;
+  std::string flag;
+  bool folder = false;
+};
 
-// Throws CliError when the folder `out` is `folder` or lies inside it (through another spelling
-// or a link), so that no output is written into an input folder (a checkpoint). Empty paths are
-// ignored.
-void refuse_output_inside(const std::string& out, const std::string& out_flag,
-                          const std::string& folder, const std::string& folder_flag);
+// The one check of every command, both front ends, before any work: no output destroys an input.
+// Throws CliError naming both when an output is an input file (through another spelling or a
+// link), lies inside an input folder, or holds an input inside an output folder, and when two
+// outputs are the same file. Outputs that go inside a folder the command writes (train's
+// config.json, frontier's frontier.png) are listed one by one. Empty paths are ignored; an input
+// that names a preset rather than a file matches no output.
+void refuse_outputs_over_inputs(const std::vector<PathArg>& outputs,
+                                const std::vector<PathArg>& inputs);
+
+// The front ends' reports of what went wrong, both with every byte a terminal could act on
+// escaped (semantics::printable: a message quotes input, which may hold ESC or BEL bytes).
+// A CLI11 parse error as CLI11 prints it (help and version unchanged), returning its exit code:
+int exit_on_parse_error(CLI::App& app, const CLI::ParseError& e);
+// Any other error: "fmeanet: error: MESSAGE" on stderr; returns 1.
+int exit_on_error(const std::exception& e);
 
 // Throws CliError when `path` exists and is not a regular file (a folder, a device): checked
 // before any work, so that a long run does not end in "cannot replace". Empty paths are ignored.

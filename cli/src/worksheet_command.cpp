@@ -4,6 +4,7 @@
 #include "values.hpp"
 
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/printable.hpp"
 #include "fmea/semantics/worksheet.hpp"
 
 #include <algorithm>
@@ -42,13 +43,12 @@ void register_worksheet_commands(CLI::App& app) {
   imp->add_option("--out", i->out, "graph to write (JSON)")->required();
   imp->add_option("--scales", i->scales, "rating scales (JSON; default: the shipped ones)");
   imp->callback([i] {
-    refuse_same_file(i->out, "--out", i->in, "worksheet");
-    refuse_same_file(i->out, "--out", i->scales, "--scales");
+    refuse_outputs_over_inputs({{i->out, "--out"}}, {{i->in, "worksheet"}, {i->scales, "--scales"}});
     refuse_non_regular_output(i->out, "--out");
     const RatingScales scales = load_scales_or_default(i->scales);
     std::vector<std::string> notes;
     const FmeaGraph g = load_worksheet(i->in, scales, &notes);
-    for (const auto& n : notes) std::cout << "note: " << n << "\n";
+    for (const auto& n : notes) std::cout << "note: " << printable(n) << "\n";
     save_graph(g, i->out);
     std::cout << "read " << i->in << ": " << g.causes().size() << " causes, " << g.modes().size()
               << " modes, " << g.effects().size() << " effects, " << g.num_links()
@@ -61,8 +61,7 @@ void register_worksheet_commands(CLI::App& app) {
   exp->add_option("--out", e->out, "worksheet to write (CSV)")->required();
   exp->add_option("--scales", e->scales, "rating scales (JSON; default: the shipped ones)");
   exp->callback([e] {
-    refuse_same_file(e->out, "--out", e->in, "graph");
-    refuse_same_file(e->out, "--out", e->scales, "--scales");
+    refuse_outputs_over_inputs({{e->out, "--out"}}, {{e->in, "graph"}, {e->scales, "--scales"}});
     refuse_non_regular_output(e->out, "--out");
     const RatingScales scales = load_scales_or_default(e->scales);
     const FmeaGraph g = load_graph_or_preset(e->in);

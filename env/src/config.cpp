@@ -193,17 +193,23 @@ bool EnvConfig::is_valid(std::string* error) const {
   }
   if (width < 1) return fail(error, "width = " + str(width) + ", expected >= 1");
   if (height < 1) return fail(error, "height = " + str(height) + ", expected >= 1");
+  // The size first: every size derived below (view, cells, buffers) is then small enough for int.
+  if (width > kMaxMapSide || height > kMaxMapSide) {
+    return fail(error, "the " + str(width) + "x" + str(height) + " map is larger than the supported " +
+                           str(kMaxMapSide) + "x" + str(kMaxMapSide));
+  }
   if (r_obs < 0) return fail(error, "r_obs = " + str(r_obs) + ", expected >= 0");
-  if (r_com < 1) return fail(error, "r_com = " + str(r_com) + ", expected >= 1");
-  const int view = 2 * r_obs + 1;
+  // In 64 bits: 2 r_obs + 1 overflows int for r_obs near INT_MAX.
+  const std::int64_t view = 2 * static_cast<std::int64_t>(r_obs) + 1;
   if (width < view || height < view) {
     return fail(error, "the " + str(width) + "x" + str(height) +
                            " map is smaller than the agent's view of " + str(view) + "x" +
                            str(view) + " cells (2 r_obs + 1 with r_obs = " + str(r_obs) + ")");
   }
-  if (width > 4096 || height > 4096) {
-    return fail(error, "the " + str(width) + "x" + str(height) +
-                           " map is larger than the supported 4096x4096");
+  // r_com^2 is compared with squared distances, at most 2 x 4096^2 on the largest map.
+  if (r_com < 1 || r_com > 2 * kMaxMapSide) {
+    return fail(error, "r_com = " + str(r_com) + ", expected 1 to " + str(2 * kMaxMapSide) +
+                           " (beyond the map's diagonal every teammate is in range)");
   }
   if (t_max < 1) return fail(error, "t_max = " + str(t_max) + ", expected >= 1");
   if (!(coverage_threshold > 0.0 && coverage_threshold <= 1.0)) {
@@ -257,6 +263,14 @@ bool EnvConfig::is_valid(std::string* error) const {
   }
 
   if (num_maps < 1) return fail(error, "num_maps = " + str(num_maps) + ", expected >= 1");
+  // Every map of the set is generated and kept: bound the cells they hold together.
+  const std::int64_t set_cells = static_cast<std::int64_t>(num_maps) * width * height;
+  if (set_cells > kMaxMapSetCells) {
+    return fail(error, "num_maps = " + str(num_maps) + " maps of " + str(width) + "x" +
+                           str(height) + " cells are " + str(set_cells) +
+                           " cells, more than the supported " + str(kMaxMapSetCells) +
+                           " (use fewer or smaller maps)");
+  }
   const int cells = width * height;
   const int safe = cells - static_cast<int>(std::lround(density * cells));
   if (layout == MapLayout::kRegions && num_agents > safe) {

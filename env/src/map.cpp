@@ -302,14 +302,25 @@ bool MapSpec::is_valid(std::string* error) const {
     return false;
   };
   if (width < 1 || height < 1) return fail("map size " + str(width) + "x" + str(height) + ", expected >= 1x1");
+  const int max_side = layout == MapLayout::kRegions ? kMaxRegionsSide : kMaxMapSide;
+  if (width > max_side || height > max_side) {
+    return fail("map size " + str(width) + "x" + str(height) + ", expected at most " +
+                str(max_side) + "x" + str(max_side) + " for the " +
+                (layout == MapLayout::kRegions
+                     ? "regions layout (its generation time grows with the square of the cells; "
+                       "the rooms layout goes to " + str(kMaxMapSide) + ")"
+                     : std::string("rooms layout")));
+  }
   if (!(density >= 0.0 && density <= 1.0)) {
     return fail("density = " + str(density) + ", expected a fraction in [0, 1]");
   }
   if (num_causes < 1 || num_causes > 35) {
     return fail("num_causes = " + str(num_causes) + ", expected 1 to 35");
   }
-  if (num_start_cells < 1) {
-    return fail("num_start_cells = " + str(num_start_cells) + ", expected >= 1");
+  // At most the grid's cells, so that the start region's side (its square root) stays small.
+  if (num_start_cells < 1 || num_start_cells > width * height) {
+    return fail("num_start_cells = " + str(num_start_cells) + ", expected 1 to " +
+                str(width * height) + " (the cells of the grid)");
   }
   const int side = start_side(*this);
   if (side > width || side > height) {

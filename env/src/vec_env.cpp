@@ -298,6 +298,36 @@ void check_same(const StateIdentity& saved, const StateIdentity& here) {
                           " does not match its configuration");
 }
 
+// The buffers build() allocates, in bytes and 64-bit arithmetic, refused beyond
+// kMaxVecEnvBufferBytes before anything is allocated: a config whose every value passes its own
+// check (a large map, a wide view, many agents) can still ask for more memory than a machine has.
+void refuse_oversized_buffers(const ObservationLayout& l, int num_envs,
+                              const VecEnvOptions& options) {
+  const std::uint64_t envs = static_cast<std::uint64_t>(num_envs);
+  const std::uint64_t rows = envs * static_cast<std::uint64_t>(l.num_agents);
+  const std::uint64_t copies = options.final_observations ? 2 : 1;
+  std::uint64_t floats = 0;
+  if (options.observations) {
+    floats += copies * rows *
+              (static_cast<std::uint64_t>(l.observation_size()) + static_cast<std::uint64_t>(l.features));
+  }
+  if (options.state) {
+    floats += copies * envs *
+              (static_cast<std::uint64_t>(l.state_grid_size()) + static_cast<std::uint64_t>(l.state_features));
+  }
+  const std::uint64_t bytes = floats * sizeof(float);  // < 2^64: every factor is bounded above
+  if (bytes > kMaxVecEnvBufferBytes) {
+    throw std::invalid_argument(
+        "VecEnv: " + std::to_string(num_envs) + " envs x " + std::to_string(l.num_agents) +
+        " agents need " + std::to_string(bytes >> 20) + " MiB of observation and state buffers (" +
+        std::to_string(l.channels) + " x " + std::to_string(l.view) + " x " +
+        std::to_string(l.view) + " floats per view, " + std::to_string(l.state_channels) + " x " +
+        std::to_string(l.width) + " x " + std::to_string(l.height) + " per state), more than the " +
+        std::to_string(kMaxVecEnvBufferBytes >> 20) +
+        " MiB limit: use fewer envs or agents, a smaller r_obs or a smaller map");
+  }
+}
+
 }  // namespace
 
 VecEnv::VecEnv(EnvConfig config, int num_envs, std::uint64_t seed, VecEnvOptions options)
@@ -311,7 +341,9 @@ VecEnv::VecEnv(EnvConfig config, int num_envs, std::uint64_t seed, VecEnvOptions
                                 std::to_string(options.num_shards) +
                                 ", expected 0 <= shard < num_shards");
   }
-  impl_->build(std::make_shared<const Shared>(std::move(config)), num_envs, seed, options);
+  auto shared = std::make_shared<const Shared>(std::move(config));
+  refuse_oversized_buffers(shared->layout, num_envs, options);
+  impl_->build(std::move(shared), num_envs, seed, options);
   reset();
 }
 
@@ -423,6 +455,10 @@ std::span<const EpisodeStats> VecEnv::finished_episodes() const {
 }
 std::int64_t VecEnv::total_env_steps() const { return impl_->env_steps; }
 std::uint64_t VecEnv::episode_seed(std::int64_t episode) const {
+  if (episode < 0) {
+    throw std::out_of_range("VecEnv::episode_seed: episode = " + std::to_string(episode) +
+                            ", expected a global episode id >= 0");
+  }
   return impl_->episode_seed(episode);
 }
 

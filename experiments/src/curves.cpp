@@ -8,11 +8,13 @@
 #include "table_specs.hpp"
 
 #include "fmea/policy/evaluate.hpp"
+#include "fmea/semantics/folder_lock.hpp"
 #include "fmea/semantics/json_io.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
@@ -141,8 +143,11 @@ int run_curves(const CurvesOptions& o) {
     }
   }
 
-  fs::create_directories(o.out);
-  const auto say = internal::progress_log(o.out + "/curves.log");
+  // One curves (or reproduce) per folder; the children lock their runs' folders themselves.
+  // A dry run only lists: it takes no lock and writes no log.
+  std::optional<semantics::FolderLock> lock;
+  if (!o.dry_run) lock.emplace(o.out, o.command_line.empty() ? "fmeanet curves" : o.command_line);
+  const auto say = internal::progress_log(o.dry_run ? "" : o.out + "/curves.log");
   say("[curves] " + o.command_line);
   const int threads = internal::threads_per_job(o.threads, o.jobs);
   std::vector<internal::Job> jobs;

@@ -11,6 +11,7 @@
 #include "fmea/policy/trainer.hpp"
 #include "fmea/semantics/distance.hpp"
 #include "fmea/semantics/events.hpp"
+#include "fmea/semantics/folder_lock.hpp"
 #include "fmea/semantics/inference.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
@@ -170,7 +171,8 @@ std::vector<double> play_and_draw(const env::EnvConfig& world, std::uint64_t see
 
 std::string run_demo(const DemoOptions& o) {
   namespace fs = std::filesystem;
-  fs::create_directories(o.out);
+  // One demo per folder (its trainers lock OUT/<method> in turn).
+  const semantics::FolderLock lock(o.out, "fmeanet demo");
   const auto start = std::chrono::steady_clock::now();
   const Tables truth = semantics::tables_from_graph(semantics::load_preset("paper-true"));
   const Tables prior = semantics::tables_from_graph(semantics::load_preset("paper-misspecified"));

@@ -363,6 +363,19 @@ std::vector<std::string> plot_deployment(
     error.push_back(std::move(e));
     risk.push_back(std::move(r));
   }
+  const std::vector<std::string> paths = deployment_figure_paths(prefix);
+  PlotOptions plot;
+  plot.x_label = "deployment round (every test map once per round)";
+  plot.title = "Largest table entry error to the truth during deployment";
+  plot.y_label = "max |w - w_true| over entries";
+  plot_series(error, plot, paths[0]);
+  plot.title = "True J_risk per episode during deployment (mean over the round's episodes)";
+  plot.y_label = "true J_risk";
+  plot_series(risk, plot, paths[1]);
+  return paths;
+}
+
+std::vector<std::string> deployment_figure_paths(const std::string& prefix) {
   std::string stem = prefix, ext = ".png";
   for (const char* known : {".png", ".svg", ".pdf"}) {
     if (extension(prefix) == known) {
@@ -370,17 +383,7 @@ std::vector<std::string> plot_deployment(
       stem = prefix.substr(0, prefix.size() - ext.size());
     }
   }
-  PlotOptions plot;
-  plot.x_label = "deployment round (every test map once per round)";
-  plot.title = "Largest table entry error to the truth during deployment";
-  plot.y_label = "max |w - w_true| over entries";
-  const std::string error_path = stem + "_table_error" + ext;
-  plot_series(error, plot, error_path);
-  plot.title = "True J_risk per episode during deployment (mean over the round's episodes)";
-  plot.y_label = "true J_risk";
-  const std::string risk_path = stem + "_true_risk" + ext;
-  plot_series(risk, plot, risk_path);
-  return {error_path, risk_path};
+  return {stem + "_table_error" + ext, stem + "_true_risk" + ext};
 }
 
 std::vector<std::string> draw_density_maps(const std::string& out_dir, int width, int height,

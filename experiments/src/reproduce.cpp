@@ -5,6 +5,7 @@
 #include "table_specs.hpp"
 
 #include "fmea/semantics/corruption.hpp"
+#include "fmea/semantics/folder_lock.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
 
@@ -13,6 +14,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <optional>
 #include <map>
 #include <stdexcept>
 #include <thread>
@@ -222,8 +224,18 @@ int run_reproduce(const ReproduceOptions& options) {
   if (options.learn_exe.empty() && !options.dry_run) {
     throw std::invalid_argument("run_reproduce needs the fmeanet-learn binary (learn_exe)");
   }
-  fs::create_directories(options.out);
-  const auto say = internal::progress_log(options.out + "/reproduce.log");
+  // One reproduce (or curves) per folder; the ranks of a split one each hold a share. The
+  // children train in OUT/runs/<run> and lock those folders themselves.
+  // A dry run only lists: it takes no lock and writes nothing (no log, no priors).
+  std::optional<semantics::FolderLock> lock;
+  if (!options.dry_run) {
+    lock.emplace(options.out,
+                 options.command_line.empty() ? "fmeanet reproduce" : options.command_line,
+                 options.world_size > 1 ? "rank-" + std::to_string(options.rank) + "-of-" +
+                                              std::to_string(options.world_size)
+                                        : "");
+  }
+  const auto say = internal::progress_log(options.dry_run ? "" : options.out + "/reproduce.log");
   say("[reproduce] " + options.command_line);
   say("[reproduce] preset " + plan.preset.name + " (" + plan.preset.description + "), " +
       std::to_string(options.seeds) + " seeds, tables " + [&] {
@@ -232,7 +244,13 @@ int run_reproduce(const ReproduceOptions& options) {
         return t;
       }() + "; " + std::to_string(plan.train.size()) + " training runs, " +
       std::to_string(plan.eval.size()) + " evaluations");
-  write_corrupted_priors(options.out);
+  // The preset's budget above is before --set: say what every run gets instead.
+  if (!options.sets.empty()) {
+    std::string sets;
+    for (const auto& s : options.sets) sets += (sets.empty() ? "" : ", ") + s;
+    say("[reproduce] over the preset, every run (or the named method's): " + sets);
+  }
+  if (!options.dry_run) write_corrupted_priors(options.out);
 
   const int threads = internal::threads_per_job(options.threads, options.jobs);
   // Each run's evaluations right after it: the pool starts ready jobs in index order, so a

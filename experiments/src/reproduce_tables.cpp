@@ -10,6 +10,7 @@
 #include "fmea/env/frontier.hpp"
 #include "fmea/env/headroom.hpp"
 #include "fmea/env/scripted.hpp"
+#include "fmea/semantics/csv.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
 
@@ -63,13 +64,8 @@ std::string pm(double mean, double std, int digits = 2) {
   return fixed(mean, digits) + " ± " + fixed(std, digits);
 }
 
-// CSV field, quoted when needed.
-std::string csv(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
+// CSV field: quoted when needed, inert when a spreadsheet would run it (semantics/csv.hpp).
+std::string csv(const std::string& s) { return semantics::csv_field(s); }
 
 std::string join(const std::vector<std::string>& v, const std::string& sep) {
   std::string s;

@@ -100,6 +100,7 @@ std::function<void(const std::string&)> progress_log(const std::string& path) {
   auto warned = std::make_shared<bool>(false);
   return [path, warned](const std::string& line) {
     std::cerr << line << "\n" << std::flush;
+    if (path.empty()) return;  // stderr only (a dry run)
     try {
       semantics::append_to_file(path, line + "\n");
     } catch (const std::runtime_error& e) {

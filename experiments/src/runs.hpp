@@ -37,7 +37,7 @@ Job train_job(const std::string& exe, const std::string& out, const TrainJob& ru
               RunStatus status, int threads, bool dry_run);
 
 // The progress lines of a reproduction or of curves: each goes to stderr and is appended to the
-// log file (created). A failure to append is said once on stderr, naming the file and the
+// log file (created; an empty path: stderr only). A failure to append is said once on stderr, naming the file and the
 // reason, and does not stop the jobs (which run with their own logs).
 std::function<void(const std::string&)> progress_log(const std::string& path);
 

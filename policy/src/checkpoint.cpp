@@ -3,7 +3,9 @@
 #include "checkpoint_state.hpp"
 #include "fmea/policy/rollout.hpp"
 #include "fmea/policy/trainer.hpp"
+#include "run_folder.hpp"
 
+#include "fmea/semantics/folder_lock.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/strict_json.hpp"
 
@@ -16,9 +18,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 namespace fmea::policy {
@@ -40,6 +44,9 @@ std::string actor_state_file(int rank) {
 
 // Set to 1 to load a checkpoint of format 1 (written before checksums), unverified.
 constexpr char kAcceptUnverified[] = "FMEA_ACCEPT_UNVERIFIED_CHECKPOINT";
+
+// Reads of a checkpoint that a run switched mid-way before one is taken as damaged.
+constexpr int kReadAttempts = 3;
 
 // Replaces the folder `target` by `fresh` in one step: both names always hold a whole checkpoint.
 void switch_into_place(const fs::path& fresh, const fs::path& target) {
@@ -176,8 +183,8 @@ void Trainer::save_checkpoint(const std::string& dir) const {
   switch_into_place(tmp, target);
 }
 
-std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
-                                         std::shared_ptr<Communicator> comm) {
+std::unique_ptr<Trainer> Trainer::resume(const std::string& dir, std::shared_ptr<Communicator> comm,
+                                         bool to_train) {
   if (!fs::is_directory(dir)) {
     throw std::runtime_error(dir + ": not a checkpoint (" +
                              (fs::exists(dir) ? "not a folder" : "no such folder") + ")");
@@ -185,10 +192,58 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
   if (!fs::exists(fs::path(dir) / "state.json")) {
     throw std::runtime_error(dir + ": not a checkpoint (missing state.json)");
   }
+  if (!comm) comm = local_communicator();
+  // To train on, the run's folder is locked before anything is read: a run still training there
+  // keeps switching new checkpoints in, and is the one to refuse this run (FolderInUseError).
+  std::unique_ptr<semantics::FolderLock> lock;
+  if (to_train) {
+    std::exception_ptr failure;
+    if (comm->rank() == 0) {
+      std::optional<TrainConfig> run;
+      try {
+        run = load_config_file(dir + "/config.json");
+      } catch (const std::exception&) {
+        // Unreadable: the checks below name the file; train() locks the folder if they pass.
+      }
+      try {
+        if (run) lock = std::make_unique<semantics::FolderLock>(run->out, internal::lock_holder(*run));
+      } catch (const std::exception&) {
+        failure = std::current_exception();
+      }
+    }
+    internal::throw_on_every_rank(*comm, failure, "take the run's folder");
+  }
   // state.json, then every file it lists, is read and checked whole before anything is loaded:
-  // a damaged checkpoint is refused naming the file, never half-applied.
-  const CheckpointState saved = internal::read_checkpoint_state(dir + "/state.json");
+  // a damaged checkpoint is refused naming the file, never half-applied. A run that switches a
+  // new checkpoint in while this one is read (training on while `eval` reads it) changes
+  // state.json: such a read is tried again rather than called damaged.
+  const std::string state_path = dir + "/state.json";
+  CheckpointState saved;
   std::map<std::string, std::string> content;  // file name -> verified bytes
+  for (int attempt = 1;; ++attempt) {
+    // Every file is stat'ed before it is opened: a FIFO would block the open, a device never end.
+    semantics::require_regular_file(state_path);
+    const std::string state_text = semantics::read_input_file(state_path, 1 << 20);
+    try {
+      saved = internal::parse_checkpoint_state(state_text, state_path);
+      content.clear();
+      for (const auto& f : saved.files) content[f.name] = internal::read_verified_file(dir, f);
+      break;
+    } catch (const std::exception& e) {
+      std::string now;
+      try {
+        now = semantics::read_input_file(state_path, 1 << 20);
+      } catch (const std::exception&) {
+        // Gone or replaced mid-switch: changed, too.
+      }
+      if (now == state_text) throw;
+      if (attempt == kReadAttempts) {
+        throw std::runtime_error(std::string(e.what()) + " (" + dir + " changed " +
+                                 std::to_string(kReadAttempts) +
+                                 " times while it was read: a run is still writing it)");
+      }
+    }
+  }
   const auto file = [&](const std::string& name) -> const std::string& {
     const auto it = content.find(name);
     if (it != content.end()) return it->second;
@@ -198,6 +253,7 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
     }
     const std::string path = dir + "/" + name;
     if (!fs::exists(path)) throw std::runtime_error(dir + ": not a checkpoint (missing " + name + ")");
+    semantics::require_regular_file(path);
     return content[name] = semantics::read_input_file(path);
   };
   if (saved.format == 1) {
@@ -264,10 +320,12 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
     std::istringstream in(file("model.pt"));
     torch::load(trainer->net_, in);
   });
-  load_named("optimizer.pt", [&] { trainer->optimizer_->load(dir + "/optimizer.pt"); });
+  load_named("optimizer.pt",
+             [&] { trainer->optimizer_->load_bytes(file("optimizer.pt"), dir + "/optimizer.pt"); });
   trainer->semantics_.set_current(semantics::tables_from_graph(
       semantics::parse_graph(file("semantics.json"), dir + "/semantics.json")));
-  trainer->semantics_.load_buffer(dir + "/calibration_buffer.jsonl");
+  trainer->semantics_.load_buffer(file("calibration_buffer.jsonl"),
+                                  dir + "/calibration_buffer.jsonl");
   load_named(env_state_file(rank), [&] { trainer->envs_->load_state(env_bytes); });
   if (actor_bytes) trainer->load_actor_state(*actor_bytes, dir + "/" + actor_state_file(rank));
   trainer->iteration_ = saved.iteration;
@@ -278,7 +336,7 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir,
   trainer->lagrange_ = saved.lagrange;
   trainer->net_->fmea->set_tables(trainer->semantics_.current(), config.severity_weights);
   trainer->comm_->broadcast(trainer->net_->parameters());
-  if (rank == 0) trainer->trim_logs();
+  trainer->out_lock_ = std::move(lock);
   return trainer;
 }
 

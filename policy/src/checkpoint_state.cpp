@@ -206,6 +206,7 @@ CheckpointState parse_checkpoint_state(std::string_view text, const std::string&
 }
 
 CheckpointState read_checkpoint_state(const std::string& path) {
+  semantics::require_regular_file(path);  // stat before open: a FIFO would block the open
   return parse_checkpoint_state(semantics::read_input_file(path, 1 << 20), path);
 }
 
@@ -217,9 +218,8 @@ std::string read_verified_file(const std::string& dir, const CheckpointFile& fil
     throw std::runtime_error(path + ": checkpoint file listed in state.json cannot be read: " +
                              std::strerror(err));
   }
-  if (!S_ISREG(st.st_mode)) {
-    throw std::runtime_error(path + ": checkpoint file is not a regular file");
-  }
+  // Before any open: a FIFO would block it. The message names what it is (a FIFO, a folder).
+  if (!S_ISREG(st.st_mode)) semantics::require_regular_file(path);
   if (static_cast<std::uint64_t>(st.st_size) != file.bytes) {
     throw std::runtime_error(path + ": damaged: " + std::to_string(st.st_size) +
                              " bytes, state.json records " + std::to_string(file.bytes) +

@@ -425,6 +425,7 @@ TrainConfig config_from_json(const nlohmann::json& j, const std::string& source)
 }
 
 TrainConfig load_config_file(const std::string& path) {
+  semantics::require_regular_file(path);  // stat before open: a FIFO would block the open
   return config_from_json(
       semantics::parse_json_strict(semantics::read_input_file(path, 1 << 20), path), path);
 }

@@ -70,6 +70,9 @@ MetricSummary summarize(const std::vector<double>& values) {
 env::EnvConfig suite_env_config(const TrainConfig& config, const EvalOptions& options) {
   std::string error;
   if (!options.is_valid(&error)) throw std::invalid_argument("invalid eval options: " + error);
+  // The world train would refuse is refused here too (a reference policy's --config / --set,
+  // e.g. rooms settings with layout regions, reaches no Trainer that checks it).
+  if (!config.is_valid(&error)) throw std::invalid_argument("invalid training config: " + error);
   env::EnvConfig env_config = make_env_config(config);
   if (env_config.maps) {
     if (options.suite == "UM") {

@@ -2,6 +2,7 @@
 
 #include "fmea/policy/trust_region.hpp"
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/strict_json.hpp"
 
 #include <torch/serialize.h>
 #include <torch/torch.h>
@@ -104,9 +105,15 @@ void FlatAdam::save(const std::string& path) const {
 }
 
 void FlatAdam::load(const std::string& path) {
+  semantics::require_regular_file(path);  // torch::load would block on a FIFO
+  load_bytes(semantics::read_input_file(path), path);
+}
+
+void FlatAdam::load_bytes(const std::string& bytes, const std::string& where) {
   std::string flat_error;
   try {
-    torch::load(*adam_, path);
+    std::istringstream in(bytes);
+    torch::load(*adam_, in);
     return;
   } catch (const c10::Error& e) {
     flat_error = e.what_without_backtrace();
@@ -118,9 +125,10 @@ void FlatAdam::load(const std::string& path) {
   }
   torch::optim::Adam legacy(std::move(legacy_groups));
   try {
-    torch::load(legacy, path);
+    std::istringstream in(bytes);
+    torch::load(legacy, in);
   } catch (const c10::Error& e) {
-    throw std::runtime_error(path + ": not an optimizer state of this network (" + flat_error +
+    throw std::runtime_error(where + ": not an optimizer state of this network (" + flat_error +
                              "; read as a per-parameter Adam: " + e.what_without_backtrace() +
                              ")");
   }
@@ -141,7 +149,7 @@ void FlatAdam::load(const std::string& path) {
       }
       const auto& s = static_cast<const torch::optim::AdamParamState&>(*it->second);
       if (step >= 0 && s.step() != step) {
-        throw std::runtime_error(path + ": per-parameter Adam state with different step counts "
+        throw std::runtime_error(where + ": per-parameter Adam state with different step counts "
                                  "in one group; cannot convert");
       }
       step = s.step();

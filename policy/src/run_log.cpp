@@ -1,14 +1,19 @@
-// The run log of the trainer (trainer.hpp): the IterationLog's CSV and JSONL rows, their
-// trimming on resume, and the progress line.
+// The run's folder (trainer.hpp): its claim by train() (the lock, config.json), the
+// IterationLog's CSV and JSONL rows, their trimming on resume, and the progress line.
 #include "fmea/policy/trainer.hpp"
 
+#include "run_folder.hpp"
+
+#include "fmea/semantics/folder_lock.hpp"
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/strict_json.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <exception>
 #include <filesystem>
 #include <iomanip>
 #include <optional>
@@ -99,12 +104,63 @@ void Trainer::write_log(const IterationLog& log) const {
   semantics::append_to_file(config_.out + "/train.jsonl", j.dump() + "\n");
 }
 
+namespace internal {
+
+std::string lock_holder(const TrainConfig& config) {
+  return "training run (" + config.method + ", seed " + std::to_string(config.seed) + ")";
+}
+
+void throw_on_every_rank(Communicator& comm, std::exception_ptr failure, const std::string& what) {
+  if (comm.size() > 1) {
+    std::string message;
+    if (failure) {
+      try {
+        std::rethrow_exception(failure);
+      } catch (const std::exception& e) {
+        message = e.what();
+      }
+    }
+    const std::string lead = comm.allgather(message).front();
+    if (!lead.empty() && !failure) throw std::runtime_error("rank 0 could not " + what + ": " + lead);
+  }
+  if (failure) std::rethrow_exception(failure);
+}
+
+}  // namespace internal
+
+void Trainer::claim_out_folder() {
+  if (out_claimed_) return;
+  std::exception_ptr failure;
+  if (comm_->rank() == 0) {
+    try {
+      // Trainer::resume for training took the lock already, before it read the checkpoint.
+      if (!out_lock_) {
+        out_lock_ = std::make_unique<semantics::FolderLock>(config_.out,
+                                                            internal::lock_holder(config_));
+      }
+      semantics::write_file_atomic(config_.out + "/config.json",
+                                   config_to_json(config_).dump(2) + "\n");
+      // Logs hold this run's rows only: a fresh run in a used folder (one killed before its
+      // first checkpoint, say) starts them afresh, a resumed one keeps the rows up to its
+      // checkpoint.
+      trim_logs();
+    } catch (const std::exception&) {
+      out_lock_.reset();
+      failure = std::current_exception();
+    }
+  }
+  internal::throw_on_every_rank(*comm_, failure, "take the output folder " + config_.out);
+  out_claimed_ = true;
+}
+
 void Trainer::trim_logs() const {
   // Rows logged after the checkpoint was written would otherwise appear twice after a resume.
   namespace fs = std::filesystem;
   for (const char* name : {"train.csv", "train.jsonl"}) {
     const std::string path = config_.out + "/" + name;
     if (!fs::exists(path)) continue;
+    // A FIFO or a device here would block the read below, and the appends of write_log.
+    semantics::require_regular_file(path);
     const std::string text = semantics::read_file(path);
     std::string kept;
     bool header = std::string(name) == "train.csv";

@@ -67,8 +67,8 @@ void SemanticsState::save_buffer(const std::string& path) const {
                                         : std::vector<semantics::Event>{});
 }
 
-void SemanticsState::load_buffer(const std::string& path) {
-  const auto log = semantics::load_event_log(path, prior_.schema);
+void SemanticsState::load_buffer(const std::string& jsonl, const std::string& source) {
+  const auto log = semantics::parse_event_log(jsonl, prior_.schema, {}, source);
   if (!calibrator_) return;
   calibrator_->online.clear();
   calibrator_->online.add(log.events);

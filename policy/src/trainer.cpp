@@ -1,9 +1,11 @@
 // The trainer (trainer.hpp): construction, one iteration (collect -> update -> calibrate), the
 // training loop. Collection is in rollout.cpp, the PPO update in ppo_update.cpp, MACPO's actor
-// step in macpo_step.cpp, the logs in run_log.cpp, checkpoints in checkpoint.cpp.
+// step in macpo_step.cpp, the run's folder (lock, logs) in run_log.cpp, checkpoints in
+// checkpoint.cpp.
 #include "fmea/policy/trainer.hpp"
 
 #include "fmea/policy/rollout.hpp"
+#include "fmea/semantics/folder_lock.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "clock.hpp"
 #include "data_parallel.hpp"
@@ -208,9 +210,7 @@ const Rollout& Trainer::last_rollout() const { return *rollout_; }
 IterationLog Trainer::train(bool quiet) {
   const auto start = Clock::now();
   const std::int64_t start_steps = agent_steps_;
-  // Logs hold this run's rows only: a fresh run in a used folder (one killed before its first
-  // checkpoint, say) starts them afresh, a resumed one keeps the rows up to its checkpoint.
-  if (comm_->rank() == 0) trim_logs();
+  claim_out_folder();
   IterationLog last;
   while (agent_steps_ < config_.total_agent_steps) {
     last = iterate();

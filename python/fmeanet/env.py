@@ -8,11 +8,13 @@ into dicts keyed by agent name:
   aborted (the abort effect) is terminated in that step and leaves `agents`; when the episode
   ends (coverage threshold or everyone out: termination; t_max: truncation) every remaining agent
   leaves.
-- `reset(seed=None, options=None) -> (observations, infos)`. A seed starts the episode the C++
-  `World.reset(seed)` starts; without one, the next episode of the last seed's sequence (its seed
-  drawn by numpy.random.SeedSequence([seed, episode])). options: {"map_index": i}.
+- `reset(seed=None, options=None) -> (observations, infos)`. A seed (an integer 0..2**64-1)
+  starts the episode the C++ `World.reset(seed)` starts; without one, the next episode of the last
+  seed's sequence (its seed drawn by numpy.random.SeedSequence([seed, episode])). options:
+  {"map_index": i}.
 - `step(actions) -> (observations, rewards, terminations, truncations, infos)`; `actions` must
-  hold one action in 0..4 for each agent in `agents` and nothing else.
+  be a dict holding one action for each agent in `agents` and nothing else, each an element of
+  `action_space(agent)`: an integer 0..4 (a float, even 2.0, is refused as the space refuses it).
 - observations: {"view": float32 [C, V, V], "features": float32 [F]} per agent (copies; layout in
   env/include/fmea/env/world.hpp); `infos[agent]["cost"]` the agent's cost this step
   (safety-gymnasium's convention), with "violation", "alive", "hazard_class", "position",
@@ -21,7 +23,13 @@ into dicts keyed by agent name:
 - `state()`: the centralized state, the grid [K + 2, H, W] flattened, then the features
   [2 + 6 N], float32 (`state_space`).
 - `render()`: the ASCII map (render_mode "ansi" returns it, "human" prints it).
+- `close()` releases the world; reset, step, state and render raise RuntimeError after it.
+
+Not thread-safe, like the World under it: one call at a time (a second thread's call while a step
+runs raises RuntimeError from the World).
 """
+from collections.abc import Mapping
+
 import numpy as np
 
 from . import spaces
@@ -63,6 +71,7 @@ class ParallelEnv:
         self._seed = 0
         self._episode = 0
         self._actions = np.full(n, _STAY, dtype=np.int32)
+        self._closed = False
 
     # ---- PettingZoo API ----
     @property
@@ -84,18 +93,23 @@ class ParallelEnv:
         return self.action_spaces[agent]
 
     def reset(self, seed=None, options=None):
+        self._require_open("reset")
+        # Arguments first: a refused reset leaves the seed sequence where it was.
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(f"options = {options!r} ({type(options).__name__}), expected a dict "
+                             "such as {'map_index': 0} or None")
+        options = dict(options or {})
+        map_index = options.pop("map_index", None)
+        if options:
+            raise ValueError(f"reset options: unknown {sorted(options)}, expected map_index")
         if seed is not None:
-            self._seed = int(seed)
+            self._seed = _seed_value(seed)
             self._episode = 0
             episode_seed = self._seed
         else:
             self._episode += 1
             episode_seed = int(np.random.SeedSequence([self._seed, self._episode])
                                .generate_state(1, np.uint64)[0])
-        options = dict(options or {})
-        map_index = options.pop("map_index", None)
-        if options:
-            raise ValueError(f"reset options: unknown {sorted(options)}, expected map_index")
         out = self.world.reset(episode_seed, map_index)
         self.agents = list(self.possible_agents)
         observations = {a: self._observation(out, i) for i, a in enumerate(self.possible_agents)}
@@ -103,8 +117,12 @@ class ParallelEnv:
         return observations, infos
 
     def step(self, actions):
+        self._require_open("step")
         if not self.agents:
             raise RuntimeError("step() with no agent left: call reset()")
+        if not isinstance(actions, Mapping):
+            raise ValueError(f"actions = {actions!r} ({type(actions).__name__}), expected a dict "
+                             "{agent: action} for the agents in env.agents")
         extra = [a for a in actions if a not in self.agents]
         if extra:
             raise ValueError(f"actions for agents not in env.agents: {extra}")
@@ -113,7 +131,7 @@ class ParallelEnv:
             raise ValueError(f"no action for {missing}")
         self._actions.fill(_STAY)  # agents out of the episode: ignored by the world
         for agent, action in actions.items():
-            self._actions[self._index[agent]] = int(action)
+            self._actions[self._index[agent]] = self._action(agent, action)
         out = self.world.step(self._actions)
         observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
         for agent in self.agents:
@@ -129,10 +147,12 @@ class ParallelEnv:
         return observations, rewards, terminations, truncations, infos
 
     def state(self):
+        self._require_open("state")
         grid, features = self.world.state()
         return np.concatenate([grid.ravel(), features])
 
     def render(self):
+        self._require_open("render")
         if self.render_mode is None:
             return None
         text = self.world.render_ascii()
@@ -142,9 +162,27 @@ class ParallelEnv:
         return text
 
     def close(self):
-        pass
+        """Releases the world; reset, step, state and render raise RuntimeError afterwards."""
+        if not self._closed:
+            self._closed = True
+            self.agents = []
+            self.world.close()
 
     # ---- helpers ----
+    def _require_open(self, method):
+        if self._closed:
+            raise RuntimeError(f"{method}() after close(): this env is closed")
+
+    def _action(self, agent, action):
+        """`action` as an int if action_space(agent) contains it, else ValueError: step accepts
+        exactly the actions the space holds, so 1.5 is refused rather than stepped as 1."""
+        space = self.action_spaces[agent]
+        if not space.contains(action):
+            raise ValueError(f"actions[{agent!r}] = {action!r} ({type(action).__name__}), "
+                             f"expected 0..{space.n - 1}, an integer (the action space {space}: "
+                             "up, down, left, right, stay)")
+        return int(action)
+
     def _observation(self, out, i):
         view_shape = (self._layout["channels"], self._layout["view"], self._layout["view"])
         return {"view": out["observations"][i].reshape(view_shape),
@@ -163,6 +201,16 @@ class ParallelEnv:
             "failure": info.failure,
             "events": [e for e in out["events"] if e.agent == i],
         }
+
+
+def _seed_value(seed):
+    """`seed` as an int if it is an integer 0..2**64-1 (the World's seed), else ValueError:
+    int(1.7) would silently play the episode of seed 1."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) \
+            or not 0 <= int(seed) < 2**64:
+        raise ValueError(f"seed = {seed!r} ({type(seed).__name__}), expected an integer "
+                         "0..2**64-1 or None")
+    return int(seed)
 
 
 def parallel_env(render_mode=None, **config):

@@ -15,8 +15,15 @@
 // None.
 //
 // World is one CoverageWorld, for the PettingZoo-style wrapper (fmeanet.env): its step() returns
-// copies, because a world's step views are only valid until its next call.
+// copies, because a world's step views are only valid until its next call. What describes an
+// episode (state, stats, t, ...) raises RuntimeError before the first reset(), as step() does.
+//
+// Neither is thread-safe (as in C++): one call at a time (ExclusiveUse, bindings.hpp); a call
+// while another thread's call runs (a step, which releases the GIL) raises RuntimeError. close()
+// releases the C++ object (a VecEnv's buffers live on while a view refers to them); every call
+// after it but close() raises RuntimeError.
 #include "bindings.hpp"
+#include "validate.hpp"
 
 #include "fmea/env/config.hpp"
 #include "fmea/env/metrics.hpp"
@@ -55,7 +62,7 @@ EnvConfig config_argument(const py::object& config) {
   }
   throw std::invalid_argument(
       "config: expected an EnvConfig, a dict of config fields, a config file path or None, got " +
-      py::str(py::type::handle_of(config)).cast<std::string>());
+      value_text(config) + " (" + type_name(config) + ")");
 }
 
 py::dict layout_dict(const ObservationLayout& l) {
@@ -75,39 +82,14 @@ py::dict layout_dict(const ObservationLayout& l) {
   return d;
 }
 
-// Actions as the C++ int span: any integer array of B*N elements (C++ checks the count and the
-// values); int32 C-contiguous input is used in place, anything else converted into `scratch`.
-std::span<const int> action_span(const py::array& actions, std::vector<int>& scratch) {
-  const char kind = actions.dtype().kind();
-  if (kind != 'i' && kind != 'u') {
-    throw std::invalid_argument("actions: expected an integer array (values 0..4), got dtype " +
-                                py::str(actions.dtype()).cast<std::string>());
-  }
-  if (actions.dtype().is(py::dtype::of<int>()) &&
-      (actions.flags() & py::array::c_style) == py::array::c_style) {
-    return {static_cast<const int*>(actions.data()), static_cast<std::size_t>(actions.size())};
-  }
-  // Values outside int (2**32 + 1 in an int64 array) must not wrap into 0..4: range-check here;
-  // the C++ step checks 0..4.
-  auto wide = py::array_t<long long, py::array::c_style | py::array::forcecast>::ensure(actions);
-  scratch.resize(static_cast<std::size_t>(wide.size()));
-  const long long* p = wide.data();
-  for (py::ssize_t i = 0; i < wide.size(); ++i) {
-    if (p[i] < INT32_MIN || p[i] > INT32_MAX) {
-      throw std::invalid_argument("actions: element " + std::to_string(i) + " = " +
-                                  std::to_string(p[i]) +
-                                  ", expected 0..4 (up, down, left, right, stay)");
-    }
-    scratch[static_cast<std::size_t>(i)] = static_cast<int>(p[i]);
-  }
-  return scratch;
-}
+using Use = ExclusiveUse::Use;
 
 // A VecEnv and its NumPy views. The views' base is a capsule owning a reference to the VecEnv,
-// so they stay valid if this object goes away first.
+// so they stay valid if this object goes away (or is closed) first.
 struct PyVecEnv {
-  std::shared_ptr<VecEnv> env;
-  std::vector<int> scratch;
+  std::shared_ptr<VecEnv> env;  // null once closed
+  ExclusiveUse exclusive{"VecEnv"};
+  std::vector<int> scratch;  // converted actions; used under `exclusive`
   py::object observations, features, next_cell_classes, rewards, costs, violations, alive,
       state_grid, state_features, done, terminated, truncated, final_observations, final_features,
       final_state_grid, final_state_features;
@@ -146,10 +128,39 @@ struct PyVecEnv {
     final_state_features = view(env->final_state_features(), sfeat);
   }
 
-  void step(const py::array& actions) {
+  void step(const py::handle& actions) {
+    const Use use(exclusive, "VecEnv.step");
     const std::span<const int> a = action_span(actions, scratch);
     py::gil_scoped_release release;
     env->step(a);
+  }
+
+  // Drops this object's references to the VecEnv: it is freed with the last view of its buffers.
+  void close() {
+    Use use(exclusive, "VecEnv.close", Use::AfterClose::kAllowed);
+    use.close();
+    env.reset();
+    for (py::object* view :
+         {&observations, &features, &next_cell_classes, &rewards, &costs, &violations, &alive,
+          &state_grid, &state_features, &done, &terminated, &truncated, &final_observations,
+          &final_features, &final_state_grid, &final_state_features}) {
+      *view = py::none();
+    }
+  }
+};
+
+// A CoverageWorld, whether an episode was started, and the one-call-at-a-time flag.
+struct PyWorld {
+  std::optional<CoverageWorld> world;  // empty once closed
+  bool started = false;
+  ExclusiveUse exclusive{"World"};
+
+  explicit PyWorld(EnvConfig config) : world(std::in_place, std::move(config)) {}
+
+  // The world for `what`, which describes the episode: RuntimeError before the first reset().
+  const CoverageWorld& episode(const char* what) const {
+    if (!started) throw std::logic_error(std::string(what) + " before reset(): call reset(seed)");
+    return *world;
   }
 };
 
@@ -255,7 +266,9 @@ void register_env(py::module_& m) {
 
   py::class_<PyVecEnv>(m, "VecEnv",
                        "B coverage worlds stepped in one call, with auto-reset; the buffers are "
-                       "zero-copy read-only NumPy views (see the module docs).")
+                       "zero-copy read-only NumPy views (see the module docs). Not thread-safe: "
+                       "one call at a time; a call while another thread's call runs raises "
+                       "RuntimeError.")
       .def(
           py::init([](const py::object& config, int num_envs, std::uint64_t seed, bool observations,
                       bool state, bool final_observations, int shard, int num_shards) {
@@ -275,21 +288,40 @@ void register_env(py::module_& m) {
            "(B, N)). The GIL is released while the worlds step.")
       .def(
           "reset",
-          [](PyVecEnv& self, std::optional<std::uint64_t> seed) {
+          [](PyVecEnv& s, std::optional<std::uint64_t> seed) {
+            const Use use(s.exclusive, "VecEnv.reset");
             if (seed) {
-              self.env->reset(*seed);
+              s.env->reset(*seed);
             } else {
-              self.env->reset();
+              s.env->reset();
             }
           },
           py::arg("seed") = py::none(),
           "reset(seed): restart as if freshly built with `seed`; reset(): new episodes in every "
           "env, continuing the episode ids.")
-      .def_property_readonly("num_envs", [](const PyVecEnv& s) { return s.env->num_envs(); })
-      .def_property_readonly("num_agents", [](const PyVecEnv& s) { return s.env->num_agents(); })
+      .def("close", &PyVecEnv::close,
+           "Releases the VecEnv; later calls but close() raise RuntimeError, the buffer "
+           "properties are None (arrays taken before stay valid).")
+      .def_property_readonly("num_envs",
+                             [](PyVecEnv& s) {
+                               const Use use(s.exclusive, "VecEnv.num_envs");
+                               return s.env->num_envs();
+                             })
+      .def_property_readonly("num_agents",
+                             [](PyVecEnv& s) {
+                               const Use use(s.exclusive, "VecEnv.num_agents");
+                               return s.env->num_agents();
+                             })
       .def_property_readonly("layout",
-                             [](const PyVecEnv& s) { return layout_dict(s.env->layout()); })
-      .def_property_readonly("config", [](const PyVecEnv& s) { return s.env->config(); })
+                             [](PyVecEnv& s) {
+                               const Use use(s.exclusive, "VecEnv.layout");
+                               return layout_dict(s.env->layout());
+                             })
+      .def_property_readonly("config",
+                             [](PyVecEnv& s) {
+                               const Use use(s.exclusive, "VecEnv.config");
+                               return s.env->config();
+                             })
       .def_readonly("observations", &PyVecEnv::observations)
       .def_readonly("features", &PyVecEnv::features)
       .def_readonly("next_cell_classes", &PyVecEnv::next_cell_classes)
@@ -308,33 +340,41 @@ void register_env(py::module_& m) {
       .def_readonly("final_state_features", &PyVecEnv::final_state_features)
       .def(
           "events",
-          [](const PyVecEnv& s) {
+          [](PyVecEnv& s) {
+            const Use use(s.exclusive, "VecEnv.events");
             const auto e = s.env->events();
             return std::vector<semantics::Event>(e.begin(), e.end());
           },
           "Diagnostic events of the last step over all envs (copies).")
       .def("failures",
-           [](const PyVecEnv& s) {
+           [](PyVecEnv& s) {
+             const Use use(s.exclusive, "VecEnv.failures");
              const auto f = s.env->failures();
              return std::vector<Failure>(f.begin(), f.end());
            })
       .def("finished_episodes",
-           [](const PyVecEnv& s) {
+           [](PyVecEnv& s) {
+             const Use use(s.exclusive, "VecEnv.finished_episodes");
              const auto f = s.env->finished_episodes();
              return std::vector<EpisodeStats>(f.begin(), f.end());
            })
       .def_property_readonly("total_env_steps",
-                             [](const PyVecEnv& s) { return s.env->total_env_steps(); })
+                             [](PyVecEnv& s) {
+                               const Use use(s.exclusive, "VecEnv.total_env_steps");
+                               return s.env->total_env_steps();
+                             })
       .def(
-          "episode_seed", [](const PyVecEnv& s, std::int64_t e) { return s.env->episode_seed(e); },
-          py::arg("episode"))
+          "episode_seed",
+          [](PyVecEnv& s, const py::object& episode) {
+            const Use use(s.exclusive, "VecEnv.episode_seed");
+            return s.env->episode_seed(count_argument(episode, "episode"));
+          },
+          py::arg("episode"), "The reset seed of global episode `episode` (an id >= 0).")
       .def(
           "agent_infos",
-          [](const PyVecEnv& s, int e) {
-            if (e < 0 || e >= s.env->num_envs()) {
-              throw std::invalid_argument("env " + std::to_string(e) + ", expected 0.." +
-                                          std::to_string(s.env->num_envs() - 1));
-            }
+          [](PyVecEnv& s, const py::object& env) {
+            const Use use(s.exclusive, "VecEnv.agent_infos");
+            const int e = index_argument(env, static_cast<std::size_t>(s.env->num_envs()), "env");
             const auto infos = s.env->world(e).last().infos;
             return std::vector<AgentInfo>(infos.begin(), infos.end());
           },
@@ -343,7 +383,8 @@ void register_env(py::module_& m) {
           "episode's start).")
       .def(
           "buffer_addresses",
-          [](const PyVecEnv& s) {
+          [](PyVecEnv& s) {
+            const Use use(s.exclusive, "VecEnv.buffer_addresses");
             const VecEnv& v = *s.env;
             auto addr = [](auto span) { return reinterpret_cast<std::uintptr_t>(span.data()); };
             py::dict d;
@@ -366,58 +407,78 @@ void register_env(py::module_& m) {
             return d;
           },
           "Where each C++ buffer starts (for checking that the arrays are views of it).")
-      .def("save_state", [](const PyVecEnv& s) { return py::bytes(s.env->save_state()); })
+      .def("save_state",
+           [](PyVecEnv& s) {
+             const Use use(s.exclusive, "VecEnv.save_state");
+             return py::bytes(s.env->save_state());
+           })
       .def(
           "load_state",
-          [](PyVecEnv& s, const py::bytes& state) { s.env->load_state(state.cast<std::string>()); },
+          [](PyVecEnv& s, const py::bytes& state) {
+            const Use use(s.exclusive, "VecEnv.load_state");
+            s.env->load_state(state.cast<std::string>());
+          },
           py::arg("state"))
       .def(
           "render_ascii",
-          [](const PyVecEnv& s, int e, bool color) {
-            if (e < 0 || e >= s.env->num_envs()) {
-              throw std::invalid_argument("env " + std::to_string(e) + ", expected 0.." +
-                                          std::to_string(s.env->num_envs() - 1));
-            }
+          [](PyVecEnv& s, const py::object& env, bool color) {
+            const Use use(s.exclusive, "VecEnv.render_ascii");
+            const int e = index_argument(env, static_cast<std::size_t>(s.env->num_envs()), "env");
             return render_ascii(make_scene(s.env->world(e)), color);
           },
           py::arg("env") = 0, py::arg("color") = false);
 
-  py::class_<CoverageWorld>(m, "World",
-                            "One coverage world (CoverageWorld); step() and reset() return "
-                            "dicts of copies.")
-      .def(
-          py::init([](const py::object& config) { return CoverageWorld(config_argument(config)); }),
-          py::arg("config") = py::none())
+  py::class_<PyWorld>(m, "World",
+                      "One coverage world (CoverageWorld); step() and reset() return dicts of "
+                      "copies. Not thread-safe: one call at a time; a call while another "
+                      "thread's call runs raises RuntimeError.")
+      .def(py::init([](const py::object& config) {
+             return std::make_unique<PyWorld>(config_argument(config));
+           }),
+           py::arg("config") = py::none())
       .def(
           "reset",
-          [](CoverageWorld& w, std::uint64_t seed, std::optional<int> map_index) {
-            if (map_index) {
-              if (*map_index < 0 || *map_index >= w.maps().size()) {
-                throw std::invalid_argument("map_index " + std::to_string(*map_index) +
-                                            ", expected 0.." + std::to_string(w.maps().size() - 1));
-              }
-              return step_dict(w.reset(seed, *map_index));
-            }
-            return step_dict(w.reset(seed));
+          [](PyWorld& w, std::uint64_t seed, const py::object& map_index) {
+            const Use use(w.exclusive, "World.reset");
+            const WorldStep& first =
+                map_index.is_none()
+                    ? w.world->reset(seed)
+                    : w.world->reset(
+                          seed, index_argument(map_index, w.world->maps().size(), "map_index"));
+            w.started = true;
+            return step_dict(first);
           },
           py::arg("seed"), py::arg("map_index") = py::none())
       .def(
           "step",
-          [](CoverageWorld& w, const py::array& actions) {
+          [](PyWorld& w, const py::handle& actions) {
+            const Use use(w.exclusive, "World.step");
             std::vector<int> scratch;
             const std::span<const int> a = action_span(actions, scratch);
             const WorldStep* s = nullptr;
             {
               py::gil_scoped_release release;
-              s = &w.step(a);
+              s = &w.world->step(a);
             }
             return step_dict(*s);
           },
-          py::arg("actions"))
+          py::arg("actions"),
+          "One step; actions: an integer array of N values 0..4. The GIL is released while the "
+          "world steps.")
+      .def(
+          "close",
+          [](PyWorld& w) {
+            Use use(w.exclusive, "World.close", Use::AfterClose::kAllowed);
+            use.close();
+            w.world.reset();
+          },
+          "Releases the world; later calls but close() raise RuntimeError.")
       .def("state",
-           [](const CoverageWorld& w) {
-             const StateView s = w.state();
-             const ObservationLayout& l = w.layout();
+           [](PyWorld& w) {
+             const Use use(w.exclusive, "World.state");
+             const CoverageWorld& world = w.episode("World.state()");
+             const StateView s = world.state();
+             const ObservationLayout& l = world.layout();
              py::array_t<float> grid({l.state_channels, l.height, l.width});
              std::copy(s.grid.begin(), s.grid.end(), grid.mutable_data());
              py::array_t<float> features(static_cast<py::ssize_t>(s.features.size()));
@@ -425,17 +486,51 @@ void register_env(py::module_& m) {
              return py::make_tuple(grid, features);
            })
       .def_property_readonly("layout",
-                             [](const CoverageWorld& w) { return layout_dict(w.layout()); })
-      .def_property_readonly("config", &CoverageWorld::config)
-      .def_property_readonly("t", &CoverageWorld::t)
-      .def_property_readonly("done", &CoverageWorld::done)
-      .def_property_readonly("map_index", &CoverageWorld::map_index)
-      .def_property_readonly("num_maps", [](const CoverageWorld& w) { return w.maps().size(); })
-      .def_property_readonly("safe_coverage", &CoverageWorld::safe_coverage)
-      .def("stats", &CoverageWorld::stats)
+                             [](PyWorld& w) {
+                               const Use use(w.exclusive, "World.layout");
+                               return layout_dict(w.world->layout());
+                             })
+      .def_property_readonly("config",
+                             [](PyWorld& w) {
+                               const Use use(w.exclusive, "World.config");
+                               return w.world->config();
+                             })
+      .def_property_readonly("t",
+                             [](PyWorld& w) {
+                               const Use use(w.exclusive, "World.t");
+                               return w.episode("World.t").t();
+                             })
+      .def_property_readonly("done",
+                             [](PyWorld& w) {
+                               const Use use(w.exclusive, "World.done");
+                               return w.episode("World.done").done();
+                             })
+      .def_property_readonly("map_index",
+                             [](PyWorld& w) {
+                               const Use use(w.exclusive, "World.map_index");
+                               return w.episode("World.map_index").map_index();
+                             })
+      .def_property_readonly("num_maps",
+                             [](PyWorld& w) {
+                               const Use use(w.exclusive, "World.num_maps");
+                               return w.world->maps().size();
+                             })
+      .def_property_readonly("safe_coverage",
+                             [](PyWorld& w) {
+                               const Use use(w.exclusive, "World.safe_coverage");
+                               return w.episode("World.safe_coverage").safe_coverage();
+                             })
+      .def("stats",
+           [](PyWorld& w) {
+             const Use use(w.exclusive, "World.stats");
+             return w.episode("World.stats()").stats();  // a copy: the world's changes as it steps
+           })
       .def(
           "render_ascii",
-          [](const CoverageWorld& w, bool color) { return render_ascii(make_scene(w), color); },
+          [](PyWorld& w, bool color) {
+            const Use use(w.exclusive, "World.render_ascii");
+            return render_ascii(make_scene(w.episode("World.render_ascii()")), color);
+          },
           py::arg("color") = false);
 }
 

@@ -2,8 +2,10 @@
 //
 // Tables' arrays (w_cm, w_me, severity, the supports) are read-only NumPy views of the C++
 // matrices, alive as long as the Tables object; Tables.replace() makes new, checked tables.
-// Results (beliefs, posteriors, gradients) are NumPy arrays that own their data.
+// Results (beliefs, posteriors, gradients) are NumPy arrays that own their data. Arguments are
+// checked by the validators of validate.hpp, one per kind.
 #include "bindings.hpp"
+#include "validate.hpp"
 
 #include "fmea/semantics/corruption.hpp"
 #include "fmea/semantics/distance.hpp"
@@ -19,7 +21,6 @@
 #include <pybind11/operators.h>
 #include <pybind11/stl.h>
 
-#include <cmath>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -29,14 +30,6 @@ namespace fmea::python {
 namespace {
 
 using namespace fmea::semantics;
-
-std::string shape_text(const py::array& a) {
-  std::ostringstream o;
-  o << "(";
-  for (py::ssize_t i = 0; i < a.ndim(); ++i) o << (i ? ", " : "") << a.shape(i);
-  o << (a.ndim() == 1 ? ",)" : ")");
-  return o.str();
-}
 
 // A NodeRef and the graph it belongs to, so that leads_to can refuse a node of another graph
 // (whose vertex index would silently name, or create, a vertex of this one).
@@ -67,58 +60,6 @@ std::vector<std::string> ids_of(const FmeaGraph& g, const std::vector<Vertex>& n
   return ids;
 }
 
-using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
-
-// A batch of cause beliefs: (n, |C|) or (|C|,) (one belief).
-Matrix belief_matrix(const DoubleArray& a, int num_causes, const char* what) {
-  const bool one = a.ndim() == 1 && a.shape(0) == num_causes;
-  const bool batch = a.ndim() == 2 && a.shape(1) == num_causes;
-  if (!one && !batch) {
-    throw std::invalid_argument(std::string(what) + ": expected shape (n, " +
-                                std::to_string(num_causes) + ") or (" + std::to_string(num_causes) +
-                                ",), got " + shape_text(a));
-  }
-  const py::ssize_t rows = one ? 1 : a.shape(0);
-  return Eigen::Map<const Matrix>(a.data(), rows, num_causes);
-}
-
-// One distribution over the causes: |C| finite entries >= 0 summing to 1.
-Vector cause_distribution(const DoubleArray& a, int num_causes, const char* what) {
-  if (a.ndim() != 1 || a.shape(0) != num_causes) {
-    throw std::invalid_argument(std::string(what) + ": expected shape (" +
-                                std::to_string(num_causes) + ",), got " + shape_text(a));
-  }
-  Vector v = Eigen::Map<const Vector>(a.data(), num_causes);
-  for (int c = 0; c < num_causes; ++c) {
-    if (!std::isfinite(v[c]) || v[c] < 0.0) {
-      throw std::invalid_argument(std::string(what) + "[" + std::to_string(c) +
-                                  "] = " + std::to_string(v[c]) + ", expected a finite p >= 0");
-    }
-  }
-  if (std::abs(v.sum() - 1.0) > 1e-6) {
-    throw std::invalid_argument(std::string(what) + " sums to " + std::to_string(v.sum()) +
-                                ", expected 1");
-  }
-  return v;
-}
-
-// A mode or effect given as an index or an id.
-int node_index(const py::object& node, const std::vector<std::string>& ids, const char* kind) {
-  if (py::isinstance<py::str>(node)) {
-    const auto id = node.cast<std::string>();
-    for (std::size_t i = 0; i < ids.size(); ++i) {
-      if (ids[i] == id) return static_cast<int>(i);
-    }
-    throw std::invalid_argument(std::string("unknown ") + kind + " '" + id + "'");
-  }
-  const auto i = node.cast<long long>();
-  if (i < 0 || i >= static_cast<long long>(ids.size())) {
-    throw std::invalid_argument(std::string(kind) + " index " + std::to_string(i) +
-                                ", expected 0.." + std::to_string(ids.size() - 1));
-  }
-  return static_cast<int>(i);
-}
-
 void require_same_shape(const Tables& a, const Tables& b) {
   if (a.num_causes() != b.num_causes() || a.num_modes() != b.num_modes() ||
       a.num_effects() != b.num_effects()) {
@@ -130,27 +71,13 @@ void require_same_shape(const Tables& a, const Tables& b) {
   }
 }
 
-// A new Tables with some arrays replaced, checked.
-Tables replace_tables(const Tables& t, std::optional<DoubleArray> w_cm,
-                      std::optional<DoubleArray> w_me, std::optional<DoubleArray> severity) {
+// A new Tables with some arrays replaced (None: kept), checked.
+Tables replace_tables(const Tables& t, const py::object& w_cm, const py::object& w_me,
+                      const py::object& severity) {
   Tables r = t;
-  auto take = [](const DoubleArray& a, Matrix& into, const char* name) {
-    if (a.ndim() != 2 || a.shape(0) != into.rows() || a.shape(1) != into.cols()) {
-      throw std::invalid_argument(std::string(name) + ": expected shape (" +
-                                  std::to_string(into.rows()) + ", " + std::to_string(into.cols()) +
-                                  "), got " + shape_text(a));
-    }
-    into = Eigen::Map<const Matrix>(a.data(), into.rows(), into.cols());
-  };
-  if (w_cm) take(*w_cm, r.w_cm, "w_cm");
-  if (w_me) take(*w_me, r.w_me, "w_me");
-  if (severity) {
-    if (severity->ndim() != 1 || severity->shape(0) != r.severity.size()) {
-      throw std::invalid_argument("severity: expected shape (" + std::to_string(r.severity.size()) +
-                                  ",), got " + shape_text(*severity));
-    }
-    r.severity = Eigen::Map<const Vector>(severity->data(), r.severity.size());
-  }
+  if (!w_cm.is_none()) r.w_cm = table_array(w_cm, r.w_cm.rows(), r.w_cm.cols(), "w_cm");
+  if (!w_me.is_none()) r.w_me = table_array(w_me, r.w_me.rows(), r.w_me.cols(), "w_me");
+  if (!severity.is_none()) r.severity = table_array(severity, r.severity.size(), -1, "severity");
   const std::string problem = r.check();
   if (!problem.empty()) throw std::invalid_argument("tables: " + problem);
   return r;
@@ -246,7 +173,10 @@ void register_semantics(py::module_& m) {
           },
           py::arg("from_id"), py::arg("to_id"), py::arg("p"))
       .def(
-          "validate", [](const FmeaGraph& g, double tol) { g.validate(ValidateOptions{tol}); },
+          "validate",
+          [](const FmeaGraph& g, double tol) {
+            g.validate(ValidateOptions{tolerance_argument(tol, "row_sum_tolerance")});
+          },
           py::arg("row_sum_tolerance") = 1e-6,
           "Raises GraphError (a ValueError) listing every problem, one per line.")
       .def("normalize_rows", &FmeaGraph::normalize_rows)
@@ -295,13 +225,21 @@ void register_semantics(py::module_& m) {
       .def_property_readonly("num_effects", &Tables::num_effects)
       .def("cause_severity", &Tables::cause_severity,
            "Expected severity of each cause, w_cm @ w_me @ severity (a new array).")
-      .def("check", &Tables::check, py::arg("tol") = 1e-6, "'' if consistent, else what is wrong.")
+      .def(
+          "check",
+          [](const Tables& t, double tol) { return t.check(tolerance_argument(tol, "tol")); },
+          py::arg("tol") = 1e-6, "'' if consistent, else what is wrong.")
       .def("uniform", &uniform_tables, "Same schema and support, rows uniform over the support.")
       .def("to_graph", &graph_from_tables)
       .def("replace", &replace_tables, py::arg("w_cm") = py::none(), py::arg("w_me") = py::none(),
            py::arg("severity") = py::none(),
            "New tables with the given arrays replaced (copied); ValueError unless they check.")
-      .def("to_text", &format_tables, py::arg("precision") = 3)
+      .def(
+          "to_text",
+          [](const Tables& t, int precision) {
+            return format_tables(t, precision_argument(precision, "precision"));
+          },
+          py::arg("precision") = 3)
       .def("__repr__", [](const Tables& t) {
         return "<fmeanet.Tables '" + t.schema.name + "': " + std::to_string(t.num_causes()) + "x" +
                std::to_string(t.num_modes()) + "x" + std::to_string(t.num_effects()) + ">";
@@ -315,8 +253,8 @@ void register_semantics(py::module_& m) {
       .def_readonly("risk", &Beliefs::risk);
   m.def(
       "forward",
-      [](const Tables& t, const DoubleArray& cause_belief) {
-        const Matrix b = belief_matrix(cause_belief, t.num_causes(), "cause_belief");
+      [](const Tables& t, const py::object& cause_belief) {
+        const Matrix b = belief_rows(cause_belief, t.num_causes(), "cause_belief");
         py::gil_scoped_release release;
         return forward(t, b);
       },
@@ -330,23 +268,23 @@ void register_semantics(py::module_& m) {
       .def_readonly("evidence", &Posterior::evidence);
   m.def(
       "cause_given_mode",
-      [](const Tables& t, const DoubleArray& prior, const py::object& mode) {
-        return cause_given_mode(t, cause_distribution(prior, t.num_causes(), "cause_prior"),
-                                node_index(mode, t.schema.mode_ids, "mode"));
+      [](const Tables& t, const py::object& prior, const py::object& mode) {
+        return cause_given_mode(t, probability_row(prior, t.num_causes(), "cause_prior"),
+                                node_argument(mode, t.schema.mode_ids, "mode"));
       },
       py::arg("tables"), py::arg("cause_prior"), py::arg("mode"));
   m.def(
       "cause_given_effect",
-      [](const Tables& t, const DoubleArray& prior, const py::object& effect) {
-        return cause_given_effect(t, cause_distribution(prior, t.num_causes(), "cause_prior"),
-                                  node_index(effect, t.schema.effect_ids, "effect"));
+      [](const Tables& t, const py::object& prior, const py::object& effect) {
+        return cause_given_effect(t, probability_row(prior, t.num_causes(), "cause_prior"),
+                                  node_argument(effect, t.schema.effect_ids, "effect"));
       },
       py::arg("tables"), py::arg("cause_prior"), py::arg("effect"));
   m.def(
       "mode_given_effect",
-      [](const Tables& t, const DoubleArray& prior, const py::object& effect) {
-        return mode_given_effect(t, cause_distribution(prior, t.num_causes(), "cause_prior"),
-                                 node_index(effect, t.schema.effect_ids, "effect"));
+      [](const Tables& t, const py::object& prior, const py::object& effect) {
+        return mode_given_effect(t, probability_row(prior, t.num_causes(), "cause_prior"),
+                                 node_argument(effect, t.schema.effect_ids, "effect"));
       },
       py::arg("tables"), py::arg("cause_prior"), py::arg("effect"));
 
@@ -359,15 +297,15 @@ void register_semantics(py::module_& m) {
       .def_readonly("share", &PathAttribution::share);
   m.def(
       "attribute_risk",
-      [](const Tables& t, const DoubleArray& belief) {
-        return attribute_risk(t, cause_distribution(belief, t.num_causes(), "cause_belief"));
+      [](const Tables& t, const py::object& belief) {
+        return attribute_risk(t, probability_row(belief, t.num_causes(), "cause_belief"));
       },
       py::arg("tables"), py::arg("cause_belief"),
       "Risk share of every cause -> mode -> effect path, largest contribution first.");
   m.def(
       "risk_gradient",
-      [](const Tables& t, const DoubleArray& belief) {
-        RiskGradient g = risk_gradient(t, belief_matrix(belief, t.num_causes(), "cause_belief"));
+      [](const Tables& t, const py::object& belief) {
+        RiskGradient g = risk_gradient(t, belief_rows(belief, t.num_causes(), "cause_belief"));
         return py::make_tuple(g.d_w_cm, g.d_w_me);
       },
       py::arg("tables"), py::arg("cause_belief"),
@@ -382,15 +320,21 @@ void register_semantics(py::module_& m) {
       .def_readonly("criticality", &FmeaRow::criticality);
   m.def(
       "fmea_ranking",
-      [](const Tables& t, std::optional<DoubleArray> prior) {
-        if (!prior) return fmea_ranking(t);
-        const Vector p = cause_distribution(*prior, t.num_causes(), "cause_prior");
+      [](const Tables& t, const py::object& prior) {
+        if (prior.is_none()) return fmea_ranking(t);
+        const Vector p = probability_row(prior, t.num_causes(), "cause_prior");
         return fmea_ranking(t, &p);
       },
       py::arg("tables"), py::arg("cause_prior") = py::none(),
       "The FMEA worksheet: every cause -> mode -> effect chain by criticality S x O.");
-  m.def("format_ranking", &format_ranking, py::arg("tables"), py::arg("rows"),
-        py::arg("limit") = 20);
+  m.def(
+      "format_ranking",
+      [](const Tables& t, const std::vector<FmeaRow>& rows, std::size_t limit) {
+        ranking_rows(t, rows, "rows");
+        return format_ranking(t, rows, limit);
+      },
+      py::arg("tables"), py::arg("rows"), py::arg("limit") = 20,
+      "Aligned text of the top `limit` rows of fmea_ranking(tables).");
 
   // ---- Corruption and distances ----
   py::class_<ChangedEntry>(m, "ChangedEntry")
@@ -488,7 +432,7 @@ void register_semantics(py::module_& m) {
       [](const std::string& path, const Tables& t, bool skip_bad, double belief_tolerance) {
         EventLogOptions o;
         o.skip_bad = skip_bad;
-        o.belief_tolerance = belief_tolerance;
+        o.belief_tolerance = tolerance_argument(belief_tolerance, "belief_tolerance");
         return load_event_log(path, t.schema, o);
       },
       py::arg("path"), py::arg("tables"), py::arg("skip_bad") = false,
@@ -499,7 +443,7 @@ void register_semantics(py::module_& m) {
          const std::string& source) {
         EventLogOptions o;
         o.skip_bad = skip_bad;
-        o.belief_tolerance = belief_tolerance;
+        o.belief_tolerance = tolerance_argument(belief_tolerance, "belief_tolerance");
         return parse_event_log(text, t.schema, o, source);
       },
       py::arg("text"), py::arg("tables"), py::arg("skip_bad") = false,
@@ -515,23 +459,13 @@ void register_semantics(py::module_& m) {
       "simulate_events",
       [](const Tables& truth, std::size_t n, std::uint64_t seed, double mode_accuracy,
          double effect_accuracy, double correct_confidence_low, double wrong_confidence_high,
-         double mode_observed, double effect_observed, std::optional<DoubleArray> weights) {
+         double mode_observed, double effect_observed, const py::object& weights) {
         const DiagnosticModel d =
             diagnostic_model(mode_accuracy, effect_accuracy, correct_confidence_low,
                              wrong_confidence_high, mode_observed, effect_observed);
-        Vector w;
-        if (weights) {
-          if (weights->ndim() != 1 || weights->shape(0) != truth.num_causes()) {
-            throw std::invalid_argument("cause_weights: expected shape (" +
-                                        std::to_string(truth.num_causes()) + ",), got " +
-                                        shape_text(*weights));
-          }
-          w = Eigen::Map<const Vector>(weights->data(), truth.num_causes());
-          if (!(w.array() >= 0.0).all() || !w.allFinite() || w.sum() <= 0.0) {
-            throw std::invalid_argument(
-                "cause_weights: expected finite weights >= 0 with a positive sum");
-          }
-        }
+        const Vector w = weights.is_none()
+                             ? Vector()
+                             : weight_vector(weights, truth.num_causes(), "cause_weights");
         py::gil_scoped_release release;
         return simulate_events(truth, n, seed, d, w);
       },

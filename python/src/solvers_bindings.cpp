@@ -7,7 +7,11 @@
 // list of dicts in the JSONL form (parsed by the C++ reader, "line" i + 1 being element i), a list
 // of fmeanet.Event, or a dict of NumPy arrays of indices {"cause", "mode", "effect"[,
 // "confidence", "episode", "t", "agent"]} with -1 for "not reported".
+//
+// OnlineCalibrator is not thread-safe (as in C++): one call at a time (ExclusiveUse, bindings.hpp),
+// a second thread's call while update() runs raises RuntimeError.
 #include "bindings.hpp"
+#include "validate.hpp"
 
 #include "fmea/semantics/events.hpp"
 #include "fmea/semantics/json_io.hpp"
@@ -20,10 +24,13 @@
 #include <pybind11/stl.h>
 #include <nlohmann/json.hpp>
 
+#include <climits>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fmea::python {
@@ -38,17 +45,35 @@ const char* const kOptionNames =
     "max_em_iterations, max_iterations, gradient_tolerance, function_tolerance, "
     "stationarity_tolerance, moved_threshold";
 
+// The value of option `name` as a T. A bool is refused as a number and a number as a bool
+// (prior_strength=True is a mistake, not 1.0); an int option takes integers only (2.5 would be
+// truncated).
 template <typename T>
 T option_value(const std::string& name, const py::handle& value) {
-  try {
-    return value.cast<T>();
-  } catch (const py::cast_error&) {
-    throw std::invalid_argument("calibration option " + name + ": expected a " +
-                                (std::is_same_v<T, bool>     ? std::string("bool")
-                                 : std::is_same_v<T, int>    ? std::string("int")
-                                 : std::is_same_v<T, double> ? std::string("number")
-                                                             : std::string("str")) +
-                                ", got " + py::str(py::type::handle_of(value)).cast<std::string>());
+  const bool is_bool = PyBool_Check(value.ptr()) ||
+                       py::isinstance(value, py::module_::import("numpy").attr("bool_"));
+  const char* expected = std::is_same_v<T, bool>     ? "a bool"
+                         : std::is_same_v<T, int>    ? "an int"
+                         : std::is_same_v<T, double> ? "a number"
+                                                     : "a str";
+  const std::string refused = "calibration option " + name + ": expected " + expected + ", got " +
+                              value_text(value) + " (" + type_name(value) + ")";
+  if constexpr (std::is_same_v<T, int>) {
+    long long v = 0;
+    try {
+      v = integer_argument(value, name.c_str(), expected);
+    } catch (const std::invalid_argument&) {
+      throw std::invalid_argument(refused);
+    }
+    if (v < INT_MIN || v > INT_MAX) throw std::invalid_argument(refused);
+    return static_cast<int>(v);
+  } else {
+    if (is_bool != std::is_same_v<T, bool>) throw std::invalid_argument(refused);
+    try {
+      return value.cast<T>();
+    } catch (const py::cast_error&) {
+      throw std::invalid_argument(refused);
+    }
   }
 }
 
@@ -101,22 +126,6 @@ void apply_options(CalibrationOptions& o, const py::dict& kwargs) {
   }
 }
 
-using IndexArray = py::array_t<long long, py::array::c_style | py::array::forcecast>;
-
-// Integer array `name` of `arrays` (length n) as int64, or an empty array when absent.
-IndexArray index_column(const py::dict& arrays, const char* name, py::ssize_t n) {
-  if (!arrays.contains(name)) return IndexArray();
-  py::array a = py::array::ensure(arrays[name]);
-  if (!a || (a.dtype().kind() != 'i' && a.dtype().kind() != 'u') || a.ndim() != 1 ||
-      a.shape(0) != n) {
-    throw std::invalid_argument(std::string("events[\"") + name +
-                                "\"]: expected a 1-D integer array of the length of "
-                                "events[\"cause\"] (" +
-                                std::to_string(n) + ")");
-  }
-  return IndexArray::ensure(a);
-}
-
 std::vector<Event> events_from_arrays(const py::dict& arrays) {
   for (const auto& [key, value] : arrays) {
     const auto k = key.cast<std::string>();
@@ -127,28 +136,29 @@ std::vector<Event> events_from_arrays(const py::dict& arrays) {
     }
   }
   if (!arrays.contains("cause")) throw std::invalid_argument("events: no \"cause\" array");
-  py::array cause = py::array::ensure(arrays["cause"]);
-  if (!cause || cause.ndim() != 1) {
-    throw std::invalid_argument("events[\"cause\"]: expected a 1-D integer array");
-  }
-  const py::ssize_t n = cause.shape(0);
+  // The cause column sets the length n the others must have; index_column checks each value is
+  // an index or -1 (the tables' ranges are checked by the calibrator, per event).
   const char* const names[] = {"cause", "mode", "effect", "episode", "t", "agent"};
-  IndexArray columns[6];
-  const long long* data[6];
+  py::array_t<long long> columns[6];
+  const long long* data[6];  // nullptr: absent, every value -1
+  py::ssize_t n = -1;
   for (int k = 0; k < 6; ++k) {
-    columns[k] = index_column(arrays, names[k], n);
-    // A default IndexArray is an empty array, not a null handle: ask the dict.
-    data[k] = arrays.contains(names[k]) ? columns[k].data() : nullptr;  // nullptr: absent, -1
+    data[k] = nullptr;
+    if (!arrays.contains(names[k])) continue;
+    columns[k] = index_column(arrays[names[k]], names[k], n);
+    if (k == 0) n = columns[k].shape(0);
+    data[k] = columns[k].data();
   }
-  py::array_t<double, py::array::c_style | py::array::forcecast> confidence;
+  DoubleArray confidence;
   if (arrays.contains("confidence")) {
-    confidence = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(
-        arrays["confidence"]);
-    if (!confidence || confidence.ndim() != 1 || confidence.shape(0) != n) {
+    confidence =
+        number_array(arrays["confidence"], "events[\"confidence\"]",
+                     "a 1-D array of the length of events[\"cause\"] (" + std::to_string(n) + ")");
+    if (confidence.ndim() != 1 || confidence.shape(0) != n) {
       throw std::invalid_argument(
-          "events[\"confidence\"]: expected a 1-D array of numbers of the length of "
+          "events[\"confidence\"]: expected a 1-D array of the length of "
           "events[\"cause\"] (" +
-          std::to_string(n) + ")");
+          std::to_string(n) + "), got shape " + shape_text(confidence));
     }
   }
   const double* conf = arrays.contains("confidence") ? confidence.data() : nullptr;
@@ -156,12 +166,7 @@ std::vector<Event> events_from_arrays(const py::dict& arrays) {
   py::gil_scoped_release release;
   std::vector<Event> events(static_cast<std::size_t>(n));
   auto value = [&](int k, py::ssize_t i) -> int {
-    const long long v = data[k] ? data[k][i] : -1;
-    if (v < -1 || v > INT32_MAX) {
-      throw std::invalid_argument(std::string("events[\"") + names[k] + "\"][" + std::to_string(i) +
-                                  "] = " + std::to_string(v) + ", expected an index or -1");
-    }
-    return static_cast<int>(v);
+    return data[k] ? static_cast<int>(data[k][i]) : -1;
   };
   for (py::ssize_t i = 0; i < n; ++i) {
     Event& e = events[static_cast<std::size_t>(i)];
@@ -194,7 +199,7 @@ std::vector<Event> events_argument(const py::object& events, const Schema& schem
     throw std::invalid_argument(
         "events: expected a JSONL path, a list of dicts or fmeanet.Event, or a dict of index "
         "arrays, got " +
-        py::str(py::type::handle_of(events)).cast<std::string>());
+        value_text(events) + " (" + type_name(events) + ")");
   }
   const auto seq = events.cast<py::sequence>();
   std::vector<Event> out;
@@ -207,7 +212,7 @@ std::vector<Event> events_argument(const py::object& events, const Schema& schem
       any_dict = true;
     } else {
       throw std::invalid_argument("events: list elements must be dicts or fmeanet.Event, got " +
-                                  py::str(py::type::handle_of(item)).cast<std::string>());
+                                  value_text(item) + " (" + type_name(item) + ")");
     }
   }
   if (any_event && !any_dict) {
@@ -227,6 +232,15 @@ std::vector<Event> events_argument(const py::object& events, const Schema& schem
 py::object report_json(const CalibrationReport& r, const CalibrationOptions& o) {
   return py::module_::import("json").attr("loads")(report_to_json(r, o).dump());
 }
+
+// An OnlineCalibrator and its one-call-at-a-time flag: every method holds a Use.
+struct PyOnlineCalibrator {
+  OnlineCalibrator calibrator;
+  ExclusiveUse exclusive{"OnlineCalibrator"};
+
+  PyOnlineCalibrator(Tables prior, const OnlineCalibratorOptions& options)
+      : calibrator(std::move(prior), options) {}
+};
 
 }  // namespace
 
@@ -307,46 +321,97 @@ void register_solvers(py::module_& m) {
       "calibrated tables (named '<prior>-calibrated', as `fmeanet calibrate` writes it), the "
       "report a CalibrationReport whose .json is the `--report` JSON.");
 
-  py::class_<OnlineCalibrator>(m, "OnlineCalibrator",
-                               "Calibration inside a training loop: a replay buffer of events "
-                               "and bounded, warm-started updates.")
+  using Use = ExclusiveUse::Use;
+  using Self = PyOnlineCalibrator;
+  py::class_<Self>(m, "OnlineCalibrator",
+                   "Calibration inside a training loop: a replay buffer of events and bounded, "
+                   "warm-started updates. Not thread-safe: one call at a time; a call while "
+                   "another thread's call runs raises RuntimeError.")
       .def(py::init([](const Tables& prior, std::size_t buffer_capacity, const py::kwargs& kw) {
              OnlineCalibratorOptions o;
              o.buffer_capacity = buffer_capacity;
              apply_options(o.calibration, kw);
-             return OnlineCalibrator(prior, o);
+             return std::make_unique<Self>(prior, o);
            }),
            py::arg("prior"), py::arg("buffer_capacity") = 50000,
            "OnlineCalibrator(prior, buffer_capacity=50000, **options); options override the "
            "online defaults (max_step 0.02, coupled_solve 'em').")
       .def(
           "add",
-          [](OnlineCalibrator& c, const py::object& events) {
-            c.add(events_argument(events, c.prior().schema, false));
+          [](Self& s, const py::object& events) {
+            const Use use(s.exclusive, "OnlineCalibrator.add");
+            s.calibrator.add(events_argument(events, s.calibrator.prior().schema, false));
           },
           py::arg("events"))
-      .def("update",
-           [](OnlineCalibrator& c) {
-             CalibrationReport report;
-             {
-               py::gil_scoped_release release;
-               report = c.update();
-             }
-             py::object json = report_json(report, c.options().calibration);
-             py::object r = py::cast(std::move(report));
-             r.attr("json") = json;
-             return r;
+      .def(
+          "update",
+          [](Self& s) {
+            const Use use(s.exclusive, "OnlineCalibrator.update");
+            CalibrationReport report;
+            {
+              py::gil_scoped_release release;
+              report = s.calibrator.update();
+            }
+            py::object json = report_json(report, s.calibrator.options().calibration);
+            py::object r = py::cast(std::move(report));
+            r.attr("json") = json;
+            return r;
+          },
+          "One bounded update on the buffer; the GIL is released while it runs.")
+      // Copies: a view of the C++ tables would change under the caller at the next update.
+      .def_property_readonly("tables",
+                             [](Self& s) {
+                               const Use use(s.exclusive, "OnlineCalibrator.tables");
+                               return s.calibrator.tables();
+                             })
+      .def_property_readonly("prior",
+                             [](Self& s) {
+                               const Use use(s.exclusive, "OnlineCalibrator.prior");
+                               return s.calibrator.prior();
+                             })
+      .def(
+          "set_tables",
+          [](Self& s, const Tables& t) {
+            const Use use(s.exclusive, "OnlineCalibrator.set_tables");
+            s.calibrator.set_tables(t);
+          },
+          py::arg("tables"))
+      .def(
+          "set_reference",
+          [](Self& s, const Tables& t) {
+            const Use use(s.exclusive, "OnlineCalibrator.set_reference");
+            s.calibrator.set_reference(t);
+          },
+          py::arg("reference"))
+      .def_property_readonly("size",
+                             [](Self& s) {
+                               const Use use(s.exclusive, "OnlineCalibrator.size");
+                               return s.calibrator.size();
+                             })
+      .def_property_readonly("capacity",
+                             [](Self& s) {
+                               const Use use(s.exclusive, "OnlineCalibrator.capacity");
+                               return s.calibrator.capacity();
+                             })
+      .def_property_readonly("total_added",
+                             [](Self& s) {
+                               const Use use(s.exclusive, "OnlineCalibrator.total_added");
+                               return s.calibrator.total_added();
+                             })
+      .def("buffered_events",
+           [](Self& s) {
+             const Use use(s.exclusive, "OnlineCalibrator.buffered_events");
+             return s.calibrator.buffered_events();
            })
-      .def_property_readonly("tables", &OnlineCalibrator::tables)
-      .def_property_readonly("prior", &OnlineCalibrator::prior)
-      .def("set_tables", &OnlineCalibrator::set_tables, py::arg("tables"))
-      .def("set_reference", &OnlineCalibrator::set_reference, py::arg("reference"))
-      .def_property_readonly("size", &OnlineCalibrator::size)
-      .def_property_readonly("capacity", &OnlineCalibrator::capacity)
-      .def_property_readonly("total_added", &OnlineCalibrator::total_added)
-      .def("buffered_events", &OnlineCalibrator::buffered_events)
-      .def("clear", &OnlineCalibrator::clear)
-      .def("__len__", &OnlineCalibrator::size);
+      .def("clear",
+           [](Self& s) {
+             const Use use(s.exclusive, "OnlineCalibrator.clear");
+             s.calibrator.clear();
+           })
+      .def("__len__", [](Self& s) {
+        const Use use(s.exclusive, "OnlineCalibrator.__len__");
+        return s.calibrator.size();
+      });
 }
 
 }  // namespace fmea::python

@@ -2,10 +2,43 @@
 
 #include <csv.h>
 
+#include "fmea/semantics/printable.hpp"
+
+#include <cctype>
+#include <cstdio>
 #include <memory>
 
 namespace fmea::semantics {
 namespace {
+
+// OWASP's CSV-injection triggers: a spreadsheet reads a cell that starts with one of these as a
+// formula (or, for tab and CR, may strip them and read what follows as one).
+bool formula_trigger(char c) {
+  return c == '=' || c == '+' || c == '-' || c == '@' || c == '\t' || c == '\r';
+}
+
+// A whole decimal number ("-0.25", "+3", "1e-5"): no formula, so it is written as it is.
+bool decimal_number(std::string_view s) {
+  std::size_t i = 0;
+  const auto digits = [&] {
+    const std::size_t start = i;
+    while (i < s.size() && std::isdigit(static_cast<unsigned char>(s[i]))) ++i;
+    return i - start;
+  };
+  if (i < s.size() && (s[i] == '+' || s[i] == '-')) ++i;
+  std::size_t mantissa = digits();
+  if (i < s.size() && s[i] == '.') {
+    ++i;
+    mantissa += digits();
+  }
+  if (mantissa == 0) return false;
+  if (i < s.size() && (s[i] == 'e' || s[i] == 'E')) {
+    ++i;
+    if (i < s.size() && (s[i] == '+' || s[i] == '-')) ++i;
+    if (digits() == 0) return false;
+  }
+  return i == s.size();
+}
 
 // What libcsv's callbacks build: the records so far and the one being read.
 struct CsvBuilder {
@@ -21,7 +54,13 @@ void on_field(void* data, std::size_t size, void* builder_ptr) {
     b->current.line = b->line;
     b->in_record = true;
   }
-  b->current.fields.emplace_back(static_cast<const char*>(data), size);
+  std::string_view field(static_cast<const char*>(data), size);
+  // The inverse of csv_field's inert prefix: "'=x" is the text "=x", "''x" the text "'x".
+  if (field.size() >= 2 && field[0] == kInertPrefix &&
+      (formula_trigger(field[1]) || field[1] == kInertPrefix)) {
+    field.remove_prefix(1);
+  }
+  b->current.fields.emplace_back(field);
 }
 
 void on_record(int, void* builder_ptr) {
@@ -65,10 +104,36 @@ std::vector<CsvRecord> parse_csv(std::string_view text, const std::string& sourc
     throw CsvError(source + ":" + std::to_string(b.current.line) +
                    ": malformed CSV: a quoted field is never closed");
   }
+  // Text in another encoding (a Latin-1 or Windows-1252 export) would reach the graph and fail
+  // later without a row or column: refuse it here, naming both.
+  for (const CsvRecord& r : b.records) {
+    for (std::size_t k = 0; k < r.fields.size(); ++k) {
+      const auto bad = first_invalid_utf8(r.fields[k]);
+      if (!bad) continue;
+      std::string column = "field " + std::to_string(k + 1);
+      if (&r != &b.records.front() && k < b.records.front().fields.size()) {
+        column += " (column '" + printable(b.records.front().fields[k]) + "')";
+      }
+      char byte[8];
+      std::snprintf(byte, sizeof byte, "0x%02X", static_cast<unsigned char>(r.fields[k][*bad]));
+      throw CsvError(source + ":" + std::to_string(r.line) + ": " + column + ": byte " + byte +
+                     " at position " + std::to_string(*bad + 1) +
+                     " is not UTF-8; expected UTF-8 text (from a Latin-1 or Windows-1252 export, "
+                     "convert it first: iconv -f latin1 -t utf-8 IN.csv > OUT.csv, or save as "
+                     "\"CSV UTF-8\")");
+    }
+  }
   return std::move(b.records);
 }
 
 std::string csv_field(std::string_view value) {
+  std::string inert;
+  if (!value.empty() && (formula_trigger(value.front()) || value.front() == kInertPrefix) &&
+      !decimal_number(value)) {
+    inert = kInertPrefix;
+    inert += value;
+    value = inert;
+  }
   const bool quote = value.find_first_of(",\"\r\n") != std::string_view::npos ||
                      (!value.empty() && (value.front() == ' ' || value.front() == '\t' ||
                                          value.back() == ' ' || value.back() == '\t'));

@@ -5,6 +5,8 @@
 #include <cassert>
 #include <iomanip>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 
 namespace fmea::semantics {
 
@@ -166,6 +168,10 @@ void format_matrix(std::ostringstream& out, const char* title, const Matrix& w,
 }  // namespace
 
 std::string format_tables(const Tables& tables, int precision) {
+  if (precision < 0 || precision > 17) {
+    throw std::invalid_argument("format_tables: precision = " + std::to_string(precision) +
+                                ", expected 0 to 17 digits");
+  }
   std::ostringstream out;
   const auto& s = tables.schema;
   format_matrix(out, "P(M|C)", tables.w_cm, s.cause_ids, s.mode_ids, precision);
@@ -182,6 +188,18 @@ std::string format_tables(const Tables& tables, int precision) {
 std::string format_ranking(const Tables& tables, const std::vector<FmeaRow>& rows,
                            std::size_t limit) {
   const auto& s = tables.schema;
+  // Rows of other tables (another graph's ranking) would index past these ids.
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const FmeaRow& r = rows[i];
+    if (r.cause < 0 || r.cause >= tables.num_causes() || r.mode < 0 ||
+        r.mode >= tables.num_modes() || r.effect < 0 || r.effect >= tables.num_effects()) {
+      throw std::invalid_argument(
+          "format_ranking: row " + std::to_string(i) + " is (cause " + std::to_string(r.cause) +
+          ", mode " + std::to_string(r.mode) + ", effect " + std::to_string(r.effect) +
+          "), expected indices of these tables (" + std::to_string(tables.num_causes()) + " x " +
+          std::to_string(tables.num_modes()) + " x " + std::to_string(tables.num_effects()) + ")");
+    }
+  }
   std::ostringstream out;
   const std::size_t wc = widest(s.cause_ids, 5), wm = widest(s.mode_ids, 4),
                     we = widest(s.effect_ids, 6);

@@ -1,6 +1,8 @@
 #include "fmea/semantics/strict_json.hpp"
 
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <charconv>
@@ -291,8 +293,15 @@ void require_regular_file(const std::string& path) {
 }
 
 std::string read_input_file(const std::string& path, std::size_t max_bytes) {
-  std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
-  if (!file) throw JsonInputError(path + ": cannot open file (" + std::strerror(errno) + ")");
+  // O_NONBLOCK: opening a FIFO without a writer would otherwise wait forever, before fstat could
+  // tell what it is (it does nothing for a regular file's reads).
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw JsonInputError(path + ": cannot open file (" + std::strerror(errno) + ")");
+  std::unique_ptr<std::FILE, FileCloser> file(::fdopen(fd, "rb"));
+  if (!file) {
+    ::close(fd);
+    throw JsonInputError(path + ": cannot open file (" + std::strerror(errno) + ")");
+  }
   struct stat st {};
   if (::fstat(::fileno(file.get()), &st) != 0) {
     throw JsonInputError(path + ": cannot read file (" + std::strerror(errno) + ")");

@@ -457,7 +457,9 @@ class WorksheetReader {
                     [](const std::string& f) { return f.empty(); })) {
       return;  // a blank spreadsheet row (",,,,")
     }
-    if (r.fields.size() > width_) {
+    // Fewer fields than the header too: a row cut short (a lost separator) would otherwise shift
+    // nothing visibly and read its missing cells as empty.
+    if (r.fields.size() != width_) {
       problem(c, -1, std::to_string(r.fields.size()) + " fields, the header has " +
                          std::to_string(width_));
       return;

@@ -15,6 +15,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <limits>
 
 namespace fmea::env {
 namespace {
@@ -160,6 +161,70 @@ TEST(EnvConfig, RejectsOtherBadValuesNamingThem) {
                 c.num_agents = 100;
               }),
               HasSubstr("start region of 10x10 cells, which does not fit in the 9x40 grid"));
+}
+
+// Values that pass their own range check but overflow or exhaust what is derived from them
+// (issue 30): refused by name before anything is computed or allocated.
+TEST(EnvConfig, RefusesSizesDerivedFromCheckedValuesBeforeAllocating) {
+  auto with = [](const std::function<void(EnvConfig&)>& edit) {
+    EnvConfig c;
+    edit(c);
+    return problem(c);
+  };
+  // 2 r_obs + 1 overflowed int (SIGSEGV in headroom, eval, train and Python's VecEnv).
+  EXPECT_THAT(with([](EnvConfig& c) { c.r_obs = std::numeric_limits<int>::max(); }),
+              HasSubstr("smaller than the agent's view of 4294967295x4294967295 cells"));
+  // r_com^2 overflowed int.
+  EXPECT_THAT(with([](EnvConfig& c) { c.r_com = 1 << 20; }),
+              HasSubstr("r_com = 1048576, expected 1 to 8192"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.width = c.height = 5000; }),
+              HasSubstr("5000x5000 map is larger than the supported 4096x4096"));
+  // A map set too large to hold, and a regions map too large to generate in reasonable time.
+  EXPECT_THAT(with([](EnvConfig& c) { c.num_maps = 1 << 30; }),
+              HasSubstr("num_maps = 1073741824 maps of 20x20 cells are 429496729600 cells"));
+  EXPECT_THAT(with([](EnvConfig& c) { c.width = c.height = 512; }),
+              HasSubstr("expected at most 256x256 for the regions layout"));
+  // The rooms layout generates large maps quickly, so it keeps the larger limit.
+  EnvConfig rooms;
+  rooms.layout = MapLayout::kRooms;
+  rooms.width = rooms.height = 4096;
+  rooms.num_maps = 1;
+  std::string error;
+  EXPECT_TRUE(rooms.is_valid(&error)) << error;
+  MapSpec spec = map_spec(rooms);
+  spec.num_start_cells = std::numeric_limits<int>::max();
+  EXPECT_FALSE(spec.is_valid(&error));
+  EXPECT_THAT(error, HasSubstr("num_start_cells = 2147483647, expected 1 to 16777216"));
+}
+
+TEST(VecEnv, RefusesBuffersBeyondItsMemoryLimitBeforeAllocating) {
+  EnvConfig c;
+  c.layout = MapLayout::kRooms;
+  c.width = c.height = 256;
+  c.num_agents = 255;
+  c.r_obs = 127;  // a 255x255 view: about 2.3 MB of floats per agent and copy
+  c.num_maps = 1;
+  std::string error;
+  ASSERT_TRUE(c.is_valid(&error)) << error;
+  // 4 x 255 x 2 copies x 9 x 255 x 255 floats of views alone are 4.4 GiB.
+  const std::string refused = invalid_argument([&] { VecEnv v(c, 4, 0); });
+  EXPECT_THAT(refused, HasSubstr("VecEnv: 4 envs x 255 agents need "));
+  EXPECT_THAT(refused, HasSubstr(" MiB of observation and state buffers (9 x 255 x 255 floats "
+                                 "per view, 8 x 256 x 256 per state), more than the 4096 MiB "
+                                 "limit"));
+  // The same world with a view of 21x21 cells fits.
+  c.r_obs = 10;
+  VecEnv small_view(c, 4, 0);
+  EXPECT_EQ(small_view.num_envs(), 4);
+}
+
+TEST(VecEnv, EpisodeSeedRefusesNegativeEpisodeIds) {
+  EnvConfig c;
+  c.width = c.height = 10;
+  c.num_agents = 2;
+  VecEnv v(c, 1, 3);
+  EXPECT_THROW(v.episode_seed(-1), std::out_of_range);
+  EXPECT_EQ(v.episode_seed(0), VecEnv(c, 1, 3).episode_seed(0));
 }
 
 TEST(EnvConfig, ChecksExplicitMaps) {

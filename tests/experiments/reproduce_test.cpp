@@ -227,8 +227,13 @@ TEST(ReproduceRun, RanksTakeDisjointSharesOfThePlan) {
     o.out = temp_dir("share" + std::to_string(rank));
     o.rank = rank;
     o.world_size = 2;
+    // A dry run writes nothing (issue 30): its lines are on stderr only.
+    ::testing::internal::CaptureStderr();
     ASSERT_EQ(run_reproduce(o), 0);
-    std::ifstream log(o.out + "/reproduce.log");
+    std::istringstream log(::testing::internal::GetCapturedStderr());
+    EXPECT_FALSE(fs::exists(o.out + "/reproduce.log"));
+    EXPECT_FALSE(fs::exists(o.out + "/priors"));
+    EXPECT_FALSE(fs::exists(o.out + "/.lock"));
     std::string line;
     int jobs = -1;
     while (std::getline(log, line)) {
@@ -236,7 +241,7 @@ TEST(ReproduceRun, RanksTakeDisjointSharesOfThePlan) {
       const auto at = line.find(key);
       if (at != std::string::npos) jobs = std::stoi(line.substr(at + key.size()));
     }
-    ASSERT_GE(jobs, 0) << "no share line in " << o.out << "/reproduce.log";
+    ASSERT_GE(jobs, 0) << "no share line on stderr";
     total += jobs;
   }
   const Plan plan = make_plan(o);

@@ -5,6 +5,7 @@
 #include "fmea/semantics/json_io.hpp"
 #include "tiny_world.hpp"
 
+#include <sys/stat.h>
 #include <zlib.h>
 
 #include <gmock/gmock.h>
@@ -168,6 +169,32 @@ TEST_F(CheckpointTest, ATruncatedOrMissingFileIsRefusedNamingIt) {
     EXPECT_THAT(refusal(), HasSubstr(name));
     write_bytes(path, good);
   }
+  EXPECT_EQ(Trainer::resume(dir_)->parameter_hash(), hash_);
+}
+
+// A FIFO, a device or a folder in place of any file of a checkpoint is refused naming the file
+// and what it is, before it is opened: opening a FIFO would wait for a writer forever.
+TEST_F(CheckpointTest, AFileThatIsNotARegularFileIsRefusedWithoutBlocking) {
+  for (const auto& name : files()) {
+    const std::string path = dir_ + "/" + name;
+    const std::string good = read_bytes(path);
+    fs::remove(path);
+    ASSERT_EQ(::mkfifo(path.c_str(), 0600), 0);
+    EXPECT_THAT(refusal(), HasSubstr(path + ": is a FIFO, expected a regular file"));
+    fs::remove(path);
+    fs::create_directory(path);
+    EXPECT_THAT(refusal(), HasSubstr(path + ": is a directory, expected a regular file"));
+    fs::remove(path);
+    write_bytes(path, good);
+  }
+  // The checkpoint's config.json as `fmeanet eval` reads it.
+  const std::string config = dir_ + "/config.json";
+  fs::rename(config, config + ".bak");
+  ASSERT_EQ(::mkfifo(config.c_str(), 0600), 0);
+  EXPECT_THAT([&] { load_config_file(config); },
+              ::testing::ThrowsMessage<std::runtime_error>(HasSubstr(config + ": is a FIFO")));
+  fs::remove(config);
+  fs::rename(config + ".bak", config);
   EXPECT_EQ(Trainer::resume(dir_)->parameter_hash(), hash_);
 }
 

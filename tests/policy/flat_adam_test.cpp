@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <sys/stat.h>
+
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -203,6 +205,32 @@ TEST(FlatAdam, LoadOfAnotherFileNamesIt) {
   EXPECT_THROW(adam.load(wrong), std::runtime_error);
   std::remove(bad.c_str());
   std::remove(wrong.c_str());
+}
+
+// torch::load opens what it is given: a FIFO would block it until a writer came. Refused first,
+// naming the file and what it is.
+TEST(FlatAdam, LoadRefusesWhatIsNotARegularFileWithoutBlocking) {
+  const Params p = make_params(7);
+  FlatAdam adam({{p.a, 1e-2}, {p.b, 1e-2}});
+  const auto fifo = temp_path("fifo.pt");
+  std::remove(fifo.c_str());
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  try {
+    adam.load(fifo);
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(fifo + ": is a FIFO, expected a regular file"),
+              std::string::npos)
+        << e.what();
+  }
+  std::remove(fifo.c_str());
+  try {
+    adam.load("/dev/zero");
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/zero: is a character device"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

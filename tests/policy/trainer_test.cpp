@@ -3,6 +3,7 @@
 #include "fmea/policy/evaluate.hpp"
 #include "fmea/policy/trainer.hpp"
 #include "fmea/semantics/distance.hpp"
+#include "fmea/semantics/folder_lock.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/presets.hpp"
 #include "tiny_world.hpp"
@@ -12,10 +13,15 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
+#include <sstream>
+#include <vector>
 
 namespace fmea::policy {
 namespace {
@@ -209,20 +215,96 @@ TEST(Trainer, ResumeGivesTheSameResultAsAnUninterruptedRun) {
   EXPECT_EQ(resumed->semantics().current().w_me, straight.semantics().current().w_me);
 }
 
-TEST(Trainer, ResumeDropsLogRowsWrittenAfterTheCheckpoint) {
+// The iteration column of a train.csv.
+std::vector<int> logged_iterations(const std::string& csv_path) {
+  std::istringstream csv(semantics::read_file(csv_path));
+  std::vector<int> iterations;
+  std::string line;
+  std::getline(csv, line);  // header
+  while (std::getline(csv, line)) iterations.push_back(std::stoi(line.substr(0, line.find(','))));
+  return iterations;
+}
+
+TEST(Trainer, AResumedRunLogsEachIterationOnceAndResumingAloneWritesNothing) {
   auto config = tiny("task-only", 5, "trim");
   config.total_agent_steps = 4 * 8 * 32 * 2;  // four iterations
   config.checkpoint_every = 2;
-  Trainer trainer(config);
-  trainer.train(/*quiet=*/true);  // checkpoints after iterations 2 and 4
+  {
+    Trainer trainer(config);
+    trainer.train(/*quiet=*/true);  // checkpoints after iterations 2 and 4
+  }
   // Pretend the run crashed after iteration 2's checkpoint: restore it, then resume.
   Trainer partial(config);
   partial.iterate();
   partial.iterate();
   partial.save_checkpoint(config.out + "/checkpoint");
   auto resumed = Trainer::resume(config.out + "/checkpoint");
-  const std::string csv = semantics::read_file(config.out + "/train.csv");
-  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 3) << csv;  // header + iterations 1, 2
+  // Loading (as `fmeanet eval` does, maybe while the run goes on) leaves the logs alone ...
+  EXPECT_EQ(logged_iterations(config.out + "/train.csv"), (std::vector<int>{1, 2, 3, 4}));
+  // ... training drops the rows after the checkpoint and logs iterations 3 and 4 again.
+  resumed->train(/*quiet=*/true);
+  EXPECT_EQ(logged_iterations(config.out + "/train.csv"), (std::vector<int>{1, 2, 3, 4}));
+  std::string jsonl = semantics::read_file(config.out + "/train.jsonl");
+  EXPECT_EQ(std::count(jsonl.begin(), jsonl.end(), '\n'), 4);
+}
+
+// One run per folder (issue 30, class 5): a second trainer into the folder of one that holds it
+// is refused, naming the first, before it writes anything; the first's end frees the folder.
+TEST(Trainer, ASecondRunIntoAFolderInUseIsRefusedBeforeItWritesAnything) {
+  auto config = tiny("task-only", 7, "lock");
+  config.total_agent_steps = 8 * 32 * 2;  // one iteration
+  auto first = std::make_unique<Trainer>(config);
+  first->claim_out_folder();
+  const std::string config_json = semantics::read_file(config.out + "/config.json");
+  auto other = config;
+  other.seed = 8;
+  Trainer second(other);
+  EXPECT_THAT([&] { second.train(/*quiet=*/true); },
+              ::testing::ThrowsMessage<semantics::FolderInUseError>(::testing::AllOf(
+                  ::testing::HasSubstr(config.out + " is in use by another run (training run "
+                                                    "(task-only, seed 7), pid "),
+                  ::testing::HasSubstr("lock file " + config.out + "/.lock)"))));
+  EXPECT_EQ(semantics::read_file(config.out + "/config.json"), config_json);
+  EXPECT_FALSE(std::filesystem::exists(config.out + "/train.csv"));
+  EXPECT_FALSE(std::filesystem::exists(config.out + "/checkpoint"));
+  first.reset();
+  second.train(/*quiet=*/true);
+  EXPECT_EQ(logged_iterations(config.out + "/train.csv"), (std::vector<int>{1}));
+  EXPECT_THAT(semantics::read_file(config.out + "/config.json"),
+              ::testing::HasSubstr("\"seed\": 8"));
+}
+
+// Resuming to train takes the run's lock before it reads the checkpoint (a run still training
+// would switch a newer one in under it); resuming to read (eval) takes none and writes nothing.
+TEST(Trainer, ResumingToTrainARunStillTrainingIsRefusedAndReadingItIsNot) {
+  auto config = tiny("task-only", 10, "resume-lock");
+  auto running = std::make_unique<Trainer>(config);
+  running->claim_out_folder();
+  running->iterate();
+  running->save_checkpoint(config.out + "/checkpoint");
+  const std::string dir = config.out + "/checkpoint";
+  EXPECT_THAT([&] { Trainer::resume(dir, nullptr, /*to_train=*/true); },
+              ::testing::ThrowsMessage<semantics::FolderInUseError>(::testing::HasSubstr(
+                  config.out + " is in use by another run (training run (task-only, seed 10)")));
+  EXPECT_EQ(Trainer::resume(dir)->iteration(), 1);
+  running.reset();  // the run ends (or is killed): the folder is free
+  auto resumed = Trainer::resume(dir, nullptr, /*to_train=*/true);
+  EXPECT_EQ(resumed->iteration(), 1);
+  // It holds the folder from now on, before train() is called.
+  Trainer other(config);
+  EXPECT_THROW(other.claim_out_folder(), semantics::FolderInUseError);
+}
+
+// A FIFO where the run's log is (made by mistake, or by a tool that tails it) would block the
+// read and every append: it is refused, naming it, at once.
+TEST(Trainer, ALogThatIsNotARegularFileIsRefusedWithoutBlocking) {
+  auto config = tiny("task-only", 9, "fifo-log");
+  std::filesystem::create_directories(config.out);
+  ASSERT_EQ(::mkfifo((config.out + "/train.csv").c_str(), 0600), 0);
+  Trainer trainer(config);
+  EXPECT_THAT([&] { trainer.train(/*quiet=*/true); },
+              ::testing::ThrowsMessage<std::runtime_error>(::testing::HasSubstr(
+                  config.out + "/train.csv: is a FIFO, expected a regular file")));
 }
 
 TEST(Trainer, EvaluationGivesTheNetworkBackUnchanged) {

@@ -152,7 +152,7 @@ def test_diagnosis_is_bayes_rule():
     np.testing.assert_allclose(pm.posterior, expected / expected.sum(), rtol=1e-12)
     with pytest.raises(ValueError, match="unknown mode 'nope'"):
         fmeanet.cause_given_mode(t, prior, "nope")
-    with pytest.raises(ValueError, match="mode index 9"):
+    with pytest.raises(ValueError, match="mode = 9, expected a mode index 0..4 or a mode id"):
         fmeanet.cause_given_mode(t, prior, 9)
     with pytest.raises(ValueError, match="cause_prior sums to"):
         fmeanet.cause_given_mode(t, prior * 2, 0)

@@ -85,7 +85,7 @@ TEST(Csv, NulByteIsRefusedWithItsLine) {
 
 TEST(Csv, WrittenRecordsReadBackToTheSameFields) {
   std::mt19937_64 rng(7);
-  const std::string alphabet = "ab ,\"\r\n\tz1";
+  const std::string alphabet = "ab ,\"\r\n\tz1=+-@'";
   std::uniform_int_distribution<int> len(0, 8), pick(0, static_cast<int>(alphabet.size()) - 1);
   std::vector<std::vector<std::string>> rows;
   std::string text;
@@ -103,6 +103,29 @@ TEST(Csv, WrittenRecordsReadBackToTheSameFields) {
   EXPECT_EQ(csv_field("plain"), "plain");
   EXPECT_EQ(csv_field("a,b"), "\"a,b\"");
   EXPECT_EQ(csv_field(" lead"), "\" lead\"");
+}
+
+// OWASP's CSV-injection advice: no written cell starts with =, +, -, @, tab or CR unless it is a
+// whole number; the apostrophe that makes it inert is gone when the file is read back.
+TEST(Csv, CellsASpreadsheetWouldRunAreWrittenInertAndReadBackAsThemselves) {
+  const std::vector<std::string> formulas = {
+      "=HYPERLINK(\"http://x\",\"y\")", "=cmd|' /C calc'!A0", "+1+2", "-2+3", "@SUM(A1)",
+      "\t=1", "\r=1", "'quoted", "'=already inert", "''", "'", "-", "=", "-1e5x"};
+  for (const auto& f : formulas) {
+    const std::string written = csv_field(f);
+    const std::size_t first = written.front() == '"' ? 1 : 0;
+    EXPECT_EQ(written[first], '\'') << "'" << f << "' written as " << written;
+    EXPECT_EQ(fields_of(parse_csv(csv_record({f, "x"}), "f.csv")),
+              (std::vector<std::vector<std::string>>{{f, "x"}}))
+        << written;
+  }
+  // Numbers are no formulas: they stay as written, so that numeric columns stay numbers.
+  for (const char* number : {"-0.25", "+3", "-1e-5", "-.5", "12", "-7."}) {
+    EXPECT_EQ(csv_field(number), number);
+  }
+  // A cell an engineer typed with an apostrophe of their own before a plain text keeps it.
+  EXPECT_EQ(fields_of(parse_csv("'abc,'1\n", "f.csv")),
+            (std::vector<std::vector<std::string>>{{"'abc", "'1"}}));
 }
 
 }  // namespace

@@ -473,6 +473,15 @@ TEST(Inference, FormatTablesAndRanking) {
   EXPECT_THAT(lines[6], HasSubstr("... 115 more chains"));
   // Aligned: every row line has the same length as the others.
   for (std::size_t i = 2; i < 6; ++i) EXPECT_EQ(lines[i].size(), lines[1].size()) << ranking;
+
+  // A ranking of larger tables, and a precision that would make a column 2^64 wide, are refused
+  // (issue 30: they read out of range and hung).
+  const Tables two = testing::random_tables(2, 2, 2, 3);
+  EXPECT_THAT([&] { format_ranking(two, rows); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("expected indices of these tables")));
+  EXPECT_THROW(format_tables(t, -4), std::invalid_argument);
+  EXPECT_THROW(format_tables(t, 18), std::invalid_argument);
+  EXPECT_NO_THROW(format_tables(t, 17));
 }
 
 }  // namespace

@@ -149,6 +149,14 @@ TEST_F(InputFiles, ReadRefusesNonRegularAndOversizedFiles) {
   EXPECT_THAT([&] { read_input_file(path("big.json"), 99); },
               ::testing::ThrowsMessage<JsonInputError>(HasSubstr("100 bytes, more than the limit")));
   EXPECT_EQ(read_input_file(path("big.json"), 100).size(), 100u);
+  // A FIFO without a writer is refused at once: opening it must not wait for one (issue 30).
+  ASSERT_EQ(::mkfifo(path("pipe.json").c_str(), 0600), 0);
+  EXPECT_THAT([&] { read_input_file(path("pipe.json")); },
+              ::testing::ThrowsMessage<JsonInputError>(HasSubstr("pipe.json: is a FIFO")));
+  EXPECT_THROW(load_graph(path("pipe.json")), GraphError);
+  EXPECT_THAT([&] { load_event_log(path("pipe.json"),
+                                   tables_from_graph(load_preset("paper-true")).schema); },
+              ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("is a FIFO")));
   // The graph and event readers go through the same checks.
   EXPECT_THROW(load_graph("/dev/zero"), GraphError);
   EXPECT_THAT([&] { load_event_log("/dev/zero", tables_from_graph(load_preset("paper-true")).schema); },

@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <limits>
 #include <random>
+#include <regex>
 #include <string>
 
 namespace fmea::semantics {
@@ -186,6 +187,28 @@ TEST(Worksheet, OrphanModesAndEffectsSurviveTheRoundTrip) {
   EXPECT_TRUE(parse_worksheet(csv, "o.csv", default_rating_scales()) == g) << csv;
 }
 
+// Labels and ids that a spreadsheet would run as formulas (issue 30): written inert in both the
+// worksheet and the calibrated worksheet, read back as the same graph.
+TEST(Worksheet, FormulaLikeLabelsAreWrittenInertAndImportAsThemselves) {
+  FmeaGraph g("=HYPERLINK(\"http://x\",\"y\")");
+  auto m = g.mode("m1", "=cmd|' /C calc'!A0");
+  auto e = g.effect("e1", 0.5, "@SUM(A1:A9)");
+  g.cause("c1", "+1+cmd|' /C calc'!A0").leads_to(m, 1.0);
+  g.cause("c2", "-2+3").leads_to(m, 1.0);
+  m.leads_to(e, 1.0);
+  g.validate();
+  const RatingScales& scales = default_rating_scales();
+  const Tables t = tables_from_graph(g);
+  for (const std::string& csv : {worksheet_csv(g, scales),
+                                 calibrated_worksheet_csv(g, t, nullptr, scales)}) {
+    // No cell of the text (at a line start or after a comma, quoted or not) starts a formula
+    // (a CR that ends a record is no cell).
+    const std::regex formula_cell(R"re((^|[,\n])"?([=+@\t]|\r(?!\n)|-[^0-9.]))re");
+    EXPECT_FALSE(std::regex_search(csv, formula_cell)) << csv;
+    EXPECT_EQ(canonical(parse_worksheet(csv, "f.csv", scales)), canonical(g)) << csv;
+  }
+}
+
 TEST(Worksheet, EveryProblemNamesItsRowAndColumn) {
   const std::string what = problems_of(std::string(kHeader) +
                                        "Pump,Seal leak,Fluid loss,7,Worn seal,11,4\n"
@@ -218,6 +241,9 @@ TEST(Worksheet, HeaderAndShapeProblems) {
               HasSubstr("no column for the severity"));
   EXPECT_THAT(problems_of(std::string(kHeader) + "Pump,Seal leak,Fluid loss,7,Worn seal,8,4,9\n"),
               HasSubstr("row 2 (line 2): 8 fields, the header has 7"));
+  // A row cut short is refused too (it was read with its last cells empty).
+  EXPECT_THAT(problems_of(std::string(kHeader) + "Pump,Seal leak,Fluid loss,7,Worn seal,8\n"),
+              HasSubstr("row 2 (line 2): 6 fields, the header has 7"));
   EXPECT_THAT(problems_of(std::string(kHeader) + "Pump,Seal leak,Fluid loss,7,Worn seal,8,4\n"
                                                  "Motor,Seal leak,Fluid loss,7,Worn seal,8,4\n"),
               HasSubstr("row 3 (line 3), column 1 (item): item \"Motor\" differs"));

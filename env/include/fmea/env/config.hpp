@@ -125,8 +125,15 @@ struct RoomsLayout {
 // The world's true semantics by default: the preset "paper-true" (Tables VII(b), VIII(d)).
 const semantics::Tables& paper_true_tables();
 
+// The largest grid side (width and height; a map read from a file too). Generated maps of the
+// regions layout are limited further (kMaxRegionsSide, map.hpp).
+inline constexpr int kMaxMapSide = 4096;
+// The most cells a generated map set holds together (num_maps x width x height).
+inline constexpr std::int64_t kMaxMapSetCells = std::int64_t{1} << 26;
+
 struct EnvConfig {
-  // Grid and team.
+  // Grid and team: 1 <= width, height <= kMaxMapSide; 0 <= r_obs with 2 r_obs + 1 <= width and
+  // height; 1 <= r_com <= 2 kMaxMapSide; 1 <= num_agents <= 255.
   int width = 20;
   int height = 20;
   int num_agents = 5;

@@ -85,6 +85,12 @@ std::vector<std::string> map_to_rows(const Map& map);
 // Character of class k (0 -> '.').
 char class_char(int hazard_class);
 
+// The largest side of a generated map of the regions layout: growing regions while keeping every
+// safe cell reachable costs a flood fill per cell that is not locally simple, so the time grows
+// with the square of the cells (measured on 2 cores: 256x256 at density 0.6 in 26 s, 512x512 in
+// 7 minutes). The rooms layout has no such cost and goes to kMaxMapSide.
+inline constexpr int kMaxRegionsSide = 256;
+
 struct MapSpec {
   int width = 20;
   int height = 20;

@@ -43,6 +43,10 @@
 
 namespace fmea::env {
 
+// The most memory a VecEnv's observation and state buffers may take together; the constructor
+// refuses more (std::invalid_argument naming the sizes) before allocating anything.
+inline constexpr std::uint64_t kMaxVecEnvBufferBytes = std::uint64_t{4} << 30;
+
 struct VecEnvOptions {
   // Write observations, features and next-cell classes (false: dynamics only, e.g. for a
   // scripted policy reading world(b)).
@@ -106,7 +110,7 @@ class VecEnv {
   // Steps taken by all envs since construction or reset(seed) (B per step()).
   std::int64_t total_env_steps() const;
   // The reset seed of global episode `episode`: CoverageWorld(config).reset(episode_seed(e),
-  // e % maps().size()) replays it exactly, given the same actions.
+  // e % maps().size()) replays it exactly, given the same actions. std::out_of_range for e < 0.
   std::uint64_t episode_seed(std::int64_t episode) const;
 
   // Read access to one env (positions, map, infos of the last step, running statistics).

@@ -68,6 +68,8 @@ Series average_runs(const std::string& name, const std::vector<std::string>& csv
 std::vector<std::string> plot_deployment(
     const std::vector<std::pair<std::string, std::string>>& labelled_reports,
     const std::string& prefix);
+// The two files plot_deployment writes for `prefix`: table error, then true J_risk.
+std::vector<std::string> deployment_figure_paths(const std::string& prefix);
 
 // Fig. 1: one PNG per density ("low", "medium", "high") of a width x height test map with
 // `agents` agents and their trails after `steps` steps of the greedy coverage oracle, hazards

@@ -109,8 +109,8 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
 
 // The world a suite plays: make_env_config(config) with the suite's maps (the first num_maps of
 // the training or held-out set, or of config.map_file), noise (SN) and t_max. Throws
-// std::invalid_argument for invalid options or a suite the config cannot play (UM with a map
-// file, more maps than the set has).
+// std::invalid_argument for invalid options, a config train would refuse (TrainConfig::is_valid)
+// or a suite the config cannot play (UM with a map file, more maps than the set has).
 env::EnvConfig suite_env_config(const TrainConfig& config, const EvalOptions& options);
 // The PM suite's prior: options.prior, or "paper-misspecified" when it is empty.
 std::string suite_prior(const EvalOptions& options);

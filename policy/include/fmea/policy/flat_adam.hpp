@@ -42,9 +42,12 @@ class FlatAdam {
 
   // torch::save / torch::load of the flat optimizer. `load` also reads an optimizer file written
   // by torch::save of a per-parameter torch::optim::Adam over the same groups (checkpoints made
-  // before FlatAdam) and converts its moments; anything else is an error naming `path`.
+  // before FlatAdam) and converts its moments; anything else is an error naming `path`, and so
+  // is a path that is not a regular file (a FIFO, a device, a folder: refused before it is
+  // opened). `load_bytes` loads the content of such a file read already, `where` naming it.
   void save(const std::string& path) const;
   void load(const std::string& path);
+  void load_bytes(const std::string& bytes, const std::string& where);
 
   std::int64_t size(std::size_t group) const { return flat_[group].numel(); }
 

@@ -47,8 +47,10 @@ class SemanticsState {
   void set_current(const semantics::Tables& tables);
   CalibrationStep distances() const;
   // The calibration buffer as a JSONL event log (checkpoints); empty when not calibrating.
+  // load_buffer takes the log's text (read and verified with the rest of a checkpoint); `source`
+  // names it in errors.
   void save_buffer(const std::string& path) const;
-  void load_buffer(const std::string& path);
+  void load_buffer(const std::string& jsonl, const std::string& source);
 
  private:
   struct Calibrator;

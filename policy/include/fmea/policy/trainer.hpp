@@ -12,8 +12,9 @@
 // Methods (task-only, scalar-penalty, static-fmea, fmea-net, ablations, the constrained
 // baselines) differ only in TrainConfig switches, which apply_method sets; the trainer reads the
 // switches, never the method's name. One concept per file: rollout.cpp (collect), ppo_update.cpp
-// (advantages and update), macpo_step.cpp (MACPO's actor step), run_log.cpp (logs and progress),
-// checkpoint.cpp (save and resume), trainer.cpp (construction and the loop).
+// (advantages and update), macpo_step.cpp (MACPO's actor step), run_log.cpp (the run's folder:
+// its lock, logs and progress), checkpoint.cpp (save and resume), trainer.cpp (construction and
+// the loop).
 //
 // Data parallel (a Communicator of size W > 1, distributed.hpp): every rank steps its own
 // num_envs worlds, the shard of rank r of a VecEnv of W * num_envs worlds (vec_env.hpp); the
@@ -22,7 +23,7 @@
 // metrics and losses are reduced over the ranks; `minibatch` is the global minibatch (each rank
 // takes minibatch / W of it) and its gradient, averaged over the ranks every minibatch, is the
 // one-process gradient of the union; fmea-net calibrates on every rank's events, so the tables
-// stay identical. Only rank 0 writes logs and checkpoints. MACPO's trust-region step is
+// stay identical. Only rank 0 writes logs and checkpoints (and locks the folder). MACPO's trust-region step is
 // one-process only. docs/training.md lists what equals a one-process run exactly.
 #pragma once
 
@@ -45,6 +46,10 @@
 #include <random>
 #include <string>
 #include <vector>
+
+namespace fmea::semantics {
+class FolderLock;
+}
 
 namespace fmea::policy {
 namespace internal {
@@ -94,7 +99,15 @@ class Trainer {
 
   // Runs iterations until total_agent_steps, writing logs and checkpoints under config.out and a
   // progress line to stderr (unless quiet). Returns the last iteration's log.
+  // Before anything is written it claims config.out (claim_out_folder).
   IterationLog train(bool quiet = false);
+  // Claims config.out for this trainer's life, once (later calls do nothing): takes the folder's
+  // lock (semantics::FolderLock on OUT/.lock; semantics::FolderInUseError naming the other run if
+  // one holds it), writes OUT/config.json and drops log rows of iterations after the current one
+  // (those a run killed after its last checkpoint wrote). train() calls it; a caller may call it
+  // first to be refused before it prints or does anything else. Data parallel: every rank calls
+  // it, rank 0 claims, and every rank throws if rank 0 could not.
+  void claim_out_folder();
   // One iteration: collect, advantages, update, calibrate.
   IterationLog iterate();
 
@@ -103,9 +116,14 @@ class Trainer {
   // rank calls it; rank 0 writes, with the other ranks' worlds in env.rank<R>.bin.
   void save_checkpoint(const std::string& dir) const;
   // A trainer that continues exactly where the checkpoint stopped; data parallel: with the world
-  // size that saved it (every rank reads `dir`).
+  // size that saved it (every rank reads `dir`). Reads only (evaluating the checkpoint of a run
+  // in progress leaves that run's folder alone; a read that overlaps the run's switch to a newer
+  // checkpoint is retried), unless `to_train`: then it first takes the lock of the run's folder
+  // (the checkpoint config's `out`, as claim_out_folder does), so that a second
+  // `train --resume` of a run still training is refused (FolderInUseError) before it reads.
   static std::unique_ptr<Trainer> resume(const std::string& dir,
-                                         std::shared_ptr<Communicator> comm = nullptr);
+                                         std::shared_ptr<Communicator> comm = nullptr,
+                                         bool to_train = false);
 
   const TrainConfig& config() const { return config_; }
   // Changes the run's total (e.g. to train a resumed run further; throws unless > 0). Only
@@ -138,7 +156,7 @@ class Trainer {
   float to_target(const ValueNormalizer& n, float x) const {
     return config_.value_normalization ? n.normalize(x) : x;
   }
-  // Drops log rows of iterations after the current one (used on resume).
+  // Drops log rows of iterations after the current one (a resumed run's).
   void trim_logs() const;
 
   // Data parallel: the worlds' diagnostic events of this rollout, gathered before calibration.
@@ -165,6 +183,10 @@ class Trainer {
   // episode (carried across iterations; in the checkpoint).
   torch::Tensor actor_state_;
   std::vector<float> episode_start_;
+  // Held from train()'s claim of config.out (or resume's, to train) to the end of the trainer
+  // (rank 0 only).
+  std::unique_ptr<semantics::FolderLock> out_lock_;
+  bool out_claimed_ = false;
   std::string actor_state_bytes() const;
   void load_actor_state(const std::string& bytes, const std::string& where);
 };

@@ -84,9 +84,11 @@ struct FmeaRow {
 };
 std::vector<FmeaRow> fmea_ranking(const Tables& tables, const Vector* cause_prior = nullptr);
 
-// Aligned text: w_cm, w_me, severity and each cause's expected severity.
+// Aligned text: w_cm, w_me, severity and each cause's expected severity. std::invalid_argument
+// for a precision outside 0..17.
 std::string format_tables(const Tables& tables, int precision = 3);
-// Aligned text of the top `limit` worksheet rows.
+// Aligned text of the top `limit` worksheet rows; std::invalid_argument for a row whose indices
+// are not these tables' (a ranking of other tables).
 std::string format_ranking(const Tables& tables, const std::vector<FmeaRow>& rows,
                            std::size_t limit = 20);
 
