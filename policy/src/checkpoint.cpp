@@ -206,7 +206,9 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& dir, std::shared_ptr
         // Unreadable: the checks below name the file; train() locks the folder if they pass.
       }
       try {
-        if (run) lock = std::make_unique<semantics::FolderLock>(run->out, internal::lock_holder(*run));
+        if (run) {
+          lock = std::make_unique<semantics::FolderLock>(run->out, internal::lock_holder(*run));
+        }
       } catch (const std::exception&) {
         failure = std::current_exception();
       }

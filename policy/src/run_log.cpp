@@ -121,7 +121,9 @@ void throw_on_every_rank(Communicator& comm, std::exception_ptr failure, const s
       }
     }
     const std::string lead = comm.allgather(message).front();
-    if (!lead.empty() && !failure) throw std::runtime_error("rank 0 could not " + what + ": " + lead);
+    if (!lead.empty() && !failure) {
+      throw std::runtime_error("rank 0 could not " + what + ": " + lead);
+    }
   }
   if (failure) std::rethrow_exception(failure);
 }

@@ -181,20 +181,19 @@ std::string dot_to_svg(const std::string& dot_text, const DrawingLimits& limits)
 
   // Feed the DOT text, collect the SVG and the messages, until dot closes its outputs or the
   // deadline passes.
-  const auto deadline =
-      Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                         std::chrono::duration<double>(limits.timeout_seconds));
+  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(limits.timeout_seconds));
   std::string svg, message;
   std::size_t written = 0;
   if (dot_text.empty()) in.close_end(1);
   char buffer[65536];
   while (out.fd[0] >= 0 || err.fd[0] >= 0) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
     if (left.count() <= 0) {
       throw DrawingSkipped("graph drawing: not drawn: Graphviz's dot did not finish within " +
-                           seconds_text(limits.timeout_seconds) +
-                           " s (stopped; its DOT text has " + with_commas(statements) +
-                           " statements)");
+                           seconds_text(limits.timeout_seconds) + " s (stopped; its DOT text has " +
+                           with_commas(statements) + " statements)");
     }
     pollfd fds[3];
     nfds_t n = 0;
@@ -230,7 +229,8 @@ std::string dot_to_svg(const std::string& dot_text, const DrawingLimits& limits)
                                    with_commas(kMaxSvgBytes) + " bytes; stopped");
         }
       } else if (message.size() < kMaxMessageBytes) {
-        message.append(buffer, std::min(static_cast<std::size_t>(k), kMaxMessageBytes - message.size()));
+        message.append(buffer,
+                       std::min(static_cast<std::size_t>(k), kMaxMessageBytes - message.size()));
       }
     }
   }
@@ -239,12 +239,14 @@ std::string dot_to_svg(const std::string& dot_text, const DrawingLimits& limits)
   const int status = child.status;
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     if (WIFEXITED(status) && WEXITSTATUS(status) == 127) {
-      throw std::runtime_error("graph drawing: Graphviz's \"dot\" was not found (install it: "
-                               "apt-get install graphviz, or scripts/install-deps.sh)");
+      throw std::runtime_error(
+          "graph drawing: Graphviz's \"dot\" was not found (install it: "
+          "apt-get install graphviz, or scripts/install-deps.sh)");
     }
     throw std::runtime_error("graph drawing: dot -Tsvg failed (" +
-                             (WIFEXITED(status) ? "exit status " + std::to_string(WEXITSTATUS(status))
-                                                : std::string("killed by a signal")) +
+                             (WIFEXITED(status)
+                                  ? "exit status " + std::to_string(WEXITSTATUS(status))
+                                  : std::string("killed by a signal")) +
                              "): " + message);
   }
   const auto start = svg.find("<svg");
@@ -262,8 +264,8 @@ GraphDrawing draw_graph(const semantics::FmeaGraph& graph, const DrawingLimits& 
   if (nodes + links > limits.max_elements) {
     drawing.note = "the graph has " + with_commas(nodes) + " nodes (" + counted(causes, "cause") +
                    ", " + counted(modes, "mode") + ", " + counted(effects, "effect") + ") and " +
-                   with_commas(links) +
-                   " links, more than the " + with_commas(limits.max_elements) +
+                   with_commas(links) + " links, more than the " +
+                   with_commas(limits.max_elements) +
                    " nodes and links Graphviz lays out in reasonable time; the tables below "
                    "hold every entry";
     return drawing;

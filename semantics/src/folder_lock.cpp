@@ -78,13 +78,12 @@ std::string host_name() {
 }
 
 void write_record(int fd, const std::string& path, const std::string& holder) {
-  const std::string record =
-      json{{"pid", static_cast<long long>(::getpid())},
-           {"host", host_name()},
-           {"since", utc_now()},
-           {"holder", holder}}
-          .dump(-1, ' ', false, json::error_handler_t::replace) +
-      "\n";
+  const std::string record = json{{"pid", static_cast<long long>(::getpid())},
+                                  {"host", host_name()},
+                                  {"since", utc_now()},
+                                  {"holder", holder}}
+                                 .dump(-1, ' ', false, json::error_handler_t::replace) +
+                             "\n";
   if (::ftruncate(fd, 0) != 0 ||
       ::pwrite(fd, record.data(), record.size(), 0) != static_cast<ssize_t>(record.size())) {
     throw std::runtime_error(path + ": cannot write the lock file: " + std::strerror(errno));
@@ -130,11 +129,9 @@ std::string describe_shares(const std::string& folder) {
   return shares;
 }
 
-[[noreturn]] void refuse(const std::string& folder, std::string who,
-                         const std::string& lock_file) {
+[[noreturn]] void refuse(const std::string& folder, std::string who, const std::string& lock_file) {
   if (who.empty()) who = "a process that has not recorded itself in the lock file yet";
-  throw FolderInUseError(folder + " is in use by another run (" + who + "; lock file " +
-                         lock_file +
+  throw FolderInUseError(folder + " is in use by another run (" + who + "; lock file " + lock_file +
                          "); one run per folder: wait for that run to end, or choose another "
                          "output folder");
 }
@@ -174,8 +171,8 @@ FolderLock::FolderLock(const std::string& folder, const std::string& holder,
     // A share never records itself here; a record left by a whole-folder run that was killed
     // would name it as the holder of a lock it no longer has.
     if (::ftruncate(whole_fd_, 0) != 0) {
-      throw std::runtime_error(whole_path_ + ": cannot clear the lock file: " +
-                               std::strerror(errno));
+      throw std::runtime_error(whole_path_ +
+                               ": cannot clear the lock file: " + std::strerror(errno));
     }
     share_path_ = whole_path_ + "." + share;
     const Attempt mine = try_lock(share_path_, LOCK_EX);

@@ -130,8 +130,10 @@ TEST_F(FolderLockTest, ASecondHolderInThisProcessIsRefusedNamingTheFirst) {
   const FolderLock first(out, "fmeanet train (fmea-net, seed 3)");
   EXPECT_EQ(first.lock_file(), out + "/.lock");
   EXPECT_THAT(refusal(out),
-              AllOf(HasSubstr(out + " is in use by another run (fmeanet train (fmea-net, seed 3), "
-                                    "pid " + std::to_string(::getpid()) + " on host "),
+              AllOf(HasSubstr(out +
+                              " is in use by another run (fmeanet train (fmea-net, seed 3), "
+                              "pid " +
+                              std::to_string(::getpid()) + " on host "),
                     HasSubstr("; lock file " + out + "/.lock); one run per folder")));
 }
 
@@ -139,7 +141,8 @@ TEST_F(FolderLockTest, AnotherProcessIsRefusedUntilTheHolderIsKilledThenTheFolde
   const std::string out = (dir_ / "run").string();
   Holder holder(out, "fmeanet train");
   const std::string message = refusal(out);
-  EXPECT_THAT(message, HasSubstr("(fmeanet train, pid " + std::to_string(holder.pid()) + " on host "));
+  EXPECT_THAT(message,
+              HasSubstr("(fmeanet train, pid " + std::to_string(holder.pid()) + " on host "));
   EXPECT_THAT(message, HasSubstr(" since 20"));  // the UTC start, 2026-12-22T02:10:00Z
   const pid_t killed = holder.pid();
   holder.kill();
@@ -214,7 +217,8 @@ TEST_F(FolderLockTest, AShareClearsTheRecordOfAKilledWholeFolderRun) {
   Holder(out, "killed earlier").kill();
   const FolderLock share(out, "fmeanet reproduce", "rank-0-of-2");
   // A whole-folder run refused now names the live share, not the dead run.
-  EXPECT_THAT(refusal(out), AllOf(HasSubstr("share rank-0-of-2"), Not(HasSubstr("killed earlier"))));
+  EXPECT_THAT(refusal(out),
+              AllOf(HasSubstr("share rank-0-of-2"), Not(HasSubstr("killed earlier"))));
 }
 
 TEST_F(FolderLockTest, CreatesTheFolderAndRefusesWhatIsNotAFolderOrALockFile) {
@@ -223,8 +227,9 @@ TEST_F(FolderLockTest, CreatesTheFolderAndRefusesWhatIsNotAFolderOrALockFile) {
   EXPECT_TRUE(fs::is_directory(nested));
 
   std::ofstream(dir_ / "file") << "not a folder";
-  EXPECT_THAT([&] { FolderLock((dir_ / "file").string(), "x"); },
-              ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("file: exists and is not a folder")));
+  EXPECT_THAT(
+      [&] { FolderLock((dir_ / "file").string(), "x"); },
+      ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("file: exists and is not a folder")));
   // A FIFO in the lock file's place is refused at once (opening it must not wait for a writer).
   fs::create_directories(dir_ / "fifo");
   ASSERT_EQ(::mkfifo((dir_ / "fifo" / ".lock").c_str(), 0600), 0);

@@ -23,8 +23,9 @@
 // metrics and losses are reduced over the ranks; `minibatch` is the global minibatch (each rank
 // takes minibatch / W of it) and its gradient, averaged over the ranks every minibatch, is the
 // one-process gradient of the union; fmea-net calibrates on every rank's events, so the tables
-// stay identical. Only rank 0 writes logs and checkpoints (and locks the folder). MACPO's trust-region step is
-// one-process only. docs/training.md lists what equals a one-process run exactly.
+// stay identical. Only rank 0 writes logs and checkpoints (and locks the folder). MACPO's
+// trust-region step is one-process only. docs/training.md lists what equals a one-process run
+// exactly.
 #pragma once
 
 #include "fmea/env/vec_env.hpp"

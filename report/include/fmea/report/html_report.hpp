@@ -55,12 +55,12 @@ std::string html_report(const ReportInputs& inputs);
 // What Graphviz is asked to draw, and for how long.
 struct DrawingLimits {
   // Nodes + links drawn at most. dot's layout time grows faster than the graph: measured with
-  // `dot -Tsvg` (Graphviz 2.43) on the shared 2-core machine, 0.2 s for the paper's 6 x 5 x 4
-  // graph (65 nodes and links), 0.7 s at 860 (20 x 20 x 20, dense), 2.3 s at 1,890 (30 x 30 x
-  // 30), 2.7 s at 3,002 (1 cause x 1,000 modes x 1 effect), 9 s at 3,320 (40 x 40 x 40), 16 s at
-  // 5,150 (50 x 50 x 50), 33 s at 9,002 (1 x 3,000 x 1); a 1 x 100,000 x 1 graph would take
-  // hours. 2,500 keeps a drawing within seconds, and a graph that large is no longer readable
-  // as a picture anyway (the report's tables hold every entry).
+  // `dot -Tsvg` (Graphviz 2.43) on the shared 2-core machine (load about 5), 0.2 s for the
+  // paper's 6 x 5 x 4 graph (65 nodes and links), 0.7 s at 860 (20 x 20 x 20, dense), 2.3 s at
+  // 1,890 (30 x 30 x 30), 2.7 s at 3,002 (1 cause x 1,000 modes x 1 effect), 9 s at 3,320
+  // (40 x 40 x 40), 16 s at 5,150 (50 x 50 x 50), 33 s at 9,002 (1 x 3,000 x 1); a 1 x 100,000
+  // x 1 graph would take hours. 2,500 keeps a drawing within seconds, and a graph that large is
+  // no longer readable as a picture anyway (the report's tables hold every entry).
   std::size_t max_elements = 2500;
   // dot is killed after this long (seconds, > 0): a bound for layouts slower than their size.
   double timeout_seconds = 30.0;
