@@ -26,6 +26,7 @@ fmea_library(semantics
     src/folder_lock.cpp
     src/csv.cpp
     src/printable.cpp
+    src/suggest.cpp
     src/worksheet.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/preset_data.cpp
   PUBLIC_DEPS Eigen3::Eigen Boost::headers nlohmann_json::nlohmann_json

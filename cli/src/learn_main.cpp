@@ -57,6 +57,30 @@ struct EvalArgs {
   std::vector<std::string> sets;
 };
 
+// The files a training run reads, under the names of its config (a preset matches no file).
+std::vector<cli::PathArg> run_inputs(const policy::TrainConfig& c) {
+  return {{c.world_graph, "world_graph"}, {c.prior_graph, "prior_graph"}, {c.map_file, "map_file"}};
+}
+
+// reproduce and curves write everything under --out (runs, priors, tables, logs): no file named
+// by a --set ("map_file=...", "fmea-net:prior_graph=...") may lie there. A --set that is not a
+// key=value of a file field is left to the command, which refuses a bad one with its message.
+void refuse_set_files_inside_out(const std::vector<std::string>& sets, const std::string& out) {
+  std::vector<cli::PathArg> inputs;
+  for (const std::string& assignment : sets) {
+    const auto eq = assignment.find('=');
+    if (eq == std::string::npos) continue;
+    std::string key = assignment.substr(0, eq);
+    if (const auto colon = key.find(':'); colon != std::string::npos) key.erase(0, colon + 1);
+    policy::TrainConfig probe;
+    for (const cli::PathArg& field : run_inputs(probe)) {
+      if (field.flag != key) continue;
+      inputs.push_back({assignment.substr(eq + 1), "--set " + assignment.substr(0, eq)});
+    }
+  }
+  cli::refuse_outputs_over_inputs({{out, "--out", /*folder=*/true}}, inputs);
+}
+
 policy::TrainConfig build_config(const TrainArgs& a) {
   policy::TrainConfig c;
   if (!a.config_file.empty()) c = policy::load_config_file(a.config_file);
@@ -121,8 +145,11 @@ void run_train(const TrainArgs& a) {
     cli::refuse_outputs_over_inputs(
         {{o + "/config.json", "--out"}, {o + "/train.csv", "--out"},
          {o + "/train.jsonl", "--out"}, {o + "/checkpoint", "--out", /*folder=*/true}},
-        {{a.config_file, "--config"}, {config.world_graph, "world_graph"},
-         {config.prior_graph, "prior_graph"}, {config.map_file, "map_file"}});
+        [&] {
+          auto inputs = run_inputs(config);
+          inputs.push_back({a.config_file, "--config"});
+          return inputs;
+        }());
     trainer = std::make_unique<policy::Trainer>(config, comm);
   }
   // Nothing is written before the output folder's lock is taken (config.json comes with it): a
@@ -441,6 +468,7 @@ int main(int argc, char** argv) {
     share_from_environment(repro.get());
     if (*repro_rank) repro->rank = **repro_rank;
     if (*repro_size) repro->world_size = **repro_size;
+    refuse_set_files_inside_out(repro->sets, repro->out);
     repro->learn_exe = std::filesystem::read_symlink("/proc/self/exe").string();
     repro->command_line = "fmeanet";
     for (int i = 1; i < argc; ++i) repro->command_line += std::string(" ") + argv[i];
@@ -480,6 +508,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   curves->add_flag("--dry-run", curves_options->dry_run, "print the runs, train nothing");
   curves->callback([curves_options, argc, argv] {
+    refuse_set_files_inside_out(curves_options->sets, curves_options->out);
     curves_options->learn_exe = std::filesystem::read_symlink("/proc/self/exe").string();
     curves_options->command_line = "fmeanet";
     for (int i = 1; i < argc; ++i) curves_options->command_line += std::string(" ") + argv[i];

@@ -3,6 +3,7 @@
 #include "commands.hpp"
 #include "fmea/semantics/printable.hpp"
 #include "fmea/semantics/strict_json.hpp"
+#include "fmea/semantics/suggest.hpp"
 
 #include <charconv>
 #include <algorithm>
@@ -117,9 +118,39 @@ void refuse_outputs_over_inputs(const std::vector<PathArg>& outputs,
   }
 }
 
+std::string did_you_mean(const CLI::App& app) {
+  // The command the words were given to: the last subcommand selected on the way down.
+  const CLI::App* command = &app;
+  for (auto chosen = command->get_subcommands(); !chosen.empty();
+       chosen = command->get_subcommands()) {
+    command = chosen.front();
+  }
+  std::vector<std::string> flags, subcommands;
+  for (const CLI::Option* option : command->get_options()) {
+    for (const std::string& name : option->get_lnames()) flags.push_back(name);
+  }
+  for (const CLI::App* sub : command->get_subcommands([](const CLI::App*) { return true; })) {
+    subcommands.push_back(sub->get_name());
+  }
+  std::string lines;
+  for (const std::string& word : app.remaining(/*recurse=*/true)) {
+    const bool flag = word.rfind("--", 0) == 0;
+    const std::string name = flag ? word.substr(2, word.find('=') - 2) : word;
+    if (const auto best = semantics::closest_name(name, flag ? flags : subcommands)) {
+      const std::string dashes = flag ? "--" : "";
+      lines += "\n" + dashes + name + ": did you mean '" + dashes + *best + "'?";
+    }
+  }
+  return lines;
+}
+
 int exit_on_parse_error(CLI::App& app, const CLI::ParseError& e) {
   if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
-  std::cerr << semantics::printable(e.what()) << "\nRun with --help for more information.\n";
+  // Words left unparsed (a mistyped flag: "not expected"; a mistyped command: "A subcommand is
+  // required") get the nearest known name.
+  const std::string hints = did_you_mean(app);
+  std::cerr << semantics::printable(e.what() + hints)
+            << "\nRun with --help for more information.\n";
   return e.get_exit_code();
 }
 

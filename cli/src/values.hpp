@@ -40,8 +40,12 @@ void refuse_outputs_over_inputs(const std::vector<PathArg>& outputs,
 
 // The front ends' reports of what went wrong, both with every byte a terminal could act on
 // escaped (semantics::printable: a message quotes input, which may hold ESC or BEL bytes).
-// A CLI11 parse error as CLI11 prints it (help and version unchanged), returning its exit code:
+// A CLI11 parse error as CLI11 prints it (help and version unchanged), returning its exit code;
+// for words left unparsed, a line "--num: did you mean '--n'?" per word near enough to one of the
+// command's flags (or, for a word that is no flag, its subcommands):
 int exit_on_parse_error(CLI::App& app, const CLI::ParseError& e);
+// Those lines for the words CLI11 left unparsed in `app` ("" when none is near a known name).
+std::string did_you_mean(const CLI::App& app);
 // Any other error: "fmeanet: error: MESSAGE" on stderr; returns 1.
 int exit_on_error(const std::exception& e);
 

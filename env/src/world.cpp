@@ -60,12 +60,16 @@ const WorldStep& CoverageWorld::step(std::span<const int> actions) {
 }
 
 StateView CoverageWorld::state() const {
+  if (!core_->started) throw std::logic_error("state() before reset()");
   const ObservationLayout& l = core_->sh->layout;
   return {{core_->out.state_grid, static_cast<std::size_t>(l.state_grid_size())},
           {core_->out.state_features, static_cast<std::size_t>(l.state_features)}};
 }
 
-const WorldStep& CoverageWorld::last() const { return core_->result; }
+const WorldStep& CoverageWorld::last() const {
+  if (!core_->started) throw std::logic_error("last() before reset()");
+  return core_->result;
+}
 const EnvConfig& CoverageWorld::config() const { return core_->sh->config; }
 const ObservationLayout& CoverageWorld::layout() const { return core_->sh->layout; }
 const MapSet& CoverageWorld::maps() const { return *core_->sh->maps; }

@@ -162,7 +162,7 @@ int run_curves(const CurvesOptions& o) {
       jobs.push_back(internal::train_job(o.learn_exe, o.out, t, status, threads, o.dry_run));
     }
   }
-  say("[curves] preset " + preset.name + " (" + preset.description + "), " +
+  say("[curves] preset " + preset.name + " (" + preset_text(preset, o.sets) + "), " +
       std::to_string(o.methods.size()) + " method(s) x " + std::to_string(o.seeds) +
       " seed(s): " + std::to_string(jobs.size()) + " run(s) to train (" + std::to_string(reused) +
       " finished reused), " + std::to_string(o.jobs) + " at once, " + std::to_string(threads) +
@@ -270,7 +270,7 @@ int run_curves(const CurvesOptions& o) {
   std::ostringstream md;
   md << "# Learning curves (`fmeanet curves`)\n\n"
      << "Command: `" << (o.command_line.empty() ? "fmeanet curves" : o.command_line) << "`\n\n"
-     << "Preset `" << preset.name << "`: " << preset.description << ". Curves: the training "
+     << "Preset `" << preset.name << "`: " << preset_text(preset, o.sets) << ". Curves: the training "
      << "episodes' safe coverage and violations (sampled actions, training maps), mean ± std "
      << "over seeds 1.." << o.seeds << ", trailing mean over " << o.smooth
      << " logged iterations (curves.csv). References: the ID suite's first " << eo.num_maps

@@ -218,6 +218,14 @@ Plan make_plan(const ReproduceOptions& options) {
   return plan;
 }
 
+std::string preset_text(const ReproducePreset& preset, const std::vector<std::string>& sets) {
+  std::string text = preset.description;
+  for (std::size_t i = 0; i < sets.size(); ++i) {
+    text += (i == 0 ? "; over the preset, every run (or the named method's): " : ", ") + sets[i];
+  }
+  return text;
+}
+
 int run_reproduce(const ReproduceOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   const Plan plan = make_plan(options);
@@ -237,19 +245,13 @@ int run_reproduce(const ReproduceOptions& options) {
   }
   const auto say = internal::progress_log(options.dry_run ? "" : options.out + "/reproduce.log");
   say("[reproduce] " + options.command_line);
-  say("[reproduce] preset " + plan.preset.name + " (" + plan.preset.description + "), " +
+  say("[reproduce] preset " + plan.preset.name + " (" + preset_text(plan.preset, options.sets) + "), " +
       std::to_string(options.seeds) + " seeds, tables " + [&] {
         std::string t;
         for (const auto& id : plan.tables) t += (t.empty() ? "" : " ") + id;
         return t;
       }() + "; " + std::to_string(plan.train.size()) + " training runs, " +
       std::to_string(plan.eval.size()) + " evaluations");
-  // The preset's budget above is before --set: say what every run gets instead.
-  if (!options.sets.empty()) {
-    std::string sets;
-    for (const auto& s : options.sets) sets += (sets.empty() ? "" : ", ") + s;
-    say("[reproduce] over the preset, every run (or the named method's): " + sets);
-  }
   if (!options.dry_run) write_corrupted_priors(options.out);
 
   const int threads = internal::threads_per_job(options.threads, options.jobs);

@@ -400,7 +400,7 @@ Written write_metric_table(const internal::TableSpec& spec, const ReproduceOptio
   std::ostringstream md, cv;
   Written w;
   md << "### Table " << spec.id << ": " << spec.title << "\n\n"
-     << "Preset `" << preset.name << "` (" << preset.description << "), " << o.seeds
+     << "Preset `" << preset.name << "` (" << preset_text(preset, o.sets) << "), " << o.seeds
      << " training seed(s), " << preset.eval_maps << " test maps x " << preset.episodes_per_map
      << " episode(s) per seed. Protocol: " << spec.protocol
      << ". Cells: ours, mean ± std over seeds; the paper's value below it. Reference rows: "
@@ -615,7 +615,7 @@ std::vector<std::string> write_tables(const Plan& plan, const ReproduceOptions& 
   std::ostringstream md;
   md << "# Reproduced tables (`fmeanet reproduce`)\n\n"
      << "Command: `" << (o.command_line.empty() ? "fmeanet reproduce" : o.command_line) << "`\n\n"
-     << "Preset `" << plan.preset.name << "`: " << plan.preset.description << "; " << o.seeds
+     << "Preset `" << plan.preset.name << "`: " << preset_text(plan.preset, o.sets) << "; " << o.seeds
      << " seed(s); " << o.jobs << " job(s) at once on " << machine_text() << "; wall time of "
      << "this invocation " << fixed(wall_seconds / 60.0, 1) << " min (runs reused from earlier "
      << "invocations not counted).\n\n"

@@ -3,6 +3,7 @@
 #include "fmea/env/config.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/strict_json.hpp"
+#include "fmea/semantics/suggest.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -25,22 +26,6 @@ std::string to_text(const T& v) {
   return o.str();
 }
 
-// Edit distance, for "did you mean" on unknown keys.
-std::size_t distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t prev = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t cur = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, prev + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      prev = cur;
-    }
-  }
-  return row[b.size()];
-}
-
 const ConfigField* find_field(const std::string& key) {
   for (const auto& f : config_fields()) {
     if (f.name == key) return &f;
@@ -49,17 +34,11 @@ const ConfigField* find_field(const std::string& key) {
 }
 
 [[noreturn]] void unknown_key(const std::string& where, const std::string& key) {
-  std::string best;
-  std::size_t best_d = 1000;
-  for (const auto& f : config_fields()) {
-    const auto d = distance(key, f.name);
-    if (d < best_d) {
-      best_d = d;
-      best = f.name;
-    }
-  }
+  std::vector<std::string> names;
+  for (const auto& f : config_fields()) names.push_back(f.name);
+  const auto best = semantics::closest_name(key, names);
   throw std::invalid_argument(where + "unknown key '" + key + "'" +
-                              (best_d <= 3 ? " (did you mean '" + best + "'?)" : ""));
+                              (best ? " (did you mean '" + *best + "'?)" : ""));
 }
 
 }  // namespace

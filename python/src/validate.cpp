@@ -194,9 +194,7 @@ int node_argument(const py::handle& value, const std::vector<std::string>& ids, 
 }
 
 double tolerance_argument(double value, const char* name) {
-  if (!std::isfinite(value) || value < 0.0) {
-    refuse(std::string(name) + " = " + number_text(value) + ", expected a finite number >= 0");
-  }
+  if (std::string error; !semantics::is_valid_tolerance(value, name, &error)) refuse(error);
   return value;
 }
 

@@ -89,7 +89,8 @@ int node_argument(const py::handle& value, const std::vector<std::string>& ids, 
 
 // ---- Scalars ----
 
-// A tolerance: finite and >= 0 (NaN would make every comparison false, a negative one refuse all).
+// A tolerance: semantics::is_valid_tolerance, finite and in [0, 1) like the C++ options (NaN would
+// make every comparison false, a negative one refuse all, 1 accept a row of zeros).
 double tolerance_argument(double value, const char* name);
 // Digits after the decimal point of a formatted table: 0..17 (a double holds 17 significant ones).
 int precision_argument(int value, const char* name);

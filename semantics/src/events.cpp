@@ -471,8 +471,23 @@ struct FileCloser {
 
 }  // namespace
 
+bool EventLogOptions::is_valid(std::string* error) const {
+  return is_valid_tolerance(belief_tolerance, "belief_tolerance", error);
+}
+
+namespace {
+
+void require_valid(const EventLogOptions& options) {
+  if (std::string error; !options.is_valid(&error)) {
+    throw std::invalid_argument("invalid EventLogOptions: " + error);
+  }
+}
+
+}  // namespace
+
 EventLog parse_event_log(const std::string& text, const Schema& schema,
                          const EventLogOptions& options, const std::string& source) {
+  require_valid(options);
   EventLog log;
   log.events.reserve(static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) + 1);
   LineReader reader(schema, options, source, &log);
@@ -483,6 +498,7 @@ EventLog parse_event_log(const std::string& text, const Schema& schema,
 
 EventLog load_event_log(const std::string& path, const Schema& schema,
                         const EventLogOptions& options) {
+  require_valid(options);
   // Read in chunks rather than the whole file at once: fresh pages are what a large log costs
   // most (on some VMs a page fault is ~15 us, more than parsing the 40 lines it holds).
   require_regular_file(path);  // /dev/zero or a FIFO would be read forever

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <iomanip>
 #include <sstream>
+#include <stdexcept>
 
 namespace fmea::semantics {
 namespace {
@@ -238,7 +239,20 @@ void FmeaGraph::normalize_rows() {
   }
 }
 
+bool is_valid_tolerance(double value, const char* name, std::string* error) {
+  if (std::isfinite(value) && value >= 0.0 && value < 1.0) return true;
+  *error = std::string(name) + " = " + fmt(value) + ", expected a finite number in [0, 1)";
+  return false;
+}
+
+bool ValidateOptions::is_valid(std::string* error) const {
+  return is_valid_tolerance(row_sum_tolerance, "row_sum_tolerance", error);
+}
+
 void FmeaGraph::validate(const ValidateOptions& options) const {
+  if (std::string error; !options.is_valid(&error)) {
+    throw std::invalid_argument("invalid ValidateOptions: " + error);
+  }
   std::vector<std::string> problems;
   const std::string w = where();
   if (causes_.empty() || modes_.empty() || effects_.empty()) {

@@ -29,6 +29,7 @@ std::optional<int> Schema::effect_index(const std::string& id) const {
 Vector Tables::cause_severity() const { return w_cm * (w_me * severity); }
 
 std::string Tables::check(double tol) const {
+  if (std::string error; !is_valid_tolerance(tol, "tol", &error)) return error;
   std::ostringstream err;
   const auto c = schema.cause_ids.size(), m = schema.mode_ids.size(),
              e = schema.effect_ids.size();

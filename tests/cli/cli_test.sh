@@ -28,6 +28,11 @@ printf '{"name": "x",\n  "causes": [{"id": "a"}],\n  "modes": [{"id": "m"}],\n  
 check row-sum 1 "cause 'a': outgoing p sum to 0.5" -- "$bin" graph validate "$work/bad.json"
 printf '{"name": "x",\n "causes": [,]}' > "$work/broken.json"
 check malformed 1 "broken.json:2:13: malformed JSON" -- "$bin" graph validate "$work/broken.json"
+# A mistyped flag or command is named with the nearest known one (the tour's `--num` for `--n`).
+check flag-typo 109 "--num: did you mean '--n'\?" -- "$bin" simulate-events --truth paper-true --num 100 --out "$work/typo.jsonl"
+check command-typo 106 "calibrat: did you mean 'calibrate'\?" -- "$bin" calibrat --prior paper-true
+check flag-far-from-all 109 "not expected" -- "$bin" graph validate paper-true --zzzzzzzz
+check flag-far-no-guess 0 "" -- bash -c "! '$bin' graph validate paper-true --zzzzzzzz 2>&1 | grep -q 'did you mean'"
 check missing 1 "no such file, and not a preset" -- "$bin" graph validate "$work/none.json"
 check no-command 106 "" -- "$bin"
 check help-lists-train 0 "train" -- "$bin" --help
@@ -100,6 +105,7 @@ if [[ "$learn" == required && -x "$1/cli/fmeanet-learn" ]]; then
     "$scripts/compare_settings.sh" -b "$1" a
   check train-bad-set 1 "did you mean 'gamma'" -- "$bin" train --set gamm=0.9 --out "$work/r2"
   check train-bad-method 1 "unknown method 'fmea'" -- "$bin" train --method fmea --out "$work/r3"
+  check train-flag-typo 109 "--stepz: did you mean '--steps'\?" -- "$bin" train --stepz 10 --out "$work/r4"
   # Two processes on 127.0.0.1, rendezvous from the environment as torchrun sets it; rank 1 in the
   # background, rank 0 checked.
   port=$(( 20000 + $$ % 20000 ))

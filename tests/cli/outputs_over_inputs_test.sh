@@ -79,6 +79,15 @@ if [[ -x "$1/cli/fmeanet-learn" ]]; then
   check frontier-over-learner 1 "--out '.*frontier.json' $same --learner" -- \
     bash -c "mkdir -p fr && cp r.json fr/frontier.json && '$bin' frontier --config run/my.json --maps 1 --episodes-per-map 1 --learner x=fr/frontier.json --out fr"
   unchanged learn
+  # reproduce and curves write all of --out (runs, priors, tables): no --set file may lie there,
+  # a method's own --set (METHOD:key=value) included. Refused before a lock, a log or a run.
+  mkdir -p rp && cp prior.json rp/mine.json && snapshot rp/mine.json
+  check reproduce-set-file-inside-out 1 "--set fmea-net:prior_graph 'rp/mine.json' $inside --out 'rp'" -- \
+    "$bin" reproduce --preset tiny --seeds 1 --table II --out rp --set fmea-net:prior_graph=rp/mine.json
+  check curves-set-file-inside-out 1 "--set map_file '.*rp/mine.json' $inside --out 'rp'" -- \
+    "$bin" curves --preset tiny --seeds 1 --out rp --set "map_file=$work/rp/mine.json"
+  check reproduce-refused-wrote-nothing 0 "" -- test "$(ls -A rp)" = mine.json
+  unchanged reproduce
 fi
 
 # --- class 7: control bytes of an input are shown escaped, never sent to the terminal ---------

@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <functional>
+#include <utility>
 #include <set>
 
 namespace fmea::env {
@@ -574,7 +576,20 @@ TEST(CoverageWorld, TerminatesAtTheCoverageThreshold) {
 TEST(CoverageWorld, RejectsMisuseWithClearMessages) {
   CoverageWorld w(EnvConfig{});
   EXPECT_THROW(w.step(std::vector<int>(5, 0)), std::logic_error);
+  // Before the first reset there is no state and no last step (their buffers hold nothing yet).
+  for (const auto& [call, what] :
+       {std::pair<std::function<void()>, std::string>{[&] { (void)w.state(); }, "state()"},
+        {[&] { (void)w.last(); }, "last()"}}) {
+    try {
+      call();
+      ADD_FAILURE() << what << " before reset() returned";
+    } catch (const std::logic_error& e) {
+      EXPECT_EQ(std::string(e.what()), what + " before reset()");
+    }
+  }
   w.reset(0);
+  EXPECT_NO_THROW((void)w.state());
+  EXPECT_NO_THROW((void)w.last());
   try {
     w.step(std::vector<int>(4, 0));
     FAIL();

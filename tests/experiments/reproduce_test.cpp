@@ -254,6 +254,8 @@ TEST(ReproduceTables, MeanAndSampleStdOverSeedsBesideThePaper) {
   o.tables = {"II"};
   o.seeds = 2;
   o.out = temp_dir("tables");
+  // Runs trained with another budget than the preset's: the headers must say so.
+  o.sets = {"total_agent_steps=1500000", "fmea-net:beta=0.1"};
   const Plan plan = make_plan(o);
   // Hand-made reports for every run but static-fmea seed 2.
   for (const auto& e : plan.eval) {
@@ -324,6 +326,11 @@ TEST(ReproduceTables, MeanAndSampleStdOverSeedsBesideThePaper) {
   std::stringstream text;
   text << md.rdbuf();
   EXPECT_NE(text.str().find("50.00 ± 0.00 (1/2 seeds)"), std::string::npos) << text.str();
+  EXPECT_NE(text.str().find("600,000 agent-steps per run, actor_lr 1e-3; over the preset, every "
+                            "run (or the named method's): total_agent_steps=1500000, "
+                            "fmea-net:beta=0.1), 2 training seed(s)"),
+            std::string::npos)
+      << text.str();
   // Table II's runs are trained with the mis-specified prior: its header says how much a planner
   // gains from the true tables in that world (today's regions layout: near nothing).
   EXPECT_NE(text.str().find("Semantic headroom, 10x10, N=3"), std::string::npos) << text.str();

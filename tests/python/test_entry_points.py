@@ -271,8 +271,8 @@ def test_ids_and_counts():
 
 # ---- Tolerances and digits ----
 
-@pytest.mark.parametrize("bad", [float("nan"), -1.0, float("inf")])
-def test_tolerances_are_finite_and_not_negative(bad):
+@pytest.mark.parametrize("bad", [float("nan"), -1.0, float("inf"), 1.0])
+def test_tolerances_are_finite_and_in_zero_one(bad):
     text = TRUE.to_graph().to_json()
     line = '{"cause": "%s"}\n' % TRUE.cause_ids[0]
     calls = {
@@ -281,8 +281,8 @@ def test_tolerances_are_finite_and_not_negative(bad):
         "belief_tolerance": lambda: fmeanet.parse_event_log(line, TRUE, belief_tolerance=bad),
     }
     for name, call in calls.items():
-        shown = {"nan": "nan", "-1.0": "-1", "inf": "inf"}[repr(bad)]
-        assert message(call) == f"{name} = {shown}, expected a finite number >= 0"
+        shown = {"nan": "nan", "-1.0": "-1", "inf": "inf", "1.0": "1"}[repr(bad)]
+        assert message(call) == f"{name} = {shown}, expected a finite number in [0, 1)"
 
 
 def test_precision_of_to_text():

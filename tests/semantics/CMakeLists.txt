@@ -10,6 +10,7 @@ fmea_test(semantics_tests
     json_io_test.cpp
     presets_test.cpp
     printable_test.cpp
+    suggest_test.cpp
     strict_json_test.cpp
     tables_test.cpp
     worksheet_test.cpp

@@ -443,6 +443,26 @@ TEST(Events, BeliefToleranceIsAnOption) {
   EXPECT_EQ(parse_event_log(line, schema, loose).events.size(), 1u);
 }
 
+TEST(Events, BeliefToleranceThatIsNoneIsRefusedBeforeReading) {
+  const Schema schema = paper_tables().schema;
+  const std::string line = R"({"cause_belief": {"loose_gravel": 0.5, "low_battery": 0.5}})";
+  const auto path = std::filesystem::path(::testing::TempDir()) / "fmea_events_tolerance.jsonl";
+  {
+    std::ofstream(path) << line << "\n";
+  }
+  for (double bad : {std::nan(""), -1.0, 1.0}) {
+    EventLogOptions options;
+    options.belief_tolerance = bad;
+    std::string error;
+    EXPECT_FALSE(options.is_valid(&error)) << bad;
+    EXPECT_THAT(error, HasSubstr("belief_tolerance = "));
+    EXPECT_THROW(parse_event_log(line, schema, options), std::invalid_argument) << bad;
+    EXPECT_THROW(load_event_log(path.string(), schema, options), std::invalid_argument) << bad;
+    EXPECT_THAT(paper_tables().check(bad), HasSubstr("tol = "));  // Tables::check alike
+  }
+  std::filesystem::remove(path);
+}
+
 TEST(Events, SaveAndLoad) {
   const Tables t = paper_tables();
   const auto dir = std::filesystem::path(::testing::TempDir()) / "fmea_events_test";

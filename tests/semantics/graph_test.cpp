@@ -6,6 +6,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -302,6 +303,30 @@ TEST(Graph, ValidateRejectsRowSumWithTheSum) {
   ValidateOptions loose;
   loose.row_sum_tolerance = 0.02;
   EXPECT_NO_THROW(far.validate(loose));
+}
+
+TEST(Graph, ValidateRefusesToleranceThatIsNone) {
+  // NaN made every row "off"; a negative one refused every graph; 1 accepted rows of zeros.
+  const FmeaGraph g = small_graph();
+  for (double bad : {std::nan(""), -1e-6, 1.0, HUGE_VAL}) {
+    ValidateOptions options;
+    options.row_sum_tolerance = bad;
+    std::string error;
+    EXPECT_FALSE(options.is_valid(&error)) << bad;
+    EXPECT_THAT(error, HasSubstr("row_sum_tolerance = "));
+    EXPECT_THAT(error, HasSubstr("expected a finite number in [0, 1)"));
+    try {
+      g.validate(options);
+      ADD_FAILURE() << "validate accepted row_sum_tolerance " << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()), "invalid ValidateOptions: " + error);
+    }
+  }
+  ValidateOptions exact;
+  exact.row_sum_tolerance = 0.0;
+  std::string error;
+  EXPECT_TRUE(exact.is_valid(&error)) << error;
+  EXPECT_NO_THROW(g.validate(exact));  // 0.6 + 0.4 and 0.5 + 0.5 are exactly 1 in binary
 }
 
 TEST(Graph, ValidateRejectsNodesWithoutOutgoingLinks) {

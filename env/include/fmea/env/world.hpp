@@ -165,6 +165,8 @@ class CoverageWorld {
   // wrong count or value, std::logic_error before reset() or after the episode ended.
   const WorldStep& step(std::span<const int> actions);
 
+  // The centralized state and the last reset()'s or step()'s result; std::logic_error before the
+  // first reset() (there is none yet).
   StateView state() const;
   const WorldStep& last() const;
 

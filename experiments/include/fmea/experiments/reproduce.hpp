@@ -52,6 +52,11 @@ struct ReproducePreset {
   std::string description;
 };
 
+// The preset's description as the runs had it: with the user's --set assignments after it
+// ("...; over the preset, every run (or the named method's): total_agent_steps=1500000"), so that
+// a table header never states the preset's budget for runs trained with another.
+std::string preset_text(const ReproducePreset& preset, const std::vector<std::string>& sets);
+
 // "tiny" (the regression check of `make test`), "quick", "paper".
 const std::vector<std::string>& preset_names();
 // Throws std::invalid_argument naming the known presets.

@@ -45,6 +45,10 @@ struct EventLogOptions {
   bool skip_bad = false;
   // Tolerance on |sum of cause_belief - 1|.
   double belief_tolerance = 1e-6;
+
+  // is_valid_tolerance(belief_tolerance); parse_event_log and load_event_log throw
+  // std::invalid_argument("invalid EventLogOptions: ...") otherwise, before reading a line.
+  bool is_valid(std::string* error) const;
 };
 
 struct EventLog {

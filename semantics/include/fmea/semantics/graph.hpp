@@ -84,9 +84,18 @@ class NodeRef {
   Vertex vertex_;
 };
 
+// A tolerance on |sum - 1| of a distribution (a row of a table, a belief over causes): true if
+// `value` is finite and in [0, 1) (1 would accept a row of zeros); otherwise false with
+// "<name> = <value>, expected a finite number in [0, 1)" in *error. Shared by ValidateOptions,
+// EventLogOptions and the Python bindings' tolerance arguments.
+bool is_valid_tolerance(double value, const char* name, std::string* error);
+
 struct ValidateOptions {
   // Tolerance on |sum of outgoing p - 1| for every cause and mode.
   double row_sum_tolerance = 1e-6;
+
+  // is_valid_tolerance(row_sum_tolerance); validate() throws std::invalid_argument otherwise.
+  bool is_valid(std::string* error) const;
 };
 
 class FmeaGraph {

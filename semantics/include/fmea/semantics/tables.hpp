@@ -59,7 +59,7 @@ struct Tables {
   Vector cause_severity() const;
 
   // Empty string if consistent; otherwise what is wrong (shapes, support, row sums beyond `tol`,
-  // negative entries, severities).
+  // negative entries, severities), or why `tol` is no tolerance (is_valid_tolerance).
   std::string check(double tol = 1e-6) const;
 };
 
