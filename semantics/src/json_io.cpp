@@ -2,6 +2,7 @@
 
 #include "fmea/semantics/presets.hpp"
 #include "fmea/semantics/strict_json.hpp"
+#include "fmea/semantics/suggest.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -334,8 +335,9 @@ FmeaGraph load_graph_or_preset(const std::string& path_or_preset) {
     }
     std::string names;
     for (const auto& n : preset_names()) names += (names.empty() ? "" : ", ") + n;
-    throw GraphError({path_or_preset + ": no such file, and not a preset (presets: " + names +
-                      ")"});
+    const auto near = closest_name(path_or_preset, preset_names());
+    throw GraphError({path_or_preset + ": no such file, and not a preset (" +
+                      (near ? "did you mean '" + *near + "'? " : "") + "presets: " + names + ")"});
   }
   return load_graph(path_or_preset);
 }

@@ -33,7 +33,8 @@ check flag-typo 109 "--num: did you mean '--n'\?" -- "$bin" simulate-events --tr
 check command-typo 106 "calibrat: did you mean 'calibrate'\?" -- "$bin" calibrat --prior paper-true
 check flag-far-from-all 109 "not expected" -- "$bin" graph validate paper-true --zzzzzzzz
 check flag-far-no-guess 0 "" -- bash -c "! '$bin' graph validate paper-true --zzzzzzzz 2>&1 | grep -q 'did you mean'"
-check missing 1 "no such file, and not a preset" -- "$bin" graph validate "$work/none.json"
+check missing 1 "no such file, and not a preset \(presets: " -- "$bin" graph validate "$work/none.json"
+check preset-typo 1 "paper-tru: no such file, and not a preset \(did you mean 'paper-true'\? presets: " -- "$bin" graph validate paper-tru
 check no-command 106 "" -- "$bin"
 check help-lists-train 0 "train" -- "$bin" --help
 
