@@ -66,14 +66,14 @@ std::vector<cli::PathArg> run_inputs(const policy::TrainConfig& c) {
 // by a --set ("map_file=...", "fmea-net:prior_graph=...") may lie there. A --set that is not a
 // key=value of a file field is left to the command, which refuses a bad one with its message.
 void refuse_set_files_inside_out(const std::vector<std::string>& sets, const std::string& out) {
+  const std::vector<cli::PathArg> file_fields = run_inputs(policy::TrainConfig{});
   std::vector<cli::PathArg> inputs;
   for (const std::string& assignment : sets) {
     const auto eq = assignment.find('=');
     if (eq == std::string::npos) continue;
     std::string key = assignment.substr(0, eq);
     if (const auto colon = key.find(':'); colon != std::string::npos) key.erase(0, colon + 1);
-    policy::TrainConfig probe;
-    for (const cli::PathArg& field : run_inputs(probe)) {
+    for (const cli::PathArg& field : file_fields) {
       if (field.flag != key) continue;
       inputs.push_back({assignment.substr(eq + 1), "--set " + assignment.substr(0, eq)});
     }

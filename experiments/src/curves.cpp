@@ -270,9 +270,10 @@ int run_curves(const CurvesOptions& o) {
   std::ostringstream md;
   md << "# Learning curves (`fmeanet curves`)\n\n"
      << "Command: `" << (o.command_line.empty() ? "fmeanet curves" : o.command_line) << "`\n\n"
-     << "Preset `" << preset.name << "`: " << preset_text(preset, o.sets) << ". Curves: the training "
-     << "episodes' safe coverage and violations (sampled actions, training maps), mean ± std "
-     << "over seeds 1.." << o.seeds << ", trailing mean over " << o.smooth
+     << "Preset `" << preset.name << "`: " << preset_text(preset, o.sets)
+     << ". Curves: the training episodes' safe coverage and violations (sampled actions, "
+     << "training maps), mean ± std over seeds 1.." << o.seeds << ", trailing mean over "
+     << o.smooth
      << " logged iterations (curves.csv). References: the ID suite's first " << eo.num_maps
      << " maps x " << eo.episodes_per_map << " episode(s) (references.csv; oracle-risk plans "
      << "with the true w_k, lambda " << fixed(o.lambda, 1) << ").\n\n"

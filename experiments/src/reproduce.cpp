@@ -245,8 +245,8 @@ int run_reproduce(const ReproduceOptions& options) {
   }
   const auto say = internal::progress_log(options.dry_run ? "" : options.out + "/reproduce.log");
   say("[reproduce] " + options.command_line);
-  say("[reproduce] preset " + plan.preset.name + " (" + preset_text(plan.preset, options.sets) + "), " +
-      std::to_string(options.seeds) + " seeds, tables " + [&] {
+  say("[reproduce] preset " + plan.preset.name + " (" + preset_text(plan.preset, options.sets) +
+      "), " + std::to_string(options.seeds) + " seeds, tables " + [&] {
         std::string t;
         for (const auto& id : plan.tables) t += (t.empty() ? "" : " ") + id;
         return t;

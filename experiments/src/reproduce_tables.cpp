@@ -615,7 +615,8 @@ std::vector<std::string> write_tables(const Plan& plan, const ReproduceOptions& 
   std::ostringstream md;
   md << "# Reproduced tables (`fmeanet reproduce`)\n\n"
      << "Command: `" << (o.command_line.empty() ? "fmeanet reproduce" : o.command_line) << "`\n\n"
-     << "Preset `" << plan.preset.name << "`: " << preset_text(plan.preset, o.sets) << "; " << o.seeds
+     << "Preset `" << plan.preset.name << "`: " << preset_text(plan.preset, o.sets) << "; "
+     << o.seeds
      << " seed(s); " << o.jobs << " job(s) at once on " << machine_text() << "; wall time of "
      << "this invocation " << fixed(wall_seconds / 60.0, 1) << " min (runs reused from earlier "
      << "invocations not counted).\n\n"

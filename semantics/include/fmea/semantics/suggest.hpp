@@ -21,6 +21,7 @@ std::size_t edit_distance(std::string_view a, std::string_view b);
 // a prefix of the other ("num" for "n", "seed" for "seeds"). Nothing for an exact match (nothing
 // was mistyped), an empty list or a word far from every name ("bogus" is 3 from "out": nothing).
 // Callers strip what all names share, such as a flag's "--".
-std::optional<std::string> closest_name(std::string_view word, const std::vector<std::string>& names);
+std::optional<std::string> closest_name(std::string_view word,
+                                        const std::vector<std::string>& names);
 
 }  // namespace fmea::semantics
