@@ -49,6 +49,34 @@ bool lies_inside(const std::string& path, const std::string& folder) {
   return std::mismatch(f.begin(), f.end(), p.begin(), p.end()).first == f.end();
 }
 
+// The "did you mean" lines of exit_on_parse_error for the words CLI11 left unparsed in `app` (""
+// when none is near a known name).
+std::string did_you_mean(const CLI::App& app) {
+  // The command the words were given to: the last subcommand selected on the way down.
+  const CLI::App* command = &app;
+  for (auto chosen = command->get_subcommands(); !chosen.empty();
+       chosen = command->get_subcommands()) {
+    command = chosen.front();
+  }
+  std::vector<std::string> flags, subcommands;
+  for (const CLI::Option* option : command->get_options()) {
+    for (const std::string& name : option->get_lnames()) flags.push_back(name);
+  }
+  for (const CLI::App* sub : command->get_subcommands([](const CLI::App*) { return true; })) {
+    subcommands.push_back(sub->get_name());
+  }
+  std::string lines;
+  for (const std::string& word : app.remaining(/*recurse=*/true)) {
+    const bool flag = word.rfind("--", 0) == 0;
+    const std::string name = flag ? word.substr(2, word.find('=') - 2) : word;
+    if (const auto best = semantics::closest_name(name, flag ? flags : subcommands)) {
+      const std::string dashes = flag ? "--" : "";
+      lines += "\n" + dashes + name + ": did you mean '" + dashes + *best + "'?";
+    }
+  }
+  return lines;
+}
+
 }  // namespace
 
 CLI::Validator finite_number() {
@@ -116,32 +144,6 @@ void refuse_outputs_over_inputs(const std::vector<PathArg>& outputs,
       }
     }
   }
-}
-
-std::string did_you_mean(const CLI::App& app) {
-  // The command the words were given to: the last subcommand selected on the way down.
-  const CLI::App* command = &app;
-  for (auto chosen = command->get_subcommands(); !chosen.empty();
-       chosen = command->get_subcommands()) {
-    command = chosen.front();
-  }
-  std::vector<std::string> flags, subcommands;
-  for (const CLI::Option* option : command->get_options()) {
-    for (const std::string& name : option->get_lnames()) flags.push_back(name);
-  }
-  for (const CLI::App* sub : command->get_subcommands([](const CLI::App*) { return true; })) {
-    subcommands.push_back(sub->get_name());
-  }
-  std::string lines;
-  for (const std::string& word : app.remaining(/*recurse=*/true)) {
-    const bool flag = word.rfind("--", 0) == 0;
-    const std::string name = flag ? word.substr(2, word.find('=') - 2) : word;
-    if (const auto best = semantics::closest_name(name, flag ? flags : subcommands)) {
-      const std::string dashes = flag ? "--" : "";
-      lines += "\n" + dashes + name + ": did you mean '" + dashes + *best + "'?";
-    }
-  }
-  return lines;
 }
 
 int exit_on_parse_error(CLI::App& app, const CLI::ParseError& e) {

@@ -44,8 +44,6 @@ void refuse_outputs_over_inputs(const std::vector<PathArg>& outputs,
 // for words left unparsed, a line "--num: did you mean '--n'?" per word near enough to one of the
 // command's flags (or, for a word that is no flag, its subcommands):
 int exit_on_parse_error(CLI::App& app, const CLI::ParseError& e);
-// Those lines for the words CLI11 left unparsed in `app` ("" when none is near a known name).
-std::string did_you_mean(const CLI::App& app);
 // Any other error: "fmeanet: error: MESSAGE" on stderr; returns 1.
 int exit_on_error(const std::exception& e);
 

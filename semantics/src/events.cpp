@@ -469,14 +469,6 @@ struct FileCloser {
   void operator()(std::FILE* f) const { std::fclose(f); }
 };
 
-}  // namespace
-
-bool EventLogOptions::is_valid(std::string* error) const {
-  return is_valid_tolerance(belief_tolerance, "belief_tolerance", error);
-}
-
-namespace {
-
 void require_valid(const EventLogOptions& options) {
   if (std::string error; !options.is_valid(&error)) {
     throw std::invalid_argument("invalid EventLogOptions: " + error);
@@ -484,6 +476,10 @@ void require_valid(const EventLogOptions& options) {
 }
 
 }  // namespace
+
+bool EventLogOptions::is_valid(std::string* error) const {
+  return is_valid_tolerance(belief_tolerance, "belief_tolerance", error);
+}
 
 EventLog parse_event_log(const std::string& text, const Schema& schema,
                          const EventLogOptions& options, const std::string& source) {
