@@ -24,7 +24,7 @@ fmea_warnings(fmeanet_python)
 target_link_options(fmeanet_python PRIVATE -Wl,-Bsymbolic)
 
 # The pure-Python files, copied next to the extension at build time.
-set(FMEA_PYTHON_FILES __init__.py env.py spaces.py)
+set(FMEA_PYTHON_FILES __init__.py _checks.py env.py spaces.py vector.py)
 set(copied "")
 foreach(f IN LISTS FMEA_PYTHON_FILES)
   add_custom_command(OUTPUT ${FMEA_PYTHON_PACKAGE_DIR}/${f}

@@ -9,7 +9,9 @@
 #include <cairo.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 #include <sstream>
@@ -257,12 +259,22 @@ void TrailRecorder::record(const CoverageWorld& world) {
   for (std::size_t i = 0; i < positions.size(); ++i) trails_[i].push_back(positions[i]);
 }
 
-void render_image(const Scene& scene, const std::string& path, const RenderOptions& options) {
+namespace {
+
+// The page of a scene: the map, the legend beside it and the title above, never cutting off the
+// title. Throws std::invalid_argument for a cell size outside 2..400.
+struct Page {
+  int width = 0, height = 0;
+  double title_h = 0.0;
+};
+
+Page page_of(const Scene& scene, const RenderOptions& options) {
   if (options.cell_size < 2 || options.cell_size > 400) {
     throw std::invalid_argument("render: cell_size = " + std::to_string(options.cell_size) +
                                 ", expected 2..400 pixels");
   }
-  const double title_h = scene.title.empty() ? 0.0 : 24.0;
+  Page page;
+  page.title_h = scene.title.empty() ? 0.0 : 24.0;
   const double legend_w = options.legend ? 300.0 : 0.0;
   const double legend_h = options.legend ? 22.0 + 20.0 * scene.map.num_causes + 52.0 : 0.0;
   double title_w = 0.0;
@@ -277,11 +289,17 @@ void render_image(const Scene& scene, const std::string& path, const RenderOptio
     cairo_text_extents(cr.get(), scene.title.c_str(), &ext);
     title_w = ext.x_advance + 24.0;
   }
-  const int width = static_cast<int>(
+  page.width = static_cast<int>(
       std::max(24.0 + scene.map.width * options.cell_size + legend_w, title_w));
-  const int height = static_cast<int>(
-      24.0 + title_h + std::max<double>(scene.map.height * options.cell_size, legend_h));
+  page.height = static_cast<int>(
+      24.0 + page.title_h + std::max<double>(scene.map.height * options.cell_size, legend_h));
+  return page;
+}
 
+}  // namespace
+
+void render_image(const Scene& scene, const std::string& path, const RenderOptions& options) {
+  const Page page = page_of(scene, options);
   // Unlike data files, an image is not given folders it lacks (a typo in --out stays an error).
   const std::filesystem::path parent = std::filesystem::path(path).parent_path();
   if (!parent.empty() && !std::filesystem::is_directory(parent)) {
@@ -289,13 +307,55 @@ void render_image(const Scene& scene, const std::string& path, const RenderOptio
                              "' does not exist");
   }
   try {
-    write_drawing(path, width, height,
-                  [&](cairo_t* cr) { draw(cr, scene, options, title_h); });
+    write_drawing(path, page.width, page.height,
+                  [&](cairo_t* cr) { draw(cr, scene, options, page.title_h); });
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("render: ") + e.what());
   } catch (const std::runtime_error& e) {
     throw std::runtime_error(std::string("render: ") + e.what());
   }
+}
+
+RgbImage render_rgb(const Scene& scene, const RenderOptions& options) {
+  const Page page = page_of(scene, options);
+  std::unique_ptr<cairo_surface_t, SurfaceDeleter> surface(
+      cairo_image_surface_create(CAIRO_FORMAT_RGB24, page.width, page.height));
+  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) {
+    throw std::runtime_error(std::string("render: cannot create a ") +
+                             std::to_string(page.width) + " x " + std::to_string(page.height) +
+                             " picture: " +
+                             cairo_status_to_string(cairo_surface_status(surface.get())));
+  }
+  {
+    std::unique_ptr<cairo_t, ContextDeleter> cr(cairo_create(surface.get()));
+    cairo_set_source_rgb(cr.get(), 1, 1, 1);
+    cairo_paint(cr.get());
+    draw(cr.get(), scene, options, page.title_h);
+    if (cairo_status(cr.get()) != CAIRO_STATUS_SUCCESS) {
+      throw std::runtime_error(std::string("render: drawing failed: ") +
+                               cairo_status_to_string(cairo_status(cr.get())));
+    }
+  }
+  cairo_surface_flush(surface.get());
+  // RGB24 keeps each pixel in a native-endian 32-bit word 0x00RRGGBB, rows `stride` bytes apart.
+  RgbImage image;
+  image.width = page.width;
+  image.height = page.height;
+  image.pixels.resize(static_cast<std::size_t>(page.width) * page.height * 3);
+  const unsigned char* data = cairo_image_surface_get_data(surface.get());
+  const int stride = cairo_image_surface_get_stride(surface.get());
+  std::uint8_t* out = image.pixels.data();
+  for (int y = 0; y < page.height; ++y) {
+    const unsigned char* row = data + static_cast<std::ptrdiff_t>(y) * stride;
+    for (int x = 0; x < page.width; ++x) {
+      std::uint32_t word;
+      std::memcpy(&word, row + 4 * static_cast<std::ptrdiff_t>(x), sizeof word);
+      *out++ = static_cast<std::uint8_t>(word >> 16);
+      *out++ = static_cast<std::uint8_t>(word >> 8);
+      *out++ = static_cast<std::uint8_t>(word);
+    }
+  }
+  return image;
 }
 
 void write_drawing(const std::string& path, int width, int height,

@@ -11,18 +11,25 @@ into dicts keyed by agent name:
 - `reset(seed=None, options=None) -> (observations, infos)`. A seed (an integer 0..2**64-1)
   starts the episode the C++ `World.reset(seed)` starts; without one, the next episode of the last
   seed's sequence (its seed drawn by numpy.random.SeedSequence([seed, episode])). options:
-  {"map_index": i}.
+  {"map_index": i}; a wrong map_index is refused (ValueError), an option this env does not know
+  is ignored with a UserWarning, once per key and env (as Gymnasium and PettingZoo environments
+  do: tools built on their APIs pass options of their own).
 - `step(actions) -> (observations, rewards, terminations, truncations, infos)`; `actions` must
   be a dict holding one action for each agent in `agents` and nothing else, each an element of
   `action_space(agent)`: an integer 0..4 (a float, even 2.0, is refused as the space refuses it).
 - observations: {"view": float32 [C, V, V], "features": float32 [F]} per agent (copies; layout in
-  env/include/fmea/env/world.hpp); `infos[agent]["cost"]` the agent's cost this step
-  (safety-gymnasium's convention), with "violation", "alive", "hazard_class", "position",
-  "action" (as executed), "failure" and "events" (its diagnostic reports, fmeanet.Event).
+  env/include/fmea/env/world.hpp); `infos[agent]["cost"]` the agent's cost this step (the
+  convention of safety-gymnasium's Gymnasium-compatibility wrapper), with "violation", "alive",
+  "hazard_class", "position", "action" (as executed), "failure" and "events" (its diagnostic
+  reports, fmeanet.Event). With `costs="tuple"`, step returns safety-gymnasium's native 6-tuple
+  (observations, rewards, costs, terminations, truncations, infos), costs a dict like rewards
+  (infos keep "cost" too).
 - `observation_space(agent)` / `action_space(agent)` return the same object on every call.
 - `state()`: the centralized state, the grid [K + 2, H, W] flattened, then the features
   [2 + 6 N], float32 (`state_space`).
-- `render()`: the ASCII map (render_mode "ansi" returns it, "human" prints it).
+- `render()`: render_mode "rgb_array" returns the drawing of the PNGs (map, covered cells, the
+  agents' trails since reset) as an (H, W, 3) uint8 array, for video recorders; "ansi" returns
+  the ASCII map, "human" prints it after every step. `metadata["render_fps"]`: 4.
 - `close()` releases the world; reset, step, state and render raise RuntimeError after it.
 
 Not thread-safe, like the World under it: one call at a time (a second thread's call while a step
@@ -33,21 +40,25 @@ from collections.abc import Mapping
 import numpy as np
 
 from . import spaces
+from ._checks import RENDER_MODES, check_costs, check_render_mode, known_reset_options, \
+    seed_value
 from ._fmeanet import EnvConfig, World
 
 _STAY = 4
 
 
 class ParallelEnv:
-    metadata = {"name": "fmeanet_coverage_v0", "render_modes": ["ansi", "human"],
-                "is_parallelizable": True}
+    metadata = {"name": "fmeanet_coverage_v0", "render_modes": list(RENDER_MODES),
+                "render_fps": 4, "is_parallelizable": True}
 
-    def __init__(self, config=None, render_mode=None, **fields):
+    def __init__(self, config=None, render_mode=None, costs="infos", **fields):
         if config is not None and fields:
             raise ValueError("give either config or config fields, not both")
-        if render_mode not in (None, "ansi", "human"):
-            raise ValueError(f"render_mode {render_mode!r}, expected None, 'ansi' or 'human'")
+        check_render_mode(render_mode)
+        check_costs(costs)
         self.render_mode = render_mode
+        self.costs = costs
+        self._warned_options = set()
         self.world = World(EnvConfig(**fields) if fields else config)
         layout = self.world.layout
         self._layout = layout
@@ -95,15 +106,9 @@ class ParallelEnv:
     def reset(self, seed=None, options=None):
         self._require_open("reset")
         # Arguments first: a refused reset leaves the seed sequence where it was.
-        if options is not None and not isinstance(options, Mapping):
-            raise ValueError(f"options = {options!r} ({type(options).__name__}), expected a dict "
-                             "such as {'map_index': 0} or None")
-        options = dict(options or {})
-        map_index = options.pop("map_index", None)
-        if options:
-            raise ValueError(f"reset options: unknown {sorted(options)}, expected map_index")
+        map_index = known_reset_options(options, self._warned_options).get("map_index")
         if seed is not None:
-            self._seed = _seed_value(seed)
+            self._seed = seed_value(seed)
             self._episode = 0
             episode_seed = self._seed
         else:
@@ -144,6 +149,9 @@ class ParallelEnv:
         self.agents = [a for a in self.agents if not (terminations[a] or truncations[a])]
         if self.render_mode == "human":
             self.render()
+        if self.costs == "tuple":
+            costs = {a: infos[a]["cost"] for a in infos}
+            return observations, rewards, costs, terminations, truncations, infos
         return observations, rewards, terminations, truncations, infos
 
     def state(self):
@@ -155,6 +163,8 @@ class ParallelEnv:
         self._require_open("render")
         if self.render_mode is None:
             return None
+        if self.render_mode == "rgb_array":
+            return self.world.render_rgb()
         text = self.world.render_ascii()
         if self.render_mode == "human":
             print(text)
@@ -203,16 +213,9 @@ class ParallelEnv:
         }
 
 
-def _seed_value(seed):
-    """`seed` as an int if it is an integer 0..2**64-1 (the World's seed), else ValueError:
-    int(1.7) would silently play the episode of seed 1."""
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) \
-            or not 0 <= int(seed) < 2**64:
-        raise ValueError(f"seed = {seed!r} ({type(seed).__name__}), expected an integer "
-                         "0..2**64-1 or None")
-    return int(seed)
-
-
-def parallel_env(render_mode=None, **config):
+def parallel_env(render_mode=None, costs="infos", **config):
     """A ParallelEnv over the world with these EnvConfig fields (docs/formats.md, env config)."""
-    return ParallelEnv(render_mode=render_mode, **config)
+    return ParallelEnv(render_mode=render_mode, costs=costs, **config)
+
+
+from .vector import VectorEnv, vector_env  # noqa: E402,F401

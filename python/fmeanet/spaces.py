@@ -1,8 +1,9 @@
 """Observation and action spaces of fmeanet.env.
 
 `gymnasium.spaces` when gymnasium is importable; otherwise these minimal classes with the same
-interface for what the wrapper needs: `shape`, `dtype`, `contains(x)`, `sample()`, `seed(seed)`
-(and `n` / `start` for Discrete, `low` / `high` for Box, `spaces` for Dict).
+interface for what the wrappers need: `shape`, `dtype`, `contains(x)`, `sample()`, `seed(seed)`
+(and `n` / `start` for Discrete, `nvec` for MultiDiscrete, `low` / `high` for Box, `spaces` for
+Dict).
 """
 from collections import OrderedDict
 
@@ -57,6 +58,28 @@ class Discrete(Space):
 
     def __eq__(self, other):
         return isinstance(other, Discrete) and (self.n, self.start) == (other.n, other.start)
+
+
+class MultiDiscrete(Space):
+    """An integer array whose element i lies in 0..nvec[i] - 1 (vector_env's batched actions)."""
+
+    def __init__(self, nvec, dtype=np.int64, seed=None):
+        self.nvec = np.asarray(nvec, dtype=np.int64)
+        super().__init__(self.nvec.shape, dtype, seed)
+
+    def sample(self, mask=None):
+        return self._np_random.integers(0, self.nvec, size=self.shape).astype(self.dtype)
+
+    def contains(self, x):
+        if not isinstance(x, np.ndarray) or x.shape != self.shape or x.dtype.kind not in "iu":
+            return False
+        return bool(np.all(x >= 0) and np.all(x < self.nvec))
+
+    def __repr__(self):
+        return f"MultiDiscrete({self.nvec.tolist()})"
+
+    def __eq__(self, other):
+        return isinstance(other, MultiDiscrete) and np.array_equal(self.nvec, other.nvec)
 
 
 class Box(Space):
@@ -117,3 +140,4 @@ if USING_GYMNASIUM:  # pragma: no cover - depends on the machine
     Box = _gym_spaces.Box  # noqa: F811
     Discrete = _gym_spaces.Discrete  # noqa: F811
     Dict = _gym_spaces.Dict  # noqa: F811
+    MultiDiscrete = _gym_spaces.MultiDiscrete  # noqa: F811

@@ -84,15 +84,27 @@ py::dict layout_dict(const ObservationLayout& l) {
 
 using Use = ExclusiveUse::Use;
 
+// Per-agent flags of the last VecEnv.step_agents() (for fmeanet.env.vector_env), [B * N], 0/1:
+// `acting` the agent was in its episode when the step began (its action counted), `terminated`
+// / `truncated` an acting agent's episode ended in this step by termination (the episode
+// terminated, or the agent aborted, even in the step that truncated its episode) or by
+// truncation, `alive` the agent acts in the next step (after an auto-reset: every agent of the
+// new episode). Before the first step_agents(): acting, terminated and truncated 0, alive 1.
+struct AgentFlags {
+  std::vector<std::uint8_t> acting, terminated, truncated, alive;
+};
+
 // A VecEnv and its NumPy views. The views' base is a capsule owning a reference to the VecEnv,
 // so they stay valid if this object goes away (or is closed) first.
 struct PyVecEnv {
   std::shared_ptr<VecEnv> env;  // null once closed
+  std::shared_ptr<AgentFlags> flags;
   ExclusiveUse exclusive{"VecEnv"};
   std::vector<int> scratch;  // converted actions; used under `exclusive`
   py::object observations, features, next_cell_classes, rewards, costs, violations, alive,
       state_grid, state_features, done, terminated, truncated, final_observations, final_features,
-      final_state_grid, final_state_features;
+      final_state_grid, final_state_features, acting, ended_terminated, ended_truncated,
+      alive_mask;
 
   PyVecEnv(EnvConfig config, int num_envs, std::uint64_t seed, VecEnvOptions options) {
     env = std::make_shared<VecEnv>(std::move(config), num_envs, seed, options);
@@ -126,6 +138,23 @@ struct PyVecEnv {
     final_features = view(env->final_features(), feat);
     final_state_grid = view(env->final_state_grid(), grid);
     final_state_features = view(env->final_state_features(), sfeat);
+
+    const std::size_t rows = static_cast<std::size_t>(b * n);
+    flags = std::make_shared<AgentFlags>();
+    flags->acting.assign(rows, 0);
+    flags->terminated.assign(rows, 0);
+    flags->truncated.assign(rows, 0);
+    flags->alive.assign(rows, 1);
+    auto* keep_flags = new std::shared_ptr<AgentFlags>(flags);
+    py::capsule flags_base(keep_flags,
+                           [](void* p) { delete static_cast<std::shared_ptr<AgentFlags>*>(p); });
+    auto flag_view = [&](const std::vector<std::uint8_t>& v) {  // bool: 1-byte 0/1 values
+      return readonly_view(reinterpret_cast<const bool*>(v.data()), {b, n}, flags_base);
+    };
+    acting = flag_view(flags->acting);
+    ended_terminated = flag_view(flags->terminated);
+    ended_truncated = flag_view(flags->truncated);
+    alive_mask = flag_view(flags->alive);
   }
 
   void step(const py::handle& actions) {
@@ -133,6 +162,53 @@ struct PyVecEnv {
     const std::span<const int> a = action_span(actions, scratch);
     py::gil_scoped_release release;
     env->step(a);
+  }
+
+  // The flags of a state no step led to (after reset() or load_state()).
+  void restart_flags() {
+    AgentFlags& f = *flags;
+    const std::span<const float> alive = env->alive();
+    for (std::size_t r = 0; r < alive.size(); ++r) {
+      f.acting[r] = f.terminated[r] = f.truncated[r] = 0;
+      f.alive[r] = alive[r] > 0.0f;
+    }
+  }
+
+  // step() and the AgentFlags; returns how many envs finished an episode
+  // in this step.
+  int step_agents(const py::handle& actions) {
+    const Use use(exclusive, "VecEnv.step_agents");
+    const std::span<const int> a = action_span(actions, scratch);
+    py::gil_scoped_release release;
+    AgentFlags& f = *flags;
+    const std::span<const float> alive = env->alive();  // the buffer step() rewrites
+    for (std::size_t r = 0; r < alive.size(); ++r) f.acting[r] = alive[r] > 0.0f;
+    env->step(a);
+    const int b = env->num_envs(), n = env->num_agents();
+    const std::span<const float> done = env->done(), terminated = env->terminated();
+    int finished = 0;
+    for (int e = 0; e < b; ++e) {
+      const bool ended = done[e] > 0.0f;
+      finished += ended ? 1 : 0;
+      for (int i = 0; i < n; ++i) {
+        const std::size_t r = static_cast<std::size_t>(e) * n + i;
+        f.alive[r] = alive[r] > 0.0f;
+        // Within an episode an agent leaves only by aborting; at its end every agent leaves.
+        const bool left = f.acting[r] && (ended || !f.alive[r]);
+        f.terminated[r] = left && (!ended || terminated[e] > 0.0f);
+        f.truncated[r] = left && !f.terminated[r];
+      }
+    }
+    // An agent that aborted in the step that truncated its episode ended by termination (the
+    // auto-reset already replaced its alive flag; its failure says it).
+    for (const Failure& failure : env->failures()) {
+      const std::size_t r = static_cast<std::size_t>(failure.env) * n + failure.agent;
+      if (failure.kind == EffectKind::kAbort && f.truncated[r]) {
+        f.terminated[r] = 1;
+        f.truncated[r] = 0;
+      }
+    }
+    return finished;
   }
 
   // Drops this object's references to the VecEnv: it is freed with the last view of its buffers.
@@ -143,16 +219,19 @@ struct PyVecEnv {
     for (py::object* view :
          {&observations, &features, &next_cell_classes, &rewards, &costs, &violations, &alive,
           &state_grid, &state_features, &done, &terminated, &truncated, &final_observations,
-          &final_features, &final_state_grid, &final_state_features}) {
+          &final_features, &final_state_grid, &final_state_features, &acting, &ended_terminated,
+          &ended_truncated, &alive_mask}) {
       *view = py::none();
     }
   }
 };
 
-// A CoverageWorld, whether an episode was started, and the one-call-at-a-time flag.
+// A CoverageWorld, whether an episode was started, the agents' trails since its reset (for
+// render_rgb) and the one-call-at-a-time flag.
 struct PyWorld {
   std::optional<CoverageWorld> world;  // empty once closed
   bool started = false;
+  TrailRecorder trails;
   ExclusiveUse exclusive{"World"};
 
   explicit PyWorld(EnvConfig config) : world(std::in_place, std::move(config)) {}
@@ -163,6 +242,23 @@ struct PyWorld {
     return *world;
   }
 };
+
+// render_rgb's options, checked as RenderOptions are (cell size 2..400).
+RenderOptions render_options(int cell_size, bool legend) {
+  RenderOptions o;
+  o.cell_size = cell_size;
+  o.legend = legend;
+  return o;
+}
+
+// A picture as an (H, W, 3) uint8 array that owns the pixels (moved, not copied).
+py::array rgb_array(RgbImage image) {
+  auto* pixels = new std::vector<std::uint8_t>(std::move(image.pixels));
+  py::capsule owner(pixels, [](void* p) { delete static_cast<std::vector<std::uint8_t>*>(p); });
+  return py::array_t<std::uint8_t>({static_cast<py::ssize_t>(image.height),
+                                    static_cast<py::ssize_t>(image.width), py::ssize_t{3}},
+                                   pixels->data(), owner);
+}
 
 // A World step as Python values (copies).
 py::dict step_dict(const WorldStep& s) {
@@ -295,6 +391,7 @@ void register_env(py::module_& m) {
             } else {
               s.env->reset();
             }
+            s.restart_flags();
           },
           py::arg("seed") = py::none(),
           "reset(seed): restart as if freshly built with `seed`; reset(): new episodes in every "
@@ -338,6 +435,13 @@ void register_env(py::module_& m) {
       .def_readonly("final_features", &PyVecEnv::final_features)
       .def_readonly("final_state_grid", &PyVecEnv::final_state_grid)
       .def_readonly("final_state_features", &PyVecEnv::final_state_features)
+      .def("step_agents", &PyVecEnv::step_agents, py::arg("actions"),
+           "step(actions) and the per-agent flags acting, ended_terminated, ended_truncated and "
+           "alive_mask ([B, N] bool views); returns how many envs finished an episode.")
+      .def_readonly("acting", &PyVecEnv::acting)
+      .def_readonly("ended_terminated", &PyVecEnv::ended_terminated)
+      .def_readonly("ended_truncated", &PyVecEnv::ended_truncated)
+      .def_readonly("alive_mask", &PyVecEnv::alive_mask)
       .def(
           "events",
           [](PyVecEnv& s) {
@@ -417,6 +521,7 @@ void register_env(py::module_& m) {
           [](PyVecEnv& s, const py::bytes& state) {
             const Use use(s.exclusive, "VecEnv.load_state");
             s.env->load_state(state.cast<std::string>());
+            s.restart_flags();
           },
           py::arg("state"))
       .def(
@@ -426,7 +531,23 @@ void register_env(py::module_& m) {
             const int e = index_argument(env, static_cast<std::size_t>(s.env->num_envs()), "env");
             return render_ascii(make_scene(s.env->world(e)), color);
           },
-          py::arg("env") = 0, py::arg("color") = false);
+          py::arg("env") = 0, py::arg("color") = false)
+      .def(
+          "render_rgb",
+          [](PyVecEnv& s, const py::object& env, int cell_size, bool legend) {
+            const Use use(s.exclusive, "VecEnv.render_rgb");
+            const int e = index_argument(env, static_cast<std::size_t>(s.env->num_envs()), "env");
+            const Scene scene = make_scene(s.env->world(e));
+            const RenderOptions options = render_options(cell_size, legend);
+            RgbImage image;
+            {
+              py::gil_scoped_release release;  // drawing only; Python objects after
+              image = render_rgb(scene, options);
+            }
+            return rgb_array(std::move(image));
+          },
+          py::arg("env") = 0, py::arg("cell_size") = 28, py::arg("legend") = true,
+          "Env `env`'s map, covered cells and agents (no trails) as an (H, W, 3) uint8 array.");
 
   py::class_<PyWorld>(m, "World",
                       "One coverage world (CoverageWorld); step() and reset() return dicts of "
@@ -446,6 +567,8 @@ void register_env(py::module_& m) {
                     : w.world->reset(
                           seed, index_argument(map_index, w.world->maps().size(), "map_index"));
             w.started = true;
+            w.trails.clear();
+            w.trails.record(*w.world);
             return step_dict(first);
           },
           py::arg("seed"), py::arg("map_index") = py::none())
@@ -460,6 +583,7 @@ void register_env(py::module_& m) {
               py::gil_scoped_release release;
               s = &w.world->step(a);
             }
+            w.trails.record(*w.world);
             return step_dict(*s);
           },
           py::arg("actions"),
@@ -531,7 +655,24 @@ void register_env(py::module_& m) {
             const Use use(w.exclusive, "World.render_ascii");
             return render_ascii(make_scene(w.episode("World.render_ascii()")), color);
           },
-          py::arg("color") = false);
+          py::arg("color") = false)
+      .def(
+          "render_rgb",
+          [](PyWorld& w, int cell_size, bool legend) {
+            const Use use(w.exclusive, "World.render_rgb");
+            Scene scene = make_scene(w.episode("World.render_rgb()"));
+            scene.trails = w.trails.trails();
+            const RenderOptions options = render_options(cell_size, legend);
+            RgbImage image;
+            {
+              py::gil_scoped_release release;  // drawing only; Python objects after
+              image = render_rgb(scene, options);
+            }
+            return rgb_array(std::move(image));
+          },
+          py::arg("cell_size") = 28, py::arg("legend") = true,
+          "The map, covered cells and the agents' trails since reset() as drawn in PNGs: an "
+          "(H, W, 3) uint8 array (a new one each call).");
 }
 
 }  // namespace fmea::python

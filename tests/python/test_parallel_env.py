@@ -74,7 +74,7 @@ def test_step_errors():
     with pytest.raises(ValueError, match="expected 0..4"):
         env.step({a: 9 for a in env.agents})
     with pytest.raises(ValueError, match="render_mode"):
-        parallel_env(render_mode="rgb_array", **BUSY)
+        parallel_env(render_mode="rgb", **BUSY)
     with pytest.raises(ValueError, match="map_index"):
         env.reset(seed=1, options={"map_index": 99})
 

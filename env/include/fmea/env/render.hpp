@@ -61,6 +61,14 @@ struct RenderOptions {
 // std::invalid_argument for another extension, std::runtime_error naming the file if Cairo fails.
 void render_image(const Scene& scene, const std::string& path, const RenderOptions& options = {});
 
+// The picture render_image writes as .png, as pixels: height rows of width RGB triples, top row
+// first (for video recorders: Gymnasium's render_mode "rgb_array"). Throws as render_image does.
+struct RgbImage {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> pixels;  // height * width * 3
+};
+RgbImage render_rgb(const Scene& scene, const RenderOptions& options = {});
+
 // Draws a width x height picture with `draw` (on a white page) and writes it in the format of
 // the path's extension (.png, .svg or .pdf, any case) like every other file: encoded in memory,
 // then a temporary file renamed into place, the replaced file's mode kept, the real errno on
