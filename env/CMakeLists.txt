@@ -1,6 +1,6 @@
 # fmea::env — the hazardous coverage world (section II). Cairo draws the maps; it stays private.
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET GLOBAL cairo)  # GLOBAL: render_test reads PNGs
 
 fmea_library(env
   SOURCES

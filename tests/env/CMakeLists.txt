@@ -12,4 +12,4 @@ fmea_test(env_tests
     frontier_test.cpp
     render_test.cpp
     alloc_counter.cpp
-  LIBS fmea::env GTest::gmock)
+  LIBS fmea::env GTest::gmock PkgConfig::CAIRO)

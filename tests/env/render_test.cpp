@@ -4,8 +4,11 @@
 #include "fmea/env/world.hpp"
 #include "fmea/semantics/json_io.hpp"
 
+#include <cairo.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cstring>
 
 #include <filesystem>
 #include <sstream>
@@ -107,6 +110,63 @@ TEST(RenderImage, WritesPngSvgAndPdf) {
   EXPECT_EQ(std::filesystem::status(png).permissions() & std::filesystem::perms::all,
             std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
   std::filesystem::remove(png);
+}
+
+// render_rgb gives the pixels render_image writes as a PNG (read back through Cairo), for a
+// scene with trails, a title and the legend, at two cell sizes.
+TEST(RenderRgb, SamePixelsAsThePng) {
+  EnvConfig c;
+  c.width = 13;
+  c.height = 10;
+  CoverageWorld world(c);
+  world.reset(3);
+  GreedyCoverage policy(c);
+  TrailRecorder trails;
+  trails.record(world);
+  std::vector<int> actions(static_cast<std::size_t>(c.num_agents));
+  for (int t = 0; t < 12; ++t) {
+    policy.act(world, actions);
+    world.step(actions);
+    trails.record(world);
+  }
+  Scene s = make_scene(world);
+  s.trails = trails.trails();
+  s.title = "pixels";
+  const auto png = (std::filesystem::temp_directory_path() / "fmea_render_rgb_test.png").string();
+  for (const int cell : {9, 28}) {
+    RenderOptions o;
+    o.cell_size = cell;
+    const RgbImage image = render_rgb(s, o);
+    render_image(s, png, o);
+    cairo_surface_t* read = cairo_image_surface_create_from_png(png.c_str());
+    ASSERT_EQ(cairo_surface_status(read), CAIRO_STATUS_SUCCESS);
+    const int w = cairo_image_surface_get_width(read), h = cairo_image_surface_get_height(read);
+    ASSERT_EQ(image.width, w);
+    ASSERT_EQ(image.height, h);
+    ASSERT_EQ(image.pixels.size(), static_cast<std::size_t>(w) * h * 3);
+    const unsigned char* data = cairo_image_surface_get_data(read);
+    const int stride = cairo_image_surface_get_stride(read);
+    int differing = 0, non_white = 0;
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        std::uint32_t word;  // ARGB32, opaque here: 0xFFRRGGBB
+        std::memcpy(&word, data + static_cast<std::ptrdiff_t>(y) * stride + 4 * x, 4);
+        const std::uint8_t* rgb = &image.pixels[(static_cast<std::size_t>(y) * w + x) * 3];
+        differing += rgb[0] != ((word >> 16) & 0xFF) || rgb[1] != ((word >> 8) & 0xFF) ||
+                     rgb[2] != (word & 0xFF);
+        non_white += rgb[0] != 255 || rgb[1] != 255 || rgb[2] != 255;
+      }
+    }
+    cairo_surface_destroy(read);
+    EXPECT_EQ(differing, 0) << "cell size " << cell;
+    EXPECT_GT(non_white, w * h / 10) << "a drawing, not a blank page";
+  }
+  std::filesystem::remove(png);
+  RenderOptions bad;
+  bad.cell_size = 1;
+  EXPECT_THAT([&] { render_rgb(s, bad); },
+              ::testing::ThrowsMessage<std::invalid_argument>(
+                  HasSubstr("cell_size = 1, expected 2..400 pixels")));
 }
 
 TEST(HazardColor, DarkensWithSeverity) {
