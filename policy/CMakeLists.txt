@@ -27,6 +27,7 @@ fmea_library(policy
     src/checkpoint.cpp
     src/checkpoint_state.cpp
     src/evaluate.cpp
+    src/export.cpp
     src/trust_region.cpp
   EXPORT fmeanetPolicyTargets
   PUBLIC_DEPS fmea::semantics fmea::env ${TORCH_LIBRARIES} ${FMEA_BLAS_FIRST}

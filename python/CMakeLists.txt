@@ -23,8 +23,24 @@ fmea_warnings(fmeanet_python)
 # inside the module, as in an executable.
 target_link_options(fmeanet_python PRIVATE -Wl,-Bsymbolic)
 
+# fmeanet._policy: trained policies (LibTorch), a module of its own so that `import fmeanet`
+# never loads LibTorch; built with the policy layer.
+if(TARGET fmea::policy)
+  Python3_add_library(fmeanet_policy_python MODULE WITH_SOABI src/policy_module.cpp
+    src/validate.cpp)
+  target_link_libraries(fmeanet_policy_python PRIVATE pybind11::headers fmea::policy)
+  set_target_properties(fmeanet_policy_python PROPERTIES
+    OUTPUT_NAME _policy
+    LIBRARY_OUTPUT_DIRECTORY ${FMEA_PYTHON_PACKAGE_DIR}
+    CXX_VISIBILITY_PRESET hidden
+    VISIBILITY_INLINES_HIDDEN ON)
+  fmea_warnings(fmeanet_policy_python)
+  target_link_options(fmeanet_policy_python PRIVATE -Wl,-Bsymbolic)
+  add_dependencies(fmeanet_policy_python fmeanet_python)
+endif()
+
 # The pure-Python files, copied next to the extension at build time.
-set(FMEA_PYTHON_FILES __init__.py _checks.py env.py spaces.py vector.py)
+set(FMEA_PYTHON_FILES __init__.py _checks.py env.py policy.py spaces.py vector.py)
 set(copied "")
 foreach(f IN LISTS FMEA_PYTHON_FILES)
   add_custom_command(OUTPUT ${FMEA_PYTHON_PACKAGE_DIR}/${f}
@@ -42,6 +58,9 @@ set(FMEA_PYTHON_INSTALL_DIR
   lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages
   CACHE STRING "Where `cmake --install` puts the fmeanet package, relative to the prefix")
 install(TARGETS fmeanet_python LIBRARY DESTINATION ${FMEA_PYTHON_INSTALL_DIR}/fmeanet)
+if(TARGET fmeanet_policy_python)
+  install(TARGETS fmeanet_policy_python LIBRARY DESTINATION ${FMEA_PYTHON_INSTALL_DIR}/fmeanet)
+endif()
 foreach(f IN LISTS FMEA_PYTHON_FILES)
   install(FILES fmeanet/${f} DESTINATION ${FMEA_PYTHON_INSTALL_DIR}/fmeanet)
 endforeach()

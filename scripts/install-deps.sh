@@ -37,8 +37,9 @@ packages=(
   libcairo2-dev zlib1g-dev
   libcsv-dev graphviz chromium
   libtorch-dev libopenblas0-openmp libgloo-dev
-  # The Python module (python/) and its tests: built and run by `make test` when present.
-  pybind11-dev python3-dev python3-numpy python3-pytest
+  # The Python module (python/) and its tests: built and run by `make test` when present;
+  # python3-pil writes the GIF of examples/python/watch_policy.py (rgb_array frames).
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-pil
 )
 if [[ $bench -eq 1 ]]; then packages+=(python3-torch); fi
 if [[ $fuzz -eq 1 ]]; then packages+=(clang-15 libfuzzer-15-dev); fi

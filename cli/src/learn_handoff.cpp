@@ -16,7 +16,7 @@ namespace {
 
 constexpr std::string_view kLearnCommands[] = {
     "train", "eval", "reproduce", "curves", "demo", "deployment-figure", "policy-headroom",
-    "frontier"};
+    "frontier", "export-torchscript"};
 
 bool is_learn_command(std::string_view name) {
   for (auto c : kLearnCommands) {
@@ -50,6 +50,9 @@ void register_learn_commands(CLI::App& app) {
                      "The planners' frontier (coverage against true risk as the worth of a "
                      "covered cell is swept) and policies' coverage gap at equal risk "
                      "(fmeanet-learn)")
+      ->prefix_command();
+  app.add_subcommand("export-torchscript",
+                     "Write a checkpoint's actor as TorchScript for torch.jit.load (fmeanet-learn)")
       ->prefix_command();
   app.add_subcommand("demo", "The main demonstration: FMEA-Net vs Static-FMEA under prior "
                              "mismatch (fmeanet-learn demo)")

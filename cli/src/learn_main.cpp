@@ -12,6 +12,7 @@
 #include "fmea/experiments/reproduce.hpp"
 #include "fmea/policy/distributed.hpp"
 #include "fmea/policy/evaluate.hpp"
+#include "fmea/policy/export.hpp"
 #include "fmea/policy/trainer.hpp"
 #include "fmea/semantics/json_io.hpp"
 
@@ -306,6 +307,29 @@ void run_policy_headroom(const PolicyHeadroomArgs& a) {
   }
 }
 
+struct ExportArgs {
+  std::string checkpoint;
+  std::string out;
+};
+
+// The checkpoint's actor as TorchScript (policy/export.hpp), for torch.jit.load in PyTorch.
+void run_export_torchscript(const ExportArgs& a) {
+  cli::refuse_outputs_over_inputs({{a.out, "--out"}},
+                                  {{a.checkpoint, "--checkpoint", /*folder=*/true}});
+  cli::refuse_non_regular_output(a.out, "--out");
+  auto trainer = policy::Trainer::resume(a.checkpoint);
+  policy::export_torchscript(trainer->network(), a.out);
+  const policy::NetworkShape& s = trainer->network()->shape();
+  std::cout << "wrote " << a.out << ": the actor of " << a.checkpoint << " ("
+            << trainer->config().method << ", " << (s.actor_gru ? "GRU" : "feedforward")
+            << ", view " << s.view_channels << "x" << s.view_size << "x" << s.view_size
+            << ", features " << s.agent_features << ")\n"
+            << "  torch.jit.load('" << a.out << "')(view, features"
+            << (s.actor_gru ? ", hidden) -> (logits, cause_probs, risk, hidden)"
+                            : ") -> (logits, cause_probs, risk)")
+            << "\n";
+}
+
 // The episodes a policy plays (which suite's maps, how many, their seeds, argmax or sampled),
 // as eval and policy-headroom both take them.
 void add_episode_options(CLI::App* command, policy::EvalOptions* options,
@@ -426,6 +450,18 @@ int main(int argc, char** argv) {
                               "write the report as JSON (the format of fmeanet headroom's)");
   policy_headroom->add_flag("--quiet", headroom->quiet, "no terminal output");
   policy_headroom->callback([headroom] { run_policy_headroom(*headroom); });
+
+  auto export_args = std::make_shared<ExportArgs>();
+  auto* export_ts = app.add_subcommand(
+      "export-torchscript",
+      "Write a checkpoint's actor as TorchScript: torch.jit.load(OUT)(view, features) gives its "
+      "action logits, cause beliefs and risk in PyTorch, without fmeanet");
+  export_ts->add_option("--checkpoint", export_args->checkpoint, "checkpoint folder")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  export_ts->add_option("--out", export_args->out, "the TorchScript file to write (actor.pt)")
+      ->required();
+  export_ts->callback([export_args] { run_export_torchscript(*export_args); });
 
   auto demo_options = std::make_shared<experiments::DemoOptions>();
   auto* demo = app.add_subcommand(

@@ -71,6 +71,8 @@ if [[ -x "$1/cli/fmeanet-learn" ]]; then
     "$bin" eval --policy oracle-risk --config run/my.json --tables prior.json --maps 1 --out prior.json
   check policy-headroom-inside-checkpoint 1 "$inside --checkpoint 'run/checkpoint'" -- \
     "$bin" policy-headroom --checkpoint run/checkpoint --maps 1 --episodes-per-map 1 --out run/checkpoint/h.json
+  check export-over-model 1 "--out 'run/checkpoint/model.pt' $inside --checkpoint 'run/checkpoint'" -- \
+    "$bin" export-torchscript --checkpoint run/checkpoint --out run/checkpoint/model.pt
   "$bin" eval --policy oracle-safe --config run/my.json --maps 1 --deployment-rounds 1 --out r.json >/dev/null 2>&1
   cp r.json fig_table_error.png
   snapshot run/checkpoint/* run/my.json world.json prior.json fig_table_error.png

@@ -9,7 +9,7 @@ fmea_test(policy_tests WHOLE
   SOURCES config_test.cpp ppo_test.cpp networks_test.cpp flat_adam_test.cpp trust_region_test.cpp
           trainer_test.cpp trainer_golden_test.cpp checkpoint_test.cpp
           distributed_test.cpp
-          evaluate_reference_test.cpp
+          evaluate_reference_test.cpp export_test.cpp
   LIBS fmea::policy GTest::gmock)
 # Also makes policy_tests depend on distributed_worker.
 target_precompile_headers(policy_tests REUSE_FROM distributed_worker)

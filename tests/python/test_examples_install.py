@@ -32,14 +32,32 @@ def test_example_runs(tmp_path, script, args, expect):
         assert (tmp_path / "tables.png").stat().st_size > 10_000
 
 
+def test_watch_policy_trains_loads_and_records_a_gif(tmp_path, fmeanet_cli):
+    out, _ = run([sys.executable, str(EXAMPLES / "watch_policy.py"), "--steps", "1500",
+                  "--fmeanet", fmeanet_cli, "--out", str(tmp_path)])
+    assert "frames; safe coverage" in out
+    try:
+        from PIL import Image
+    except ImportError:
+        assert "GIF skipped: python3-pil is not installed" in out
+        return
+    gif = tmp_path / "episode.gif"
+    assert f"wrote {tmp_path}/episode.gif" in out
+    frames = int(out.split(" frames")[0].split()[-1])
+    with Image.open(gif) as image:
+        # One frame per step and the start; Pillow merges consecutive identical frames.
+        assert 2 <= image.n_frames <= frames
+
+
 def test_cmake_install_gives_an_importable_package(tmp_path):
     build = os.environ.get("FMEA_BINARY_DIR", str(SOURCE_DIR / "build"))
     run(["cmake", "--install", build, "--prefix", str(tmp_path)])
     packages = list(tmp_path.glob("lib/python3*/dist-packages/fmeanet"))
     assert len(packages) == 1, list(tmp_path.rglob("fmeanet*"))
     names = {p.name for p in packages[0].iterdir()}
-    assert {"__init__.py", "env.py", "spaces.py"} <= names
+    assert {"__init__.py", "_checks.py", "env.py", "policy.py", "spaces.py", "vector.py"} <= names
     assert any(n.startswith("_fmeanet.") and n.endswith(".so") for n in names)
+    assert any(n.startswith("_policy.") and n.endswith(".so") for n in names)
     env = dict(os.environ, PYTHONPATH=str(packages[0].parent))
     code = ("import fmeanet, numpy as np; t = fmeanet.Graph.preset('paper-true').tables(); "
             "print(fmeanet.__file__); print(float(fmeanet.forward(t, np.full(6, 1/6)).risk[0]))")
