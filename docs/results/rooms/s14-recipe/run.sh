@@ -15,3 +15,6 @@ step() { "$bin" reproduce --preset quick --seeds 5 --jobs 2 --out "$out" "${R[@]
 step --table II --table III --table VII --table VIII
 step --table IX
 step --table VI
+# The RQ1 pairs against task-only, and Table VI's rows against FMEA-Net with paper-misspecified:
+#   docs/results/rooms/s14-recipe/rq1.py   "$out/runs/10x10-n3-medium-rooms"
+#   docs/results/rooms/s14-recipe/rq_vi.py "$out/runs/10x10-n3-medium-rooms"
