@@ -16,18 +16,23 @@ EXAMPLES = SOURCE_DIR / "examples" / "python"
     ("calibrate_and_plot.py", ["--n", "2000"], "max |calibrated - truth|"),
     ("ppo_vec_env.py", ["--iterations", "2", "--num-envs", "4", "--steps", "16"],
      None),  # "iteration 2:" with PyTorch, the skip message without
+    ("ippo_vector_env.py", ["--agent-steps", "1000", "--num-envs", "4", "--steps", "32"], None),
 ])
 def test_example_runs(tmp_path, script, args, expect):
-    if script == "calibrate_and_plot.py":
-        args = args + ["--out", str(tmp_path / "tables.png")]
+    if script in ("calibrate_and_plot.py", "ippo_vector_env.py"):
+        args = args + ["--out", str(tmp_path / ("tables.png" if "calibrate" in script else "ippo"))]
     out, _ = run([sys.executable, str(EXAMPLES / script)] + args)
     if expect is None:
         try:
             import torch  # noqa: F401
-            expect = "iteration 2: charts/episodic_return"
+            expect = ("iteration 2: charts/episodic_return" if script == "ppo_vec_env.py"
+                      else "iteration 3/3: 1,152 agent-steps")
         except ImportError:
             expect = "skipped, PyTorch is not installed"
     assert expect in out
+    if script == "ippo_vector_env.py" and "wrote" in out:
+        rows = (tmp_path / "ippo" / "ippo.csv").read_text().splitlines()
+        assert len(rows) == 4 and rows[0].startswith("iteration,agent_steps")
     if script == "calibrate_and_plot.py" and "wrote" in out:
         assert (tmp_path / "tables.png").stat().st_size > 10_000
 
