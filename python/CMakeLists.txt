@@ -40,7 +40,7 @@ if(TARGET fmea::policy)
 endif()
 
 # The pure-Python files, copied next to the extension at build time.
-set(FMEA_PYTHON_FILES __init__.py _checks.py env.py policy.py spaces.py vector.py)
+set(FMEA_PYTHON_FILES __init__.py _checks.py _repr.py env.py policy.py spaces.py vector.py)
 set(copied "")
 foreach(f IN LISTS FMEA_PYTHON_FILES)
   add_custom_command(OUTPUT ${FMEA_PYTHON_PACKAGE_DIR}/${f}

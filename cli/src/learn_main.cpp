@@ -167,9 +167,10 @@ void run_train(const TrainArgs& a) {
             << "; logs in " << c.out << "/train.csv\n";
   const auto last = trainer->train();
   std::cout << "done: " << trainer->agent_steps() << " agent-steps, " << trainer->iteration()
-            << " iterations; last safe coverage " << std::fixed << std::setprecision(3)
-            << last.safe_coverage << ", violations " << last.violations << ", true risk "
-            << last.true_risk << "; checkpoint " << c.out << "/checkpoint\n";
+            << " iterations; last safe coverage " << std::fixed << std::setprecision(1)
+            << 100.0 * last.safe_coverage << "%, violations " << last.violations
+            << ", true risk " << std::setprecision(3) << last.true_risk << "; checkpoint "
+            << c.out << "/checkpoint\n";
 }
 
 void print_eval(const policy::EvalResult& result) {

@@ -190,9 +190,10 @@ std::string Trainer::progress_line(const IterationLog& last, double rate) const 
        << 100.0 * agent_steps_ / config_.total_agent_steps << "%) | " << std::setprecision(0)
        << rate << " steps/s | ETA " << human_duration(eta);
   if (last.episodes > 0) {
-    line << " | " << last.episodes << " episodes: cov " << std::setprecision(3)
-         << last.safe_coverage << " viol " << std::setprecision(1) << last.violations << " risk "
-         << std::setprecision(2) << last.true_risk;
+    // Coverage in percent, as eval, reproduce and the tables give it.
+    line << " | " << last.episodes << " episodes: safe coverage " << std::setprecision(1)
+         << 100.0 * last.safe_coverage << "%, violations " << last.violations
+         << ", true risk " << std::setprecision(2) << last.true_risk;
   } else {
     line << " | no episode ended";
   }

@@ -48,6 +48,9 @@ from ._fmeanet import (  # noqa: F401
     save_event_log,
     simulate_events,
 )
+from . import _repr
 from . import env  # noqa: F401
+
+_repr.install()
 
 __version__ = "0.1.0"

@@ -3,6 +3,7 @@
 #include "fmea/semantics/csv.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/strict_json.hpp"
+#include "fmea/semantics/suggest.hpp"
 #include "preset_data.hpp"
 
 #include <nlohmann/json.hpp>
@@ -249,16 +250,54 @@ std::string normalize_header(std::string h) {
   return out;
 }
 
-std::optional<int> column_of(const std::string& header) {
-  static const std::map<std::string, int> kAliases = {
+// Other names of the input columns (normalized as normalize_header does), in the order the
+// "known columns" list gives them.
+const std::vector<std::pair<std::string, int>>& header_aliases() {
+  static const std::vector<std::pair<std::string, int>> a = {
       {"item_function", kItem}, {"item/function", kItem}, {"function", kItem},
       {"mode", kMode}, {"s", kSeverity}, {"o", kOccurrence}, {"d", kDetection},
       {"ap", kActionPriority}};
+  return a;
+}
+
+std::optional<int> column_of(const std::string& header) {
   for (int c = 0; c < kNumInputColumns; ++c) {
     if (header == kHeaders[c]) return c;
   }
-  if (auto it = kAliases.find(header); it != kAliases.end()) return it->second;
+  for (const auto& [alias, c] : header_aliases()) {
+    if (header == alias) return c;
+  }
   return std::nullopt;
+}
+
+// "item (or item_function, item/function, function), cause, ..., severity (or S), ...": every
+// input column with its other names, short ones in capitals as worksheets write them.
+std::string known_columns() {
+  std::string known;
+  for (int c = 0; c < kNumInputColumns; ++c) {
+    std::string others;
+    for (const auto& [alias, column] : header_aliases()) {
+      if (column != c) continue;
+      std::string shown = alias;
+      if (shown.size() <= 2) {
+        for (char& ch : shown) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+      }
+      others += (others.empty() ? "" : ", ") + shown;
+    }
+    known += std::string(known.empty() ? "" : ", ") + kHeaders[c] +
+             (others.empty() ? "" : " (or " + others + ")");
+  }
+  return known;
+}
+
+// The input column a mistyped header most likely meant ("sev" -> "severity"), by
+// semantics::closest_name over the canonical names and the aliases of more than two letters.
+std::optional<std::string> suggested_column(const std::string& header) {
+  std::vector<std::string> names(std::begin(kHeaders), std::end(kHeaders));
+  for (const auto& [alias, column] : header_aliases()) {
+    if (alias.size() > 2) names.push_back(alias);
+  }
+  return closest_name(header, names);
 }
 
 // [a-z][a-z0-9_]* from free text: lower case, other characters become '_' (runs merged).
@@ -323,8 +362,8 @@ class WorksheetReader {
     header(records[0]);
     if (!problems_.empty()) throw GraphError(problems_);
     for (std::size_t i = 1; i < records.size(); ++i) row(records[i], i + 1);
-    if (rows_ == 0 && problems_.empty()) problems_.push_back(source_ + ": no worksheet rows");
-    if (!problems_.empty()) throw GraphError(problems_);
+    if (rows_ == 0 && row_problems_.empty()) problems_.push_back(source_ + ": no worksheet rows");
+    throw_if_problems();
     return build(default_name, notes);
   }
 
@@ -337,8 +376,56 @@ class WorksheetReader {
     }
     return where;
   }
+  // A problem of a row's cell (column >= 0) or of the row (-1). The same problem on several rows
+  // (a column missing from every row, a rating scale's word typed alike throughout) is reported
+  // once, with the rows it is on and their count, where the first of them is.
   void problem(const Cell& c, int column, const std::string& what) {
-    problems_.push_back(at(c, column) + ": " + what);
+    for (RowProblem& p : row_problems_) {
+      if (p.column == column && p.what == what) {
+        p.cells.push_back(c);
+        return;
+      }
+    }
+    row_problems_.push_back({column, what, {c}});
+  }
+
+  // "2-15" or "2, 4, 7-9" (ascending numbers; at most 8 ranges, then "...").
+  static std::string ranges(const std::vector<std::size_t>& numbers) {
+    std::string out;
+    int shown = 0;
+    for (std::size_t i = 0; i < numbers.size();) {
+      std::size_t j = i;
+      while (j + 1 < numbers.size() && numbers[j + 1] == numbers[j] + 1) ++j;
+      if (shown++ == 8) return out + ", ...";
+      out += (out.empty() ? "" : ", ") + std::to_string(numbers[i]) +
+             (j > i ? "-" + std::to_string(numbers[j]) : "");
+      i = j + 1;
+    }
+    return out;
+  }
+
+  void throw_if_problems() const {
+    if (problems_.empty() && row_problems_.empty()) return;
+    std::vector<std::string> all = problems_;
+    for (const RowProblem& p : row_problems_) {
+      if (p.cells.size() == 1) {
+        all.push_back(at(p.cells.front(), p.column) + ": " + p.what);
+        continue;
+      }
+      std::vector<std::size_t> rows, lines;
+      for (const Cell& c : p.cells) {
+        rows.push_back(c.row);
+        lines.push_back(c.line);
+      }
+      std::string where = source_ + ": rows " + ranges(rows) + " (" +
+                          std::to_string(p.cells.size()) + " rows; lines " + ranges(lines) + ")";
+      if (p.column >= 0) {
+        where += ", column " + std::to_string(position_[p.column] + 1) + " (" +
+                 kHeaders[p.column] + ")";
+      }
+      all.push_back(where + ": " + p.what);
+    }
+    throw GraphError(all);
   }
 
   void header(const CsvRecord& h) {
@@ -355,10 +442,10 @@ class WorksheetReader {
       if (std::find(ignored.begin(), ignored.end(), name) != ignored.end()) continue;
       const auto c = column_of(name);
       if (!c) {
-        std::string known;
-        for (const char* k : kHeaders) known += std::string(known.empty() ? "" : ", ") + k;
-        problems_.push_back(where + ": unknown column \"" + h.fields[i] + "\" (known: " + known +
-                            ")");
+        const auto guess = suggested_column(name);
+        problems_.push_back(where + ": unknown column \"" + h.fields[i] + "\"" +
+                            (guess ? " (did you mean \"" + *guess + "\"?)" : "") +
+                            "; known: " + known_columns());
         continue;
       }
       if (position_[*c] >= 0) {
@@ -655,7 +742,7 @@ class WorksheetReader {
       }
       if (!exact && links.size() > 1) even.push_back(mode);
     }
-    if (!problems_.empty()) throw GraphError(problems_);
+    throw_if_problems();
     g.validate();
     if (notes && !even.empty()) {
       std::string list;
@@ -672,7 +759,13 @@ class WorksheetReader {
   std::array<int, kNumInputColumns> position_{};
   std::size_t width_ = 0;
   std::size_t rows_ = 0;
-  std::vector<std::string> problems_;
+  std::vector<std::string> problems_;  // of the header and the whole sheet
+  struct RowProblem {
+    int column;
+    std::string what;
+    std::vector<Cell> cells;  // every row it is on, in order
+  };
+  std::vector<RowProblem> row_problems_;
   std::optional<std::string> item_;
   Cell item_cell_;
   std::unordered_map<std::string, NodeKind> kinds_;

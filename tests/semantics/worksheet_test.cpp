@@ -234,6 +234,49 @@ TEST(Worksheet, ACauseWhoseOccurrencesCannotBeNormalizedIsNamed) {
   EXPECT_THAT(what, HasSubstr("(rows 2, 3)"));
 }
 
+// The same problem on many rows is one message with the rows, their count and their lines (a
+// sheet one column short used to print one identical line per row).
+TEST(Worksheet, AProblemRepeatedOnManyRowsIsReportedOnce) {
+  std::string sheet = kHeader;
+  for (int i = 0; i < 14; ++i) {
+    sheet += "Pump,Seal leak " + std::to_string(i) + ",Fluid loss,7,Worn seal,8\n";
+  }
+  sheet += "Pump,Bearing,Fluid loss,7,Worn seal,8,4\n";      // row 16: whole
+  sheet += "Pump,Bearing 2,Fluid loss,7,Worn seal,8\n";      // row 17: short again
+  sheet += "Pump,Bearing 3,Fluid loss,7,Worn seal,8,4,1\n";  // row 18: one field too many
+  try {
+    parse_worksheet(sheet, "ws.csv", default_rating_scales());
+    FAIL() << "expected a GraphError";
+  } catch (const GraphError& e) {
+    ASSERT_EQ(e.problems().size(), 2u);
+    EXPECT_EQ(e.problems()[0],
+              "ws.csv: rows 2-15, 17 (15 rows; lines 2-15, 17): 6 fields, the header has 7");
+    EXPECT_EQ(e.problems()[1], "ws.csv: row 18 (line 18): 8 fields, the header has 7");
+  }
+  // A cell problem repeated down a column names the column once.
+  std::string ratings = kHeader;
+  for (int i = 0; i < 3; ++i) {
+    ratings += "Pump,Leak " + std::to_string(i) + ",Fluid loss,7,Worn seal,8,x\n";
+  }
+  EXPECT_THAT(problems_of(ratings), HasSubstr("ws.csv: rows 2-4 (3 rows; lines 2-4), column 7 "
+                                              "(detection): \"x\" is not a rating"));
+}
+
+TEST(Worksheet, UnknownColumnsGetTheKnownNamesAndAGuess) {
+  const std::string what = problems_of("Item,Failure mode,Effect,Severty,Cause,O,D\n");
+  EXPECT_THAT(what, HasSubstr("column 4: unknown column \"Severty\" (did you mean \"severity\"?); "
+                              "known: item (or item_function, item/function, function), cause,"));
+  EXPECT_THAT(what, HasSubstr("failure_mode (or mode)"));
+  EXPECT_THAT(what, HasSubstr("severity (or S)"));
+  EXPECT_THAT(what, HasSubstr("occurrence (or O)"));
+  EXPECT_THAT(what, HasSubstr("detection (or D)"));
+  EXPECT_THAT(what, HasSubstr("action_priority (or AP)"));
+  // No guess where nothing is near: "SEV" is 3 edits from "rpn" and 5 from "severity".
+  EXPECT_THAT(problems_of("Item,Failure mode,Effect,SEV,Cause,O,D\n"),
+              ::testing::AllOf(HasSubstr("unknown column \"SEV\"; known: item"),
+                               ::testing::Not(HasSubstr("did you mean"))));
+}
+
 TEST(Worksheet, HeaderAndShapeProblems) {
   EXPECT_THAT(problems_of("Item,Failure mode,Effect,S,Cause,Occurrense\n"),
               HasSubstr("ws.csv: row 1 (line 1), column 6: unknown column \"Occurrense\""));
