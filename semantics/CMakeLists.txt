@@ -27,6 +27,7 @@ fmea_library(semantics
     src/csv.cpp
     src/printable.cpp
     src/suggest.cpp
+    src/progress.cpp
     src/worksheet.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/preset_data.cpp
   PUBLIC_DEPS Eigen3::Eigen Boost::headers nlohmann_json::nlohmann_json

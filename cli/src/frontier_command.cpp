@@ -11,6 +11,7 @@
 #include "fmea/policy/evaluate.hpp"
 #include "fmea/policy/trainer.hpp"
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/progress.hpp"
 #include "fmea/semantics/strict_json.hpp"
 
 #include <nlohmann/json.hpp>
@@ -136,6 +137,8 @@ void run_frontier(const FrontierArgs& a) {
   fo.seed = a.options.seed;
   std::string error;
   if (!fo.is_valid(&error)) throw CliError(error);
+  semantics::ProgressLine progress(std::cerr, "frontier", "episodes");
+  fo.progress = progress.callback();
   const env::FrontierReport report = env::measure_frontier(world, &prior, fo);
   std::cout << env::format_frontier(report);
 

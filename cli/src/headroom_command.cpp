@@ -8,6 +8,7 @@
 #include "fmea/env/map.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/progress.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -101,6 +102,8 @@ void run_headroom(const HeadroomArgs& a, bool maps_given) {
   options.seed = a.seed;
   options.crossing_cost = crossing_cost;
   if (!options.is_valid(&error)) throw CliError(error);
+  semantics::ProgressLine progress(std::cerr, "headroom", "episodes");
+  if (!a.quiet) options.progress = progress.callback();
   const HeadroomReport report = measure_headroom(config, prior, options);
   if (!a.quiet) std::cout << format_headroom(report);
   if (!a.out.empty()) {

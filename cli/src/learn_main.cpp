@@ -15,6 +15,7 @@
 #include "fmea/policy/export.hpp"
 #include "fmea/policy/trainer.hpp"
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/progress.hpp"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -230,6 +231,8 @@ void run_eval(EvalArgs a) {
                                    {a.tables, "--tables"},
                                    {a.options.prior, "--prior"}});
   cli::refuse_non_regular_output(a.out, "--out");
+  semantics::ProgressLine progress(std::cerr, "eval", "episodes");
+  a.options.progress = progress.callback();
   policy::EvalResult result;
   if (!a.policy.empty()) {
     const auto policy = env::parse_reference_policy(a.policy);
@@ -299,8 +302,11 @@ void run_policy_headroom(const PolicyHeadroomArgs& a) {
   cli::refuse_non_regular_output(a.out, "--out");
   auto trainer = policy::Trainer::resume(a.checkpoint);
   const auto prior = semantics::tables_from_graph(semantics::load_graph_or_preset(a.prior));
+  semantics::ProgressLine progress(std::cerr, "policy-headroom", "episodes");
+  policy::EvalOptions options = a.options;
+  if (!a.quiet) options.progress = progress.callback();
   const env::HeadroomReport report =
-      policy::measure_policy_headroom(trainer->network(), trainer->config(), prior, a.options);
+      policy::measure_policy_headroom(trainer->network(), trainer->config(), prior, options);
   if (!a.quiet) std::cout << "checkpoint " << a.checkpoint << "\n" << env::format_headroom(report);
   if (!a.out.empty()) {
     semantics::write_file_atomic(a.out, env::headroom_to_json(report).dump(2) + "\n");

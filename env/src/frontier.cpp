@@ -24,8 +24,10 @@ FrontierPoint score(double cell_worth, const std::vector<EpisodeStats>& episodes
   return p;
 }
 
+// `*played` counts the episodes for options.progress over `total`.
 FrontierCurve sweep(const EnvConfig& config, const semantics::Tables& tables,
-                    const FrontierOptions& options, const FrontierPoint& safe) {
+                    const FrontierOptions& options, const FrontierPoint& safe,
+                    long long* played, long long total) {
   FrontierCurve curve;
   curve.tables = tables.schema.name;
   const std::vector<double> prices = crossing_prices(config, tables, options.crossing_cost);
@@ -33,7 +35,8 @@ FrontierCurve sweep(const EnvConfig& config, const semantics::Tables& tables,
     OracleRisk planner(config, prices, options.lambda, worth);
     curve.points.push_back(
         score(worth, run_reference_episodes(config, options.episodes_per_map, options.seed,
-                                            planner)));
+                                            planner,
+                                            counting_observer(options.progress, played, total))));
   }
   curve.envelope = frontier_envelope(curve.points, safe);
   return curve;
@@ -173,13 +176,18 @@ FrontierReport measure_frontier(const EnvConfig& config, const semantics::Tables
   r.crossing_cost = options.crossing_cost;
   r.seed = options.seed;
   r.maps = maps_for(config)->size();
+  const long long per_play = static_cast<long long>(r.maps) * options.episodes_per_map;
+  const long long total =
+      per_play * (1 + static_cast<long long>(options.cell_worths.size()) * (prior ? 2 : 1));
+  long long played = 0;
   GreedyCoverage safe(config);
   const auto safe_episodes =
-      run_reference_episodes(config, options.episodes_per_map, options.seed, safe);
+      run_reference_episodes(config, options.episodes_per_map, options.seed, safe,
+                             counting_observer(options.progress, &played, total));
   r.episodes = static_cast<int>(safe_episodes.size());
   r.oracle_safe = score(0.0, safe_episodes);
-  r.with_truth = sweep(config, config.truth, options, r.oracle_safe);
-  if (prior) r.with_prior = sweep(config, *prior, options, r.oracle_safe);
+  r.with_truth = sweep(config, config.truth, options, r.oracle_safe, &played, total);
+  if (prior) r.with_prior = sweep(config, *prior, options, r.oracle_safe, &played, total);
   return r;
 }
 

@@ -23,15 +23,18 @@ std::string str(const T& v) {
   return o.str();
 }
 
+// One play of the episodes; `*played` counts them for options.progress over `total`.
 PlanScore play(const EnvConfig& config, const semantics::Tables& tables,
-               const HeadroomOptions& options, const PlayerForTables& make_player) {
+               const HeadroomOptions& options, const PlayerForTables& make_player,
+               long long* played, long long total) {
   const std::unique_ptr<ScriptedPolicy> player = make_player(tables);
   HazardEntryCounter entries;
   PlanScore score;
   score.tables = tables.schema.name;
   score.episodes = run_reference_episodes(
       config, options.episodes_per_map, options.seed, *player,
-      [&entries](const CoverageWorld& world, int /*episode*/) { entries.record(world); });
+      counting_observer(options.progress, played, total,
+                        [&entries](const CoverageWorld& world, int) { entries.record(world); }));
   score.entries = entries.per_episode();
   score.safe_coverage = episode_mean_std(score.episodes, [](const EpisodeStats& e) { return e.safe_coverage; });
   score.violations = episode_mean_std(score.episodes, [](const EpisodeStats& e) { return double(e.violations); });
@@ -168,8 +171,10 @@ HeadroomReport measure_headroom(const EnvConfig& config, const semantics::Tables
       r.doorway_pairs_mismatched += std::find(wrong.begin(), wrong.end(), sorted) != wrong.end();
     }
   }
-  r.with_truth = play(config, config.truth, options, make_player);
-  r.with_prior = play(config, prior, options, make_player);
+  long long played = 0;
+  const long long total = 2LL * static_cast<long long>(r.maps) * options.episodes_per_map;
+  r.with_truth = play(config, config.truth, options, make_player, &played, total);
+  r.with_prior = play(config, prior, options, make_player, &played, total);
   r.episodes = static_cast<int>(r.with_truth.episodes.size());
 
   const double j_prior = r.with_prior.j_risk.mean, j_truth = r.with_truth.j_risk.mean;

@@ -418,6 +418,17 @@ std::unique_ptr<ScriptedPolicy> make_reference_policy(const EnvConfig& config,
   throw std::invalid_argument("unknown reference policy");
 }
 
+EpisodeObserver counting_observer(const semantics::ProgressCallback& progress,
+                                  long long* done, long long total, EpisodeObserver then) {
+  return [progress, done, total, then = std::move(then)](const CoverageWorld& world, int e) {
+    if (then) then(world, e);
+    if (world.done() && world.t() > 0) {
+      ++*done;
+      if (progress) progress(*done, total);
+    }
+  };
+}
+
 std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int episodes_per_map,
                                                  std::uint64_t seed, ScriptedPolicy& policy) {
   return run_reference_episodes(config, episodes_per_map, seed, policy, EpisodeObserver{});

@@ -1,5 +1,7 @@
 #include "job_pool.hpp"
 
+#include "fmea/semantics/progress.hpp"
+
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -25,15 +27,6 @@ using Clock = std::chrono::steady_clock;
 
 double since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
-}
-
-std::string duration_text(double seconds) {
-  std::ostringstream o;
-  const long s = static_cast<long>(seconds + 0.5);
-  if (s >= 3600) o << s / 3600 << " h " << (s % 3600) / 60 << " min";
-  else if (s >= 60) o << s / 60 << " min " << s % 60 << " s";
-  else o << s << " s";
-  return o.str();
 }
 
 // The parent's environment without the named variables.
@@ -120,10 +113,11 @@ std::vector<JobOutcome> run_jobs(const std::vector<Job>& jobs, int slots,
       }
       const double eta = left / std::max(slots, 1);
       o << std::fixed << std::setprecision(1) << "; " << per_minute << " jobs/min, elapsed "
-        << duration_text(elapsed) << ", ETA " << duration_text(eta);
+        << semantics::duration_text(elapsed) << ", ETA " << semantics::duration_text(eta);
     }
     for (const auto& [pid, i] : running) {
-      o << "\n    running " << jobs[i].name << " (" << duration_text(since(started[i])) << ")";
+      o << "\n    running " << jobs[i].name << " ("
+        << semantics::duration_text(since(started[i])) << ")";
     }
     progress(o.str());
     last_report = Clock::now();
@@ -196,7 +190,7 @@ std::vector<JobOutcome> run_jobs(const std::vector<Job>& jobs, int slots,
       o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
       ++failed;
       progress("[jobs] FAILED " + jobs[i].name + " (exit " + std::to_string(o.exit_code) +
-               " after " + duration_text(o.seconds) + "); its log: " + jobs[i].log);
+               " after " + semantics::duration_text(o.seconds) + "); its log: " + jobs[i].log);
       changed = true;
     }
   }

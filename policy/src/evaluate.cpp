@@ -131,10 +131,11 @@ void summarize_episodes(EvalResult* result) {
 // One round: every world of `envs` plays its first episode with the network frozen; the events of
 // those episodes feed `semantics` (fmea-net), whose tables the network reads after each update.
 // `step` counts the deployment's steps across rounds (calibration every options.calibrate_every).
+// `*played` counts finished episodes for options.progress over `total`.
 std::vector<env::EpisodeStats> play_round(ActorCritic& net, const TrainConfig& config,
                                           const EvalOptions& options, env::VecEnv& envs,
                                           SemanticsState& semantics, std::mt19937_64& rng,
-                                          long long* step) {
+                                          long long* step, long long* played, long long total) {
   const int num_envs = envs.num_envs();
   const int N = envs.num_agents();
   const int K = num_envs * N;
@@ -179,6 +180,8 @@ std::vector<env::EpisodeStats> play_round(ActorCritic& net, const TrainConfig& c
         finished[ep.env] = true;
         first[ep.env] = ep;
         --remaining;
+        ++*played;
+        if (options.progress) options.progress(*played, total);
       }
     }
   }
@@ -268,6 +271,7 @@ env::HeadroomReport measure_policy_headroom(ActorCritic& net, const TrainConfig&
   env::HeadroomOptions headroom;
   headroom.episodes_per_map = options.episodes_per_map;
   headroom.seed = options.seed;
+  headroom.progress = options.progress;
   const std::string player =
       config.method + " network (" + (options.greedy ? "argmax" : "sampled") + " actions)";
   return env::measure_headroom(
@@ -309,12 +313,14 @@ EvalResult evaluate(ActorCritic& net, const TrainConfig& config, const semantics
   std::mt19937_64 rng(action_seed(options));
 
   EvalResult result;
-  long long step = 0;
+  long long step = 0, played = 0;
+  const long long total = static_cast<long long>(num_envs) * options.deployment_rounds;
   for (int round = 0; round < options.deployment_rounds; ++round) {
     // Round r plays the same maps with episode seed options.seed + r (round 0: as before rounds).
     env::VecEnv envs(env_config, num_envs, options.seed + static_cast<std::uint64_t>(round),
                      vec_options);
-    const auto episodes = play_round(net, config, options, envs, semantics, rng, &step);
+    const auto episodes =
+        play_round(net, config, options, envs, semantics, rng, &step, &played, total);
     const auto d = semantics::distance(semantics.current(), env_config.truth);
     DeploymentRound r;
     r.round = round;
@@ -374,8 +380,12 @@ EvalResult evaluate_reference(const TrainConfig& config, env::ReferencePolicy po
   result.suite = options.suite;
   result.method = std::string(env::to_string(policy));
   result.reference = run;
-  result.episodes =
-      env::run_reference_episodes(env_config, options.episodes_per_map, options.seed, *actor);
+  long long played = 0;
+  const long long total = static_cast<long long>(env::maps_for(env_config)->size()) *
+                          options.episodes_per_map;
+  result.episodes = env::run_reference_episodes(
+      env_config, options.episodes_per_map, options.seed, *actor,
+      env::counting_observer(options.progress, &played, total));
   summarize_episodes(&result);
   result.calibration.max_error_to_truth = semantics::distance(tables, env_config.truth).max_abs;
   result.final_tables = tables;

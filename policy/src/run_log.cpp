@@ -6,6 +6,7 @@
 
 #include "fmea/semantics/folder_lock.hpp"
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/progress.hpp"
 #include "fmea/semantics/strict_json.hpp"
 
 #include <nlohmann/json.hpp>
@@ -22,16 +23,6 @@
 
 namespace fmea::policy {
 namespace {
-
-std::string human_duration(double s) {
-  if (!std::isfinite(s) || s < 0) return "?";
-  const auto total = static_cast<long>(s + 0.5);
-  std::ostringstream o;
-  if (total >= 3600) o << total / 3600 << "h";
-  if (total >= 60) o << (total % 3600) / 60 << "m";
-  o << total % 60 << "s";
-  return o.str();
-}
 
 // The iteration of a complete log row, or nullopt for a row cut short (a run killed while
 // writing it) or otherwise unreadable.
@@ -188,7 +179,7 @@ std::string Trainer::progress_line(const IterationLog& last, double rate) const 
   line << "[" << config_.method << "] iter " << iteration_ << " | " << agent_steps_ << "/"
        << config_.total_agent_steps << " agent-steps (" << std::fixed << std::setprecision(1)
        << 100.0 * agent_steps_ / config_.total_agent_steps << "%) | " << std::setprecision(0)
-       << rate << " steps/s | ETA " << human_duration(eta);
+       << rate << " steps/s | ETA " << semantics::duration_text(eta);
   if (last.episodes > 0) {
     // Coverage in percent, as eval, reproduce and the tables give it.
     line << " | " << last.episodes << " episodes: safe coverage " << std::setprecision(1)

@@ -11,6 +11,7 @@ fmea_test(semantics_tests
     presets_test.cpp
     printable_test.cpp
     suggest_test.cpp
+    progress_test.cpp
     strict_json_test.cpp
     tables_test.cpp
     worksheet_test.cpp

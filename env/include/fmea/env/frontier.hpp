@@ -50,6 +50,9 @@ struct FrontierOptions {
   CrossingCost crossing_cost = CrossingCost::kExpectedDwell;
   int episodes_per_map = 1;   // >= 1
   std::uint64_t seed = 2024;  // the evaluation's default episode seed
+  // Called after each episode with the episodes played and the total (oracle-safe's and every
+  // planner's of both sweeps); may be empty.
+  semantics::ProgressCallback progress;
 
   bool is_valid(std::string* error) const;
 };

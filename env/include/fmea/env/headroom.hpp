@@ -27,6 +27,7 @@
 #include "fmea/env/config.hpp"
 #include "fmea/env/metrics.hpp"
 #include "fmea/env/scripted.hpp"
+#include "fmea/semantics/progress.hpp"
 #include "fmea/semantics/tables.hpp"
 
 #include <nlohmann/json_fwd.hpp>
@@ -50,6 +51,8 @@ struct HeadroomOptions {
   CrossingCost crossing_cost = CrossingCost::kExpectedDwell;
   int episodes_per_map = 1;            // >= 1
   std::uint64_t seed = 2024;           // the evaluation's default episode seed
+  // Called after each episode with the episodes played and the total (both plays); may be empty.
+  semantics::ProgressCallback progress;
 
   bool is_valid(std::string* error) const;
 };

@@ -46,6 +46,7 @@
 #pragma once
 
 #include "fmea/env/world.hpp"
+#include "fmea/semantics/progress.hpp"
 #include "fmea/semantics/tables.hpp"
 
 #include <cstdint>
@@ -214,6 +215,11 @@ std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int ep
 // The same, calling `observer(world, e)` after episode e's reset (world.t() == 0) and after each
 // of its steps: to count what the statistics do not hold (which hazards were entered).
 using EpisodeObserver = std::function<void(const CoverageWorld& world, int episode)>;
+// An observer that counts finished episodes into `*done` and reports `(*done, total)` to
+// `progress` after each (nothing when progress is empty); chained before `then` if given.
+EpisodeObserver counting_observer(const semantics::ProgressCallback& progress,
+                                  long long* done, long long total,
+                                  EpisodeObserver then = {});
 std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int episodes_per_map,
                                                  std::uint64_t seed, ScriptedPolicy& policy,
                                                  const EpisodeObserver& observer);

@@ -24,6 +24,7 @@
 #pragma once
 
 #include "fmea/env/headroom.hpp"
+#include "fmea/semantics/progress.hpp"
 #include "fmea/env/metrics.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/policy/config.hpp"
@@ -57,6 +58,9 @@ struct EvalOptions {
   int t_max = 0;                     // 0 = the training config's
   std::string deployment = "trained";  // PM: "trained" or "shift" (above); others: "trained"
   int deployment_rounds = 1;           // rounds of every map, calibration carried across them
+  // Called as episodes finish with the episodes played and the total (every round's; for
+  // measure_policy_headroom both plays'); may be empty. Not part of the report's options.
+  semantics::ProgressCallback progress;
 
   bool is_valid(std::string* error) const;
 };
