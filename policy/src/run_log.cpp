@@ -174,7 +174,9 @@ void Trainer::trim_logs() const {
 }
 
 std::string Trainer::progress_line(const IterationLog& last, double rate) const {
-  const double eta = rate > 0 ? (config_.total_agent_steps - agent_steps_) / rate : -1;
+  // Past the total (the last iteration overshoots it): nothing left.
+  const double left = std::max<double>(0.0, config_.total_agent_steps - agent_steps_);
+  const double eta = rate > 0 ? left / rate : -1;
   std::ostringstream line;
   line << "[" << config_.method << "] iter " << iteration_ << " | " << agent_steps_ << "/"
        << config_.total_agent_steps << " agent-steps (" << std::fixed << std::setprecision(1)
