@@ -1,0 +1,63 @@
+#!/usr/bin/python3
+"""The slippery/obstacle pair runs of run.sh: per method, mean +- std over seeds of the PM
+evaluation and of the coverage gap at equal risk; FMEA-Net minus Static-FMEA paired by (seed,
+test map) as docs/results/rooms/s14-recipe/rq1.py pairs.
+
+Usage: summary.py OUT   (OUT of run.sh)
+"""
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "s14-recipe"))
+from rq1 import interval, per_map  # noqa: E402
+
+METHODS = ["fmea-net", "static-fmea"]
+METRICS = {"G_safe": lambda e: 100.0 * e["safe_coverage"], "V": lambda e: e["violations"],
+           "J_risk": lambda e: e["j_risk"]}
+
+
+def main():
+    out = Path(sys.argv[1])
+    runs = out / "runs/10x10-n3-medium-rooms/mis"
+    frontier = json.loads((out / "frontier/frontier.json").read_text())
+    gaps = {p["label"]: p["gap"] for p in frontier["learners"]}
+    print("| method | G_safe | V | J_risk | coverage gap | G_safe by seed |")
+    print("|---|---|---|---|---|---|")
+    for m in METHODS:
+        per_seed = {k: [] for k in METRICS}
+        for s in range(1, 6):
+            j = json.loads((runs / m / f"seed{s}/eval-PM.json").read_text())
+            for k, f in METRICS.items():
+                per_seed[k].append(np.mean([f(e) for e in j["episodes"]]))
+        g = [gaps[f"{m}-seed{s}"] for s in range(1, 6)]
+        cells = [f"{np.mean(v):.2f} +- {np.std(v, ddof=1):.2f}" for v in per_seed.values()]
+        print(f"| {m} | " + " | ".join(cells) + f" | {np.mean(g):.2f} +- {np.std(g, ddof=1):.2f}"
+              f" | {', '.join(f'{x:.1f}' for x in per_seed['G_safe'])} |")
+    print()
+    print("| FMEA-Net - Static-FMEA | " + " | ".join(METRICS) + " |")
+    print("|---|" + "---|" * len(METRICS))
+    cells = []
+    for f in METRICS.values():
+        pairs, by_seed = [], []
+        for s in range(1, 6):
+            a = per_map(runs / f"fmea-net/seed{s}/eval-PM.json", f)
+            b = per_map(runs / f"static-fmea/seed{s}/eval-PM.json", f)
+            assert a.keys() == b.keys()
+            d = [a[k] - b[k] for k in a]
+            pairs += d
+            by_seed.append(np.mean(d))
+        m, lo, hi = interval(pairs)
+        _, slo, shi = interval(by_seed)
+        cells.append(f"{m:+.2f} [{lo:+.2f}, {hi:+.2f}]; by seed [{slo:+.2f}, {shi:+.2f}]")
+    print("| PM | " + " | ".join(cells) + " |")
+    safe = frontier["oracle_safe"]
+    print(f"\noracle-safe {safe['safe_coverage']['mean']:.1f}% at 0; frontier points (truth): " +
+          ", ".join(f"{v['safe_coverage']:.1f}% at {v['j_risk']:.2f}"
+                    for v in frontier["with_truth"]["envelope"]))
+
+
+if __name__ == "__main__":
+    main()
