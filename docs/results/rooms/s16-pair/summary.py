@@ -3,7 +3,9 @@
 evaluation and of the coverage gap at equal risk; FMEA-Net minus Static-FMEA paired by (seed,
 test map) as docs/results/rooms/s14-recipe/rq1.py pairs.
 
-Usage: summary.py OUT   (OUT of run.sh)
+Usage: summary.py OUT [EVAL FRONTIER]   (OUT of run.sh; EVAL the evaluation file name of each
+run, eval-PM.json by default, eval-PM-1.5M.json for the 1.5M checkpoints after THREE_M=1;
+FRONTIER the folder of frontier.json, frontier or frontier-1.5M)
 """
 import json
 import sys
@@ -21,15 +23,17 @@ METRICS = {"G_safe": lambda e: 100.0 * e["safe_coverage"], "V": lambda e: e["vio
 
 def main():
     out = Path(sys.argv[1])
+    name = sys.argv[2] if len(sys.argv) > 2 else "eval-PM.json"
+    folder = sys.argv[3] if len(sys.argv) > 3 else "frontier"
     runs = out / "runs/10x10-n3-medium-rooms/mis"
-    frontier = json.loads((out / "frontier/frontier.json").read_text())
+    frontier = json.loads((out / folder / "frontier.json").read_text())
     gaps = {p["label"]: p["gap"] for p in frontier["learners"]}
     print("| method | G_safe | V | J_risk | coverage gap | G_safe by seed |")
     print("|---|---|---|---|---|---|")
     for m in METHODS:
         per_seed = {k: [] for k in METRICS}
         for s in range(1, 6):
-            j = json.loads((runs / m / f"seed{s}/eval-PM.json").read_text())
+            j = json.loads((runs / m / f"seed{s}" / name).read_text())
             for k, f in METRICS.items():
                 per_seed[k].append(np.mean([f(e) for e in j["episodes"]]))
         g = [gaps[f"{m}-seed{s}"] for s in range(1, 6)]
@@ -43,8 +47,8 @@ def main():
     for f in METRICS.values():
         pairs, by_seed = [], []
         for s in range(1, 6):
-            a = per_map(runs / f"fmea-net/seed{s}/eval-PM.json", f)
-            b = per_map(runs / f"static-fmea/seed{s}/eval-PM.json", f)
+            a = per_map(runs / f"fmea-net/seed{s}" / name, f)
+            b = per_map(runs / f"static-fmea/seed{s}" / name, f)
             assert a.keys() == b.keys()
             d = [a[k] - b[k] for k in a]
             pairs += d
