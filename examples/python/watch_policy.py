@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Train a policy with `fmeanet train`, load it in Python and record one episode as a GIF.
 
-  python3 examples/python/watch_policy.py [--steps 20000] [--out watch] [--fmeanet build/cli/fmeanet]
+  python3 examples/python/watch_policy.py [--steps 20000] [--out watch]
+      [--fmeanet build/cli/fmeanet]
 
 Writes OUT/episode.gif (one frame per step: the map, covered cells and the agents' trails, from
 render_mode="rgb_array") and prints the episode's safe coverage and true risk. Needs python3-pil

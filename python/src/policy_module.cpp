@@ -55,10 +55,14 @@ py::array_t<float, py::array::c_style | py::array::forcecast> float_rows(
   expected += ")";
   const auto nd = static_cast<py::ssize_t>(tail.size());
   bool ok = out.ndim() == nd + 1;
-  for (py::ssize_t i = 0; ok && i < nd; ++i) ok = out.shape(i + 1) == tail[static_cast<size_t>(i)];
+  for (py::ssize_t i = 0; ok && i < nd; ++i) {
+    ok = out.shape(i + 1) == tail[static_cast<std::size_t>(i)];
+  }
   if (!ok) {
     std::string got = "(";
-    for (py::ssize_t i = 0; i < out.ndim(); ++i) got += (i ? ", " : "") + std::to_string(out.shape(i));
+    for (py::ssize_t i = 0; i < out.ndim(); ++i) {
+      got += (i ? ", " : "") + std::to_string(out.shape(i));
+    }
     throw std::invalid_argument(std::string(what) + ": expected shape " + expected +
                                 " (this policy's), got " + got + ")");
   }
