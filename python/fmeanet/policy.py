@@ -28,6 +28,7 @@ PyTorch; `import fmeanet` alone never loads LibTorch, this module does.
 Not thread-safe: one call at a time (a second thread's call raises RuntimeError).
 """
 import json
+import os
 from collections.abc import Mapping
 
 import numpy as np
@@ -125,5 +126,4 @@ class Policy:
 
 def load(path, seed=0):
     """The policy of a checkpoint folder (`fmeanet train`'s OUT/checkpoint), read-only."""
-    import os
     return Policy(_Policy.load(os.fspath(path)), seed)
