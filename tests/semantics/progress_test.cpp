@@ -31,13 +31,13 @@ TEST(ProgressLine, QuickWorkSaysNothing) {
 
 TEST(ProgressLine, SlowWorkReportsRateAndEtaThenItsEnd) {
   std::ostringstream out;
-  ProgressLine line(out, "policy-headroom", "episodes", /*interval=*/0.05);
+  // Intervals long against a busy machine's stalls, so that only the lines meant appear.
+  ProgressLine line(out, "policy-headroom", "episodes", /*interval=*/0.5);
   auto report = line.callback();
-  std::this_thread::sleep_for(std::chrono::milliseconds(80));
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
   report(3, 12);
   report(4, 12);  // within the interval of the last line: nothing
-  std::this_thread::sleep_for(std::chrono::milliseconds(80));
-  report(12, 12);
+  report(12, 12);  // the end: always said once something was
   const std::string text = out.str();
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 2) << text;
   EXPECT_THAT(text, HasSubstr("[policy-headroom] 3/12 episodes (25.0%) | "));
