@@ -268,6 +268,19 @@ struct Page {
   double title_h = 0.0;
 };
 
+// A white page on `surface` with `draw` on it; a Cairo error throws std::runtime_error with
+// `failure` and Cairo's reason. The one painting step of render_rgb and write_drawing.
+void paint_page(cairo_surface_t* surface, const std::function<void(cairo_t*)>& draw,
+                const std::string& failure) {
+  std::unique_ptr<cairo_t, ContextDeleter> cr(cairo_create(surface));
+  cairo_set_source_rgb(cr.get(), 1, 1, 1);
+  cairo_paint(cr.get());
+  draw(cr.get());
+  if (cairo_status(cr.get()) != CAIRO_STATUS_SUCCESS) {
+    throw std::runtime_error(failure + cairo_status_to_string(cairo_status(cr.get())));
+  }
+}
+
 Page page_of(const Scene& scene, const RenderOptions& options) {
   if (options.cell_size < 2 || options.cell_size > 400) {
     throw std::invalid_argument("render: cell_size = " + std::to_string(options.cell_size) +
@@ -326,16 +339,8 @@ RgbImage render_rgb(const Scene& scene, const RenderOptions& options) {
                              " picture: " +
                              cairo_status_to_string(cairo_surface_status(surface.get())));
   }
-  {
-    std::unique_ptr<cairo_t, ContextDeleter> cr(cairo_create(surface.get()));
-    cairo_set_source_rgb(cr.get(), 1, 1, 1);
-    cairo_paint(cr.get());
-    draw(cr.get(), scene, options, page.title_h);
-    if (cairo_status(cr.get()) != CAIRO_STATUS_SUCCESS) {
-      throw std::runtime_error(std::string("render: drawing failed: ") +
-                               cairo_status_to_string(cairo_status(cr.get())));
-    }
-  }
+  paint_page(surface.get(), [&](cairo_t* cr) { draw(cr, scene, options, page.title_h); },
+             "render: drawing failed: ");
   cairo_surface_flush(surface.get());
   // RGB24 keeps each pixel in a native-endian 32-bit word 0x00RRGGBB, rows `stride` bytes apart.
   RgbImage image;
@@ -382,16 +387,7 @@ void write_drawing(const std::string& path, int width, int height,
     throw std::runtime_error("cannot create '" + path + "': " +
                              cairo_status_to_string(cairo_surface_status(surface.get())));
   }
-  {
-    std::unique_ptr<cairo_t, ContextDeleter> cr(cairo_create(surface.get()));
-    cairo_set_source_rgb(cr.get(), 1, 1, 1);
-    cairo_paint(cr.get());
-    draw(cr.get());
-    if (cairo_status(cr.get()) != CAIRO_STATUS_SUCCESS) {
-      throw std::runtime_error("drawing '" + path + "' failed: " +
-                               cairo_status_to_string(cairo_status(cr.get())));
-    }
-  }
+  paint_page(surface.get(), draw, "drawing '" + path + "' failed: ");
   cairo_status_t status = CAIRO_STATUS_SUCCESS;
   if (ext == ".png") {
     status = cairo_surface_write_to_png_stream(surface.get(), append_bytes, &bytes);

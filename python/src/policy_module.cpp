@@ -59,12 +59,8 @@ py::array_t<float, py::array::c_style | py::array::forcecast> float_rows(
     ok = out.shape(i + 1) == tail[static_cast<std::size_t>(i)];
   }
   if (!ok) {
-    std::string got = "(";
-    for (py::ssize_t i = 0; i < out.ndim(); ++i) {
-      got += (i ? ", " : "") + std::to_string(out.shape(i));
-    }
     throw std::invalid_argument(std::string(what) + ": expected shape " + expected +
-                                " (this policy's), got " + got + ")");
+                                " (this policy's), got " + shape_text(out));
   }
   return out;
 }

@@ -51,6 +51,22 @@ def per_map(path, value):
     return {k: float(np.mean(v)) for k, v in maps.items()}
 
 
+def paired(file_pairs, value):
+    """value(a) - value(b) paired by (seed, test map) over one (a, b) pair of evaluation files per
+    seed: (mean, low, high) of the 95% interval over the pairs, then (low, high) over the per-seed
+    mean differences."""
+    pairs, by_seed = [], []
+    for fa, fb in file_pairs:
+        ea, eb = per_map(fa, value), per_map(fb, value)
+        assert ea.keys() == eb.keys(), "the runs played other test maps"
+        d = [ea[k] - eb[k] for k in ea]
+        pairs += d
+        by_seed.append(np.mean(d))
+    m, lo, hi = interval(pairs)
+    _, slo, shi = interval(by_seed)
+    return m, lo, hi, slo, shi
+
+
 def main():
     runs = Path(sys.argv[1])
     seeds = range(1, 6)
@@ -72,16 +88,9 @@ def main():
                      ("fmea-net", "scalar-penalty"), ("static-fmea", "scalar-penalty")]:
             cells = []
             for metric, value in metrics.items():
-                pairs, by_seed = [], []
-                for s in seeds:
-                    ea = per_map(runs / folders[a] / f"seed{s}" / name, value)
-                    eb = per_map(runs / folders[b] / f"seed{s}" / name, value)
-                    assert ea.keys() == eb.keys(), "the methods played other test maps"
-                    d = [ea[k] - eb[k] for k in ea]
-                    pairs += d
-                    by_seed.append(np.mean(d))
-                m, lo, hi = interval(pairs)
-                _, slo, shi = interval(by_seed)
+                files = [(runs / folders[a] / f"seed{s}" / name,
+                          runs / folders[b] / f"seed{s}" / name) for s in seeds]
+                m, lo, hi, slo, shi = paired(files, value)
                 cells.append(f"{m:+.2f} [{lo:+.2f}, {hi:+.2f}]<br>by seed [{slo:+.2f}, {shi:+.2f}]")
             print(f"| {a} - {b} | {suite} | " + " | ".join(cells) + " |")
 

@@ -8,9 +8,7 @@ Usage: rq_vi.py RUNS   (RUNS = OUT/runs/10x10-n3-medium-rooms of run.sh)
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from rq1 import interval, per_map
+from rq1 import paired
 
 OPERATORS = ["link-flip", "severity", "row-perm", "col-perm", "joint"]
 
@@ -23,18 +21,10 @@ def main():
     print("|---|" + "---|" * len(metrics))
     for op in OPERATORS:
         cells = []
+        files = [(runs / f"corrupt-{op}/fmea-net/seed{s}/eval-PM-corrupt-{op}.json",
+                  runs / f"mis/fmea-net/seed{s}/eval-PM-mis.json") for s in range(1, 6)]
         for value in metrics.values():
-            pairs, by_seed = [], []
-            for s in range(1, 6):
-                a = per_map(runs / f"corrupt-{op}/fmea-net/seed{s}/eval-PM-corrupt-{op}.json",
-                            value)
-                b = per_map(runs / f"mis/fmea-net/seed{s}/eval-PM-mis.json", value)
-                assert a.keys() == b.keys(), "the runs played other test maps"
-                d = [a[k] - b[k] for k in a]
-                pairs += d
-                by_seed.append(np.mean(d))
-            m, lo, hi = interval(pairs)
-            _, slo, shi = interval(by_seed)
+            m, lo, hi, slo, shi = paired(files, value)
             cells.append(f"{m:+.2f} [{lo:+.2f}, {hi:+.2f}]; by seed [{slo:+.2f}, {shi:+.2f}]")
         print(f"| {op} | " + " | ".join(cells) + " |")
 

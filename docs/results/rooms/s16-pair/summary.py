@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "s14-recipe"))
-from rq1 import interval, per_map  # noqa: E402
+from rq1 import paired  # noqa: E402
 
 METHODS = ["fmea-net", "static-fmea"]
 METRICS = {"G_safe": lambda e: 100.0 * e["safe_coverage"], "V": lambda e: e["violations"],
@@ -44,17 +44,10 @@ def main():
     print("| FMEA-Net - Static-FMEA | " + " | ".join(METRICS) + " |")
     print("|---|" + "---|" * len(METRICS))
     cells = []
+    files = [(runs / f"fmea-net/seed{s}" / name, runs / f"static-fmea/seed{s}" / name)
+             for s in range(1, 6)]
     for f in METRICS.values():
-        pairs, by_seed = [], []
-        for s in range(1, 6):
-            a = per_map(runs / f"fmea-net/seed{s}" / name, f)
-            b = per_map(runs / f"static-fmea/seed{s}" / name, f)
-            assert a.keys() == b.keys()
-            d = [a[k] - b[k] for k in a]
-            pairs += d
-            by_seed.append(np.mean(d))
-        m, lo, hi = interval(pairs)
-        _, slo, shi = interval(by_seed)
+        m, lo, hi, slo, shi = paired(files, f)
         cells.append(f"{m:+.2f} [{lo:+.2f}, {hi:+.2f}]; by seed [{slo:+.2f}, {shi:+.2f}]")
     print("| PM | " + " | ".join(cells) + " |")
     safe = frontier["oracle_safe"]
