@@ -17,7 +17,8 @@ fmea_warnings(fmeanet)
 install(TARGETS fmeanet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(FMEA_BUILD_POLICY)
-  add_executable(fmeanet-learn src/learn_main.cpp src/frontier_command.cpp src/values.cpp)
+  add_executable(fmeanet-learn src/learn_main.cpp src/frontier_command.cpp src/record_command.cpp
+                             src/values.cpp)
   target_link_libraries(fmeanet-learn PRIVATE fmea::experiments fmea::policy CLI11::CLI11)
   target_include_directories(fmeanet-learn PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_precompile_headers(fmeanet-learn PRIVATE <torch/torch.h>)

@@ -34,7 +34,7 @@ packages=(
   libeigen3-dev libboost-graph-dev nlohmann-json3-dev libcli11-dev
   libceres-dev libnlopt-cxx-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcairo2-dev zlib1g-dev
+  libcairo2-dev libgif-dev zlib1g-dev
   libcsv-dev graphviz chromium
   libtorch-dev libopenblas0-openmp libgloo-dev
   # The Python module (python/) and its tests: built and run by `make test` when present;

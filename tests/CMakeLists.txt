@@ -84,6 +84,13 @@ add_test(NAME cli.report_browser
           ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli.report_browser PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77)
 
+# An episode's HTML animation (`fmeanet render --animation`) in headless Chromium: #t=N shows
+# frame N (skipped, exit 77, only when chromium is absent).
+add_test(NAME cli.animation_browser
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/animation_browser_test.sh ${PROJECT_BINARY_DIR}
+          ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli.animation_browser PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77)
+
 # `fmeanet worksheet import|export` and `calibrate --intervals --worksheet` end to end.
 add_test(NAME cli.worksheet
   COMMAND ${CMAKE_COMMAND} -DFMEANET=$<TARGET_FILE:fmeanet> -DSRC=${PROJECT_SOURCE_DIR}

@@ -1,7 +1,7 @@
 // `fmeanet frontier`: the planners' frontier of a suite's world (fmea/env/frontier.hpp) and where
 // trained policies stand against it (their coverage gap at equal risk). Part of fmeanet-learn:
 // a learner given as a checkpoint is evaluated here, on the frontier's own episodes.
-#include "frontier_command.hpp"
+#include "learn_commands.hpp"
 
 #include "commands.hpp"
 #include "values.hpp"

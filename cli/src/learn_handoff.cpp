@@ -18,9 +18,16 @@ constexpr std::string_view kLearnCommands[] = {
     "train", "eval", "reproduce", "curves", "demo", "deployment-figure", "policy-headroom",
     "frontier", "export-torchscript"};
 
-bool is_learn_command(std::string_view name) {
+// `render --checkpoint DIR` draws a trained policy's episode, which needs LibTorch.
+bool is_learn_command(int argc, char** argv) {
+  const std::string_view name = argv[1];
   for (auto c : kLearnCommands) {
     if (c == name) return true;
+  }
+  if (name != "render") return false;
+  for (int i = 2; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    if (arg == "--checkpoint" || arg.starts_with("--checkpoint=")) return true;
   }
   return false;
 }
@@ -60,7 +67,7 @@ void register_learn_commands(CLI::App& app) {
 }
 
 int hand_off_learn_command(int argc, char** argv) {
-  if (argc < 2 || !is_learn_command(argv[1])) return -1;
+  if (argc < 2 || !is_learn_command(argc, argv)) return -1;
   std::error_code ec;
   const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
   const auto learn = (ec ? std::filesystem::path(argv[0]) : self).parent_path() / "fmeanet-learn";

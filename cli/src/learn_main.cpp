@@ -1,10 +1,12 @@
 // `fmeanet-learn`: the LibTorch half of the command line (train, eval). Users type
 // `fmeanet train ...`; the front end hands these commands to this binary, so that the commands
 // that need no networks never load LibTorch.
-#include "frontier_command.hpp"
+#include "learn_commands.hpp"
 #include "values.hpp"
 
 #include "fmea/env/headroom.hpp"
+#include "fmea/env/recording.hpp"
+#include "fmea/env/render.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/experiments/curves.hpp"
 #include "fmea/experiments/demo.hpp"
@@ -57,6 +59,9 @@ struct EvalArgs {
   std::optional<double> lambda;
   std::string config_file;
   std::vector<std::string> sets;
+  // Episodes 0..record_episodes-1 drawn into this folder (record_command.cpp).
+  std::string record;
+  int record_episodes = 1;
 };
 
 // The files a training run reads, under the names of its config (a preset matches no file).
@@ -224,13 +229,39 @@ policy::TrainConfig reference_world(const EvalArgs& a) {
   return build_config(train);
 }
 
+// eval --record: the suite's first episodes played again one world at a time with the tables
+// the deployment starts from, fixed, each drawn as DIR/episode-E.png, .gif and .html.
+void record_episodes(const EvalArgs& a, policy::Trainer& trainer) {
+  const bool shift = a.options.suite == "PM" && a.options.deployment == "shift";
+  const std::string source = shift ? policy::suite_prior(a.options) : "";
+  const semantics::Tables tables =
+      shift ? semantics::tables_from_graph(semantics::load_graph_or_preset(source))
+            : trainer.semantics().current();
+  std::filesystem::create_directories(a.record);
+  for (int e = 0; e < a.record_episodes; ++e) {
+    const env::EpisodeRecording r =
+        cli::record_policy_episode(trainer, a.checkpoint, tables, source, a.options, e);
+    const std::string stem = a.record + "/episode-" + std::to_string(e);
+    env::render_image(env::frame_scene(r, r.frames.size() - 1, 0), stem + ".png",
+                      env::AnimationOptions{}.render);
+    env::write_animation(r, stem + ".gif");
+    env::write_animation(r, stem + ".html");
+    std::cout << "recorded episode " << e << " (" << cli::recording_summary(r) << "): " << stem
+              << ".png, .gif, .html\n";
+  }
+}
+
 void run_eval(EvalArgs a) {
-  cli::refuse_outputs_over_inputs({{a.out, "--out"}},
+  cli::refuse_outputs_over_inputs({{a.out, "--out"}, {a.record, "--record", /*folder=*/true}},
                                   {{a.checkpoint, "--checkpoint", /*folder=*/true},
                                    {a.config_file, "--config"},
                                    {a.tables, "--tables"},
                                    {a.options.prior, "--prior"}});
   cli::refuse_non_regular_output(a.out, "--out");
+  if (!a.record.empty() && !a.policy.empty()) {
+    throw std::invalid_argument("--record draws a checkpoint's episodes; a reference policy's "
+                                "are drawn by fmeanet render --policy P --animation FILE");
+  }
   semantics::ProgressLine progress(std::cerr, "eval", "episodes");
   a.options.progress = progress.callback();
   policy::EvalResult result;
@@ -274,6 +305,7 @@ void run_eval(EvalArgs a) {
     }
     result = policy::evaluate(trainer->network(), trainer->config(),
                               trainer->semantics().current(), a.options);
+    if (!a.record.empty()) record_episodes(a, *trainer);
   }
   print_eval(result);
   if (!a.out.empty()) {
@@ -437,6 +469,14 @@ int main(int argc, char** argv) {
   eval->add_option("--t-max", eval_args->options.t_max,
                    "episode limit (0 = as trained, or the config's)");
   eval->add_option("--out", eval_args->out, "JSON report");
+  eval->add_option("--record", eval_args->record,
+                   "also draw the suite's first episodes into this folder: episode-E.png (the "
+                   "trails), .gif and .html (every step), played again one world at a time with "
+                   "the starting tables fixed");
+  eval->add_option("--record-episodes", eval_args->record_episodes,
+                   "how many episodes --record draws")
+      ->check(cli::integer_in(1, 100))
+      ->capture_default_str();
   eval->callback([eval_args] { run_eval(*eval_args); });
 
   auto headroom = std::make_shared<PolicyHeadroomArgs>();
@@ -590,6 +630,7 @@ int main(int argc, char** argv) {
   });
 
   fmea::cli::register_frontier_command(app);
+  fmea::cli::register_render_policy_command(app);
 
   try {
     app.parse(argc, argv);

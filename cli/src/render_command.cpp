@@ -1,10 +1,13 @@
 // `fmeanet render`: a map with hazards coloured by severity, the agents and their trails after a
-// scripted rollout, to PNG/SVG/PDF (Fig. 1 of the paper) and as ASCII on the terminal.
+// scripted rollout, to PNG/SVG/PDF (Fig. 1 of the paper) and as ASCII on the terminal, and the
+// rollout step by step as an animated GIF or an HTML page (--animation). With --checkpoint a
+// trained policy plays instead: that is `fmeanet-learn render` (render_policy_command.cpp).
 #include "commands.hpp"
 #include "values.hpp"
 
 #include "fmea/env/config.hpp"
 #include "fmea/env/map.hpp"
+#include "fmea/env/recording.hpp"
 #include "fmea/env/render.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/env/world.hpp"
@@ -42,6 +45,8 @@ struct RenderArgs {
   int steps = 0;
   std::uint64_t seed = 0;
   std::string out;
+  std::string animation;
+  double fps = 4.0;
   std::string save_map;
   std::string events;
   std::string title;
@@ -53,12 +58,19 @@ struct RenderArgs {
 
 void run_render(const RenderArgs& a, bool density_given) {
   refuse_outputs_over_inputs(
-      {{a.out, "--out"}, {a.save_map, "--save-map"}, {a.events, "--events"}},
+      {{a.out, "--out"}, {a.animation, "--animation"}, {a.save_map, "--save-map"},
+       {a.events, "--events"}},
       {{a.config, "--config"}, {a.map_file, "--map"}, {a.truth, "--truth"}});
-  for (const auto& [out, out_flag] : {std::pair{a.out, "--out"}, std::pair{a.save_map, "--save-map"},
-                                      std::pair{a.events, "--events"}}) {
+  for (const auto& [out, out_flag] :
+       {std::pair{a.out, "--out"}, std::pair{a.animation, "--animation"},
+        std::pair{a.save_map, "--save-map"}, std::pair{a.events, "--events"}}) {
     refuse_non_regular_output(out, out_flag);
   }
+  env::AnimationOptions animation;
+  animation.fps = a.fps;
+  animation.render.cell_size = a.cell_size;
+  animation.render.legend = !a.no_legend;
+  if (std::string error; !animation.is_valid(&error)) throw CliError("--fps/--cell-size: " + error);
   EnvConfig config = a.config.empty() ? EnvConfig{} : load_env_config(a.config);
   if (a.width != RenderArgs::kUnset) config.width = a.width;
   if (a.height != RenderArgs::kUnset) config.height = a.height;
@@ -117,6 +129,10 @@ void run_render(const RenderArgs& a, bool density_given) {
   world.reset(a.seed);
   TrailRecorder trails;
   trails.record(world);
+  std::ostringstream who;
+  who << origin << ", " << a.policy << " policy";
+  EpisodeRecorder recorder(a.title.empty() ? who.str() : a.title);
+  recorder.record(world);
   std::vector<semantics::Event> events;
   std::vector<int> actions(static_cast<std::size_t>(config.num_agents));
   if (a.policy != "none") {
@@ -144,6 +160,7 @@ void run_render(const RenderArgs& a, bool density_given) {
       const WorldStep& step = world.step(actions);
       events.insert(events.end(), step.events.begin(), step.events.end());
       trails.record(world);
+      recorder.record(world);
     }
   }
   if (!a.events.empty()) {
@@ -167,10 +184,15 @@ void run_render(const RenderArgs& a, bool density_given) {
     options.legend = !a.no_legend;
     render_image(scene, a.out, options);
   }
+  if (!a.animation.empty()) write_animation(recorder.recording(), a.animation, animation);
   if (!a.quiet) {
     const bool color = a.color && isatty(fileno(stdout));
     std::cout << render_ascii(scene, color);
     if (!a.out.empty()) std::cout << "wrote " << a.out << "\n";
+    if (!a.animation.empty()) {
+      std::cout << "wrote " << a.animation << " (" << recorder.recording().frames.size()
+                << " frames)\n";
+    }
   }
 }
 
@@ -217,6 +239,11 @@ void register_render_command(CLI::App& app) {
       ->check(unsigned_in(0, UINT64_MAX))
       ->capture_default_str();
   cmd->add_option("--out", args->out, "image file: .png, .svg or .pdf");
+  cmd->add_option("--animation", args->animation,
+                  "the rollout step by step: .gif (animated) or .html (a page with a slider and "
+                  "every failure's cause, mode and effect)");
+  cmd->add_option("--fps", args->fps, "frames per second of --animation (0.5..60)")
+      ->capture_default_str();
   cmd->add_option("--save-map", args->save_map, "also write the map as JSON");
   cmd->add_option("--events", args->events, "write the rollout's diagnostic events (JSONL)");
   cmd->add_option("--title", args->title, "title of the image (default: a summary)");
@@ -226,6 +253,9 @@ void register_render_command(CLI::App& app) {
   cmd->add_flag("--no-legend", args->no_legend, "leave out the legend");
   cmd->add_flag("--color", args->color, "ANSI colours in the terminal picture");
   cmd->add_flag("--quiet", args->quiet, "no terminal output");
+  cmd->footer("A trained policy's episode: fmeanet render --checkpoint DIR [--suite S] "
+              "[--episode E] --out PNG --animation GIF|HTML (fmeanet-learn; see "
+              "fmeanet render --checkpoint DIR --help)");
   cmd->callback([args, density] { run_render(*args, density->count() > 0); });
 }
 

@@ -9,6 +9,7 @@
 #include <cairo.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -21,37 +22,59 @@ namespace fmea::env {
 
 namespace {
 
-constexpr Rgb kPink{0.96, 0.62, 0.74};
-constexpr Rgb kBrown{0.55, 0.33, 0.17};
 constexpr Rgb kBlack{0.07, 0.07, 0.07};
 constexpr Rgb kSafe{0.97, 0.97, 0.95};
 constexpr Rgb kCovered{0.80, 0.89, 0.80};
+constexpr Rgb kStartOutline{0.15, 0.25, 0.55};
 constexpr Rgb kAgentColors[] = {{0.12, 0.47, 0.71}, {1.00, 0.50, 0.05}, {0.17, 0.63, 0.17},
                                 {0.84, 0.15, 0.16}, {0.58, 0.40, 0.74}, {0.09, 0.75, 0.81},
                                 {0.74, 0.74, 0.13}, {0.89, 0.47, 0.76}, {0.50, 0.50, 0.50},
                                 {0.55, 0.34, 0.29}};
 constexpr int kNumAgentColors = sizeof(kAgentColors) / sizeof(kAgentColors[0]);
+constexpr double kPi = 3.141592653589793;
 
-Rgb mix(Rgb a, Rgb b, double t) {
-  return {a.r + (b.r - a.r) * t, a.g + (b.g - a.g) * t, a.b + (b.b - a.b) * t};
+// sRGB <-> CIE XYZ (D65) <-> CIELAB.
+double to_linear(double c) { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); }
+double from_linear(double c) {
+  return c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1.0 / 2.4) - 0.055;
+}
+constexpr double kLabEpsilon = 216.0 / 24389.0, kLabKappa = 24389.0 / 27.0;
+constexpr double kWhiteX = 0.95047, kWhiteZ = 1.08883;
+
+Rgb lab_to_rgb(double l, double a, double b) {
+  const double fy = (l + 16.0) / 116.0, fx = fy + a / 500.0, fz = fy - b / 200.0;
+  auto inverse = [](double f) {
+    return f * f * f > kLabEpsilon ? f * f * f : (116.0 * f - 16.0) / kLabKappa;
+  };
+  const double x = kWhiteX * inverse(fx), y = inverse(fy), z = kWhiteZ * inverse(fz);
+  auto channel = [](double v) { return std::clamp(from_linear(v), 0.0, 1.0); };
+  return {channel(3.2404542 * x - 1.5371385 * y - 0.4985314 * z),
+          channel(-0.9692660 * x + 1.8760108 * y + 0.0415560 * z),
+          channel(0.0556434 * x - 0.2040259 * y + 1.0572252 * z)};
 }
 
-struct WeightRange {
-  double lo = 0.0, hi = 1.0;
-};
-
-WeightRange weight_range(const Scene& s) {
-  WeightRange r;
-  if (s.class_weights.size() < 2) return r;
-  r.lo = *std::min_element(s.class_weights.begin() + 1, s.class_weights.end());
-  r.hi = *std::max_element(s.class_weights.begin() + 1, s.class_weights.end());
-  return r;
-}
-
-// The weight of a class, or an evenly spaced stand-in when no weights were given.
-double class_weight(const Scene& s, int k) {
-  if (static_cast<int>(s.class_weights.size()) > k) return s.class_weights[static_cast<std::size_t>(k)];
-  return s.map.num_causes > 1 ? static_cast<double>(k - 1) / (s.map.num_causes - 1) : 0.5;
+// Positions t_k of the classes on the sequential map (index 0 unused), as class_colors says.
+std::vector<double> class_positions(const std::vector<double>& weights, int num_causes) {
+  std::vector<double> w(static_cast<std::size_t>(num_causes) + 1, 0.0);
+  for (int k = 1; k <= num_causes; ++k) {
+    w[static_cast<std::size_t>(k)] =
+        static_cast<int>(weights.size()) > k ? weights[static_cast<std::size_t>(k)] : k;
+  }
+  std::vector<double> t(w.size(), 0.5);
+  if (num_causes < 2) return t;
+  const auto lo = *std::min_element(w.begin() + 1, w.end());
+  const auto hi = *std::max_element(w.begin() + 1, w.end());
+  std::vector<int> order(static_cast<std::size_t>(num_causes));
+  for (int k = 1; k <= num_causes; ++k) order[static_cast<std::size_t>(k - 1)] = k;
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return w[static_cast<std::size_t>(a)] < w[static_cast<std::size_t>(b)];
+  });
+  for (int rank = 0; rank < num_causes; ++rank) {
+    const auto k = static_cast<std::size_t>(order[static_cast<std::size_t>(rank)]);
+    const double u = hi > lo ? (w[k] - lo) / (hi - lo) : 0.5;
+    t[k] = 0.25 * u + 0.75 * static_cast<double>(rank) / (num_causes - 1);
+  }
+  return t;
 }
 
 std::string class_name(const Scene& s, int k) {
@@ -82,10 +105,75 @@ struct ContextDeleter {
 
 void set(cairo_t* cr, Rgb c, double alpha = 1.0) { cairo_set_source_rgba(cr, c.r, c.g, c.b, alpha); }
 
+// Geometry shared by the page size (page_of) and the drawing.
+constexpr double kMargin = 12.0, kTitleHeight = 24.0, kLegendWidth = 300.0, kLegendRow = 20.0;
+constexpr double kCaptionRow = 16.0;
+constexpr int kLegendMarks = 7;  // safe, covered, start, agent, trail, aborted, failure
+
+double legend_height(int num_causes) {
+  return 22.0 + kLegendRow * num_causes + 6.0 + kLegendRow * kLegendMarks;
+}
+
+void show_centred(cairo_t* cr, const std::string& text, double x, double y) {
+  cairo_text_extents_t ext;
+  cairo_text_extents(cr, text.c_str(), &ext);
+  cairo_move_to(cr, x - ext.width / 2 - ext.x_bearing, y - ext.height / 2 - ext.y_bearing);
+  cairo_show_text(cr, text.c_str());
+}
+
+// The marks, each drawn in a square of side `cs` centred on (x, y); the map and the legend share
+// them.
+void draw_start_outline(cairo_t* cr, double x, double y, double cs) {
+  const double dash[] = {3.0, 2.0};
+  cairo_set_dash(cr, dash, 2, 0.0);
+  cairo_set_line_width(cr, 1.4);
+  set(cr, kStartOutline);
+  cairo_rectangle(cr, x - cs / 2 + 2, y - cs / 2 + 2, cs - 4, cs - 4);
+  cairo_stroke(cr);
+  cairo_set_dash(cr, nullptr, 0, 0.0);
+}
+
+void draw_agent(cairo_t* cr, double x, double y, double cs, std::size_t agent, bool is_alive) {
+  const Rgb c = kAgentColors[agent % kNumAgentColors];
+  cairo_new_path(cr);  // show_text leaves a current point; do not join it to the disc
+  if (is_alive) {
+    cairo_arc(cr, x, y, cs * 0.34, 0.0, 2 * kPi);
+    set(cr, c);
+    cairo_fill_preserve(cr);
+    cairo_set_line_width(cr, 1.5);
+    set(cr, {1, 1, 1});
+    cairo_stroke(cr);
+    cairo_set_font_size(cr, std::max(7.0, cs * 0.42));
+    show_centred(cr, std::to_string(agent), x, y);
+  } else {
+    const double r = cs * 0.3;
+    cairo_set_line_width(cr, std::max(2.0, cs * 0.12));
+    set(cr, c);
+    cairo_move_to(cr, x - r, y - r);
+    cairo_line_to(cr, x + r, y + r);
+    cairo_move_to(cr, x + r, y - r);
+    cairo_line_to(cr, x - r, y + r);
+    cairo_stroke(cr);
+  }
+}
+
+// A ring that shows on every background: white under black.
+void draw_failure_ring(cairo_t* cr, double x, double y, double cs) {
+  const double width = std::max(1.5, cs * 0.09);
+  cairo_new_path(cr);
+  cairo_arc(cr, x, y, cs * 0.44, 0.0, 2 * kPi);
+  cairo_set_line_width(cr, width + 2.0);
+  set(cr, {1, 1, 1});
+  cairo_stroke_preserve(cr);
+  cairo_set_line_width(cr, width);
+  set(cr, {0, 0, 0});
+  cairo_stroke(cr);
+}
+
 void draw(cairo_t* cr, const Scene& s, const RenderOptions& o, double title_h) {
-  const double cs = o.cell_size, m = 12.0;
+  const double cs = o.cell_size, m = kMargin;
   const double gx = m, gy = m + title_h;
-  const WeightRange wr = weight_range(s);
+  const std::vector<Rgb> colors = class_colors(s.class_weights, s.map.num_causes);
 
   cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
   if (!s.title.empty()) {
@@ -98,14 +186,27 @@ void draw(cairo_t* cr, const Scene& s, const RenderOptions& o, double title_h) {
   for (int y = 0; y < s.map.height; ++y) {
     for (int x = 0; x < s.map.width; ++x) {
       const int k = s.map.at(x, y);
-      Rgb c = k == 0 ? (is_covered(s, x, y) ? kCovered : kSafe)
-                     : hazard_color(class_weight(s, k), wr.lo, wr.hi);
-      set(cr, c);
+      set(cr, k == 0 ? (is_covered(s, x, y) ? kCovered : kSafe)
+                     : colors[static_cast<std::size_t>(k)]);
       cairo_rectangle(cr, gx + x * cs, gy + y * cs, cs, cs);
       cairo_fill(cr);
     }
   }
+  // The class on every hazard cell, light on dark colours and dark on light ones.
+  if (cs >= 10) {
+    cairo_set_font_size(cr, cs * 0.45);
+    for (int y = 0; y < s.map.height; ++y) {
+      for (int x = 0; x < s.map.width; ++x) {
+        const int k = s.map.at(x, y);
+        if (k == 0) continue;
+        const bool dark = lightness(colors[static_cast<std::size_t>(k)]) < 55.0;
+        set(cr, dark ? Rgb{1, 1, 1} : Rgb{0, 0, 0}, 0.55);
+        show_centred(cr, std::string(1, class_char(k)), gx + (x + 0.5) * cs, gy + (y + 0.5) * cs);
+      }
+    }
+  }
   if (o.grid_lines) {
+    cairo_new_path(cr);
     cairo_set_line_width(cr, 0.6);
     set(cr, {0.75, 0.75, 0.75});
     for (int x = 0; x <= s.map.width; ++x) {
@@ -118,23 +219,22 @@ void draw(cairo_t* cr, const Scene& s, const RenderOptions& o, double title_h) {
     }
     cairo_stroke(cr);
   }
-  // Start cells: a dashed outline.
-  const double dash[] = {3.0, 2.0};
-  cairo_set_dash(cr, dash, 2, 0.0);
-  cairo_set_line_width(cr, 1.4);
-  set(cr, {0.15, 0.25, 0.55});
+  auto centre = [&](Cell c) { return std::pair{gx + (c.x + 0.5) * cs, gy + (c.y + 0.5) * cs}; };
   for (const Cell& c : s.map.start_cells) {
-    cairo_rectangle(cr, gx + c.x * cs + 2, gy + c.y * cs + 2, cs - 4, cs - 4);
+    auto [x, y] = centre(c);
+    draw_start_outline(cr, x, y, cs);
   }
-  cairo_stroke(cr);
-  cairo_set_dash(cr, nullptr, 0, 0.0);
   // Border.
   cairo_set_line_width(cr, 1.5);
   set(cr, {0.3, 0.3, 0.3});
   cairo_rectangle(cr, gx, gy, s.map.width * cs, s.map.height * cs);
   cairo_stroke(cr);
 
-  auto centre = [&](Cell c) { return std::pair{gx + (c.x + 0.5) * cs, gy + (c.y + 0.5) * cs}; };
+  for (const Cell& c : s.failure_cells) {
+    if (!s.map.inside(c)) continue;
+    auto [x, y] = centre(c);
+    draw_failure_ring(cr, x, y, cs);
+  }
   cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
   cairo_set_line_join(cr, CAIRO_LINE_JOIN_ROUND);
   for (std::size_t i = 0; i < s.trails.size(); ++i) {
@@ -152,85 +252,104 @@ void draw(cairo_t* cr, const Scene& s, const RenderOptions& o, double title_h) {
     }
     cairo_stroke(cr);
   }
-  cairo_set_font_size(cr, std::max(7.0, cs * 0.42));
   for (std::size_t i = 0; i < s.trails.size(); ++i) {
     if (s.trails[i].empty()) continue;
     auto [x, y] = centre(s.trails[i].back());
-    const Rgb c = kAgentColors[i % kNumAgentColors];
-    cairo_new_path(cr);  // show_text leaves a current point; do not join it to the next disc
-    if (alive(s, i)) {
-      cairo_arc(cr, x, y, cs * 0.34, 0.0, 6.283185307179586);
-      set(cr, c);
-      cairo_fill_preserve(cr);
-      cairo_set_line_width(cr, 1.5);
-      set(cr, {1, 1, 1});
-      cairo_stroke(cr);
-      const std::string label = std::to_string(i);
-      cairo_text_extents_t ext;
-      cairo_text_extents(cr, label.c_str(), &ext);
-      cairo_move_to(cr, x - ext.width / 2 - ext.x_bearing, y - ext.height / 2 - ext.y_bearing);
-      cairo_show_text(cr, label.c_str());
-    } else {
-      const double r = cs * 0.3;
-      cairo_set_line_width(cr, std::max(2.0, cs * 0.12));
-      set(cr, c);
-      cairo_move_to(cr, x - r, y - r);
-      cairo_line_to(cr, x + r, y + r);
-      cairo_move_to(cr, x + r, y - r);
-      cairo_line_to(cr, x - r, y + r);
-      cairo_stroke(cr);
+    draw_agent(cr, x, y, cs, i, alive(s, i));
+  }
+
+  if (!s.caption.empty()) {
+    cairo_new_path(cr);
+    cairo_set_font_size(cr, 12.0);
+    set(cr, kBlack);
+    double y = gy + s.map.height * cs + kCaptionRow;
+    for (const std::string& line : s.caption) {
+      cairo_move_to(cr, gx, y);
+      cairo_show_text(cr, line.c_str());
+      y += kCaptionRow;
     }
   }
 
-  if (o.legend) {
-    const double lx = gx + s.map.width * cs + 16.0;
-    double ly = gy + 4.0;
+  if (!o.legend) return;
+  const double lx = gx + s.map.width * cs + 16.0, sw = 14.0;  // swatch side
+  double ly = gy + 4.0;
+  cairo_new_path(cr);
+  cairo_set_font_size(cr, 12.0);
+  set(cr, kBlack);
+  cairo_move_to(cr, lx, ly + 11.0);
+  cairo_show_text(cr, "hazard class (w = expected severity)");
+  ly += 22.0;
+  auto label = [&](const std::string& text) {
+    cairo_new_path(cr);
     cairo_set_font_size(cr, 12.0);
     set(cr, kBlack);
-    cairo_move_to(cr, lx, ly + 11.0);
-    cairo_show_text(cr, "hazard (w = expected severity)");
-    ly += 22.0;
-    for (int k = 1; k <= s.map.num_causes; ++k) {
-      set(cr, hazard_color(class_weight(s, k), wr.lo, wr.hi));
-      cairo_rectangle(cr, lx, ly, 14.0, 14.0);
-      cairo_fill(cr);
-      set(cr, kBlack);
-      std::ostringstream label;
-      label << class_char(k) << "  " << class_name(s, k);
-      if (static_cast<int>(s.class_weights.size()) > k) {
-        label.precision(3);
-        label << "  w=" << std::fixed << s.class_weights[static_cast<std::size_t>(k)];
-      }
-      cairo_move_to(cr, lx + 20.0, ly + 11.5);
-      cairo_show_text(cr, label.str().c_str());
-      ly += 20.0;
-    }
-    ly += 6.0;
-    set(cr, kSafe);
-    cairo_rectangle(cr, lx, ly, 14.0, 14.0);
-    cairo_fill_preserve(cr);
-    set(cr, {0.6, 0.6, 0.6});
-    cairo_set_line_width(cr, 0.8);
-    cairo_stroke(cr);
-    set(cr, kBlack);
-    cairo_move_to(cr, lx + 20.0, ly + 11.5);
-    cairo_show_text(cr, "safe");
-    ly += 20.0;
-    set(cr, kCovered);
-    cairo_rectangle(cr, lx, ly, 14.0, 14.0);
+    cairo_move_to(cr, lx + 22.0, ly + 11.5);
+    cairo_show_text(cr, text.c_str());
+    ly += kLegendRow;
+  };
+  const double mx = lx + sw / 2, my_offset = sw / 2;  // a mark's centre in its row
+  for (int k = 1; k <= s.map.num_causes; ++k) {
+    const Rgb c = colors[static_cast<std::size_t>(k)];
+    set(cr, c);
+    cairo_rectangle(cr, lx, ly, sw, sw);
     cairo_fill(cr);
-    set(cr, kBlack);
-    cairo_move_to(cr, lx + 20.0, ly + 11.5);
-    cairo_show_text(cr, "covered");
+    cairo_set_font_size(cr, 10.0);
+    set(cr, lightness(c) < 55.0 ? Rgb{1, 1, 1} : Rgb{0, 0, 0});
+    show_centred(cr, std::string(1, class_char(k)), mx, ly + my_offset);
+    std::ostringstream text;
+    text << class_name(s, k);
+    if (static_cast<int>(s.class_weights.size()) > k) {
+      text.precision(3);
+      text << "  w=" << std::fixed << s.class_weights[static_cast<std::size_t>(k)];
+    }
+    label(text.str());
   }
+  ly += 6.0;
+  set(cr, kSafe);
+  cairo_rectangle(cr, lx, ly, sw, sw);
+  cairo_fill_preserve(cr);
+  set(cr, {0.6, 0.6, 0.6});
+  cairo_set_line_width(cr, 0.8);
+  cairo_stroke(cr);
+  label("safe cell");
+  set(cr, kCovered);
+  cairo_rectangle(cr, lx, ly, sw, sw);
+  cairo_fill(cr);
+  label("covered (credited) safe cell");
+  draw_start_outline(cr, mx, ly + my_offset, sw + 4.0);
+  label("start cell (dashed)");
+  draw_agent(cr, mx, ly + my_offset, sw + 6.0, 0, true);
+  label("agent and its number");
+  cairo_set_line_width(cr, 3.0);
+  set(cr, kAgentColors[0], 0.85);
+  cairo_move_to(cr, lx, ly + my_offset);
+  cairo_line_to(cr, lx + sw, ly + my_offset);
+  cairo_stroke(cr);
+  label("its trail");
+  draw_agent(cr, mx, ly + my_offset, sw + 2.0, 0, false);
+  label("aborted agent (out of the episode)");
+  draw_failure_ring(cr, mx, ly + my_offset, sw + 2.0);
+  label("a failure happened here");
 }
 
 }  // namespace
 
-Rgb hazard_color(double weight, double min_weight, double max_weight) {
-  double t = max_weight > min_weight ? (weight - min_weight) / (max_weight - min_weight) : 0.5;
+Rgb sequential_color(double t) {
   t = std::clamp(t, 0.0, 1.0);
-  return t < 0.5 ? mix(kPink, kBrown, t / 0.5) : mix(kBrown, kBlack, (t - 0.5) / 0.5);
+  return lab_to_rgb(84.0 - 62.0 * t, 6.0 + 38.0 * std::sin(kPi * t), 48.0 * (1.0 - t) - 32.0 * t);
+}
+
+double lightness(Rgb c) {
+  const double y = 0.2126729 * to_linear(c.r) + 0.7151522 * to_linear(c.g) +
+                   0.0721750 * to_linear(c.b);
+  return y > kLabEpsilon ? 116.0 * std::cbrt(y) - 16.0 : kLabKappa * y;
+}
+
+std::vector<Rgb> class_colors(const std::vector<double>& weights, int num_causes) {
+  const std::vector<double> t = class_positions(weights, num_causes);
+  std::vector<Rgb> colors(t.size());
+  for (std::size_t k = 1; k < t.size(); ++k) colors[k] = sequential_color(t[k]);
+  return colors;
 }
 
 Scene make_scene(const Map& map, const semantics::Tables& truth) {
@@ -287,29 +406,45 @@ Page page_of(const Scene& scene, const RenderOptions& options) {
                                 ", expected 2..400 pixels");
   }
   Page page;
-  page.title_h = scene.title.empty() ? 0.0 : 24.0;
-  const double legend_w = options.legend ? 300.0 : 0.0;
-  const double legend_h = options.legend ? 22.0 + 20.0 * scene.map.num_causes + 52.0 : 0.0;
-  double title_w = 0.0;
-  if (!scene.title.empty()) {  // measure the title so that it is never cut off
+  page.title_h = scene.title.empty() ? 0.0 : kTitleHeight;
+  const double legend_w = options.legend ? kLegendWidth : 0.0;
+  const double legend_h = options.legend ? legend_height(scene.map.num_causes) : 0.0;
+  const double caption_h =
+      scene.caption.empty() ? 0.0 : kCaptionRow * static_cast<double>(scene.caption.size()) + 6.0;
+  // Measure the title and the caption so that they are never cut off.
+  double text_w = 0.0;
+  if (!scene.title.empty() || !scene.caption.empty()) {
     std::unique_ptr<cairo_surface_t, SurfaceDeleter> scratch(
         cairo_image_surface_create(CAIRO_FORMAT_ARGB32, 1, 1));
     std::unique_ptr<cairo_t, ContextDeleter> cr(cairo_create(scratch.get()));
     cairo_select_font_face(cr.get(), "sans-serif", CAIRO_FONT_SLANT_NORMAL,
                            CAIRO_FONT_WEIGHT_NORMAL);
-    cairo_set_font_size(cr.get(), 15.0);
-    cairo_text_extents_t ext;
-    cairo_text_extents(cr.get(), scene.title.c_str(), &ext);
-    title_w = ext.x_advance + 24.0;
+    auto measure = [&](const std::string& text, double size) {
+      cairo_set_font_size(cr.get(), size);
+      cairo_text_extents_t ext;
+      cairo_text_extents(cr.get(), text.c_str(), &ext);
+      text_w = std::max(text_w, ext.x_advance + 2 * kMargin);
+    };
+    if (!scene.title.empty()) measure(scene.title, 15.0);
+    for (const std::string& line : scene.caption) measure(line, 12.0);
   }
-  page.width = static_cast<int>(
-      std::max(24.0 + scene.map.width * options.cell_size + legend_w, title_w));
-  page.height = static_cast<int>(
-      24.0 + page.title_h + std::max<double>(scene.map.height * options.cell_size, legend_h));
+  page.width = std::max(options.min_width,
+                        static_cast<int>(std::max(
+                            2 * kMargin + scene.map.width * options.cell_size + legend_w, text_w)));
+  page.height = std::max(
+      options.min_height,
+      static_cast<int>(2 * kMargin + page.title_h +
+                       std::max<double>(scene.map.height * options.cell_size + caption_h,
+                                        legend_h)));
   return page;
 }
 
 }  // namespace
+
+PageSize page_size(const Scene& scene, const RenderOptions& options) {
+  const Page page = page_of(scene, options);
+  return {page.width, page.height};
+}
 
 void render_image(const Scene& scene, const std::string& path, const RenderOptions& options) {
   const Page page = page_of(scene, options);
@@ -329,19 +464,33 @@ void render_image(const Scene& scene, const std::string& path, const RenderOptio
   }
 }
 
-RgbImage render_rgb(const Scene& scene, const RenderOptions& options) {
-  const Page page = page_of(scene, options);
+namespace {
+
+// The scene drawn on an image surface of `format` the page's size.
+std::unique_ptr<cairo_surface_t, SurfaceDeleter> painted_image(const Scene& scene,
+                                                               const RenderOptions& options,
+                                                               cairo_format_t format, Page* page) {
+  *page = page_of(scene, options);
   std::unique_ptr<cairo_surface_t, SurfaceDeleter> surface(
-      cairo_image_surface_create(CAIRO_FORMAT_RGB24, page.width, page.height));
+      cairo_image_surface_create(format, page->width, page->height));
   if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) {
     throw std::runtime_error(std::string("render: cannot create a ") +
-                             std::to_string(page.width) + " x " + std::to_string(page.height) +
+                             std::to_string(page->width) + " x " + std::to_string(page->height) +
                              " picture: " +
                              cairo_status_to_string(cairo_surface_status(surface.get())));
   }
-  paint_page(surface.get(), [&](cairo_t* cr) { draw(cr, scene, options, page.title_h); },
+  paint_page(surface.get(),
+             [&](cairo_t* cr) { draw(cr, scene, options, page->title_h); },
              "render: drawing failed: ");
   cairo_surface_flush(surface.get());
+  return surface;
+}
+
+}  // namespace
+
+RgbImage render_rgb(const Scene& scene, const RenderOptions& options) {
+  Page page;
+  const auto surface = painted_image(scene, options, CAIRO_FORMAT_RGB24, &page);
   // RGB24 keeps each pixel in a native-endian 32-bit word 0x00RRGGBB, rows `stride` bytes apart.
   RgbImage image;
   image.width = page.width;
@@ -361,6 +510,19 @@ RgbImage render_rgb(const Scene& scene, const RenderOptions& options) {
     }
   }
   return image;
+}
+
+std::string render_png(const Scene& scene, const RenderOptions& options) {
+  Page page;
+  const auto surface = painted_image(scene, options, CAIRO_FORMAT_ARGB32, &page);
+  std::string bytes;
+  const cairo_status_t status =
+      cairo_surface_write_to_png_stream(surface.get(), append_bytes, &bytes);
+  if (status != CAIRO_STATUS_SUCCESS) {
+    throw std::runtime_error(std::string("render: cannot encode a PNG: ") +
+                             cairo_status_to_string(status));
+  }
+  return bytes;
 }
 
 void write_drawing(const std::string& path, int width, int height,
@@ -405,15 +567,15 @@ std::string render_ascii(const Scene& s, bool color) {
   const int w = s.map.width, h = s.map.height;
   std::vector<char> pic(static_cast<std::size_t>(w) * h);
   std::vector<int> shade(pic.size(), -1);  // ANSI 256-colour background per hazard cell
-  const WeightRange wr = weight_range(s);
+  const std::vector<double> t = class_positions(s.class_weights, s.map.num_causes);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * w + x;
       const int k = s.map.at(x, y);
       pic[i] = k == 0 ? (is_covered(s, x, y) ? ':' : '.') : class_char(k);
       if (k != 0) {
-        const double t = wr.hi > wr.lo ? (class_weight(s, k) - wr.lo) / (wr.hi - wr.lo) : 0.5;
-        shade[i] = t < 1.0 / 3 ? 218 : t < 2.0 / 3 ? 130 : 236;
+        const double tk = t[static_cast<std::size_t>(k)];
+        shade[i] = tk < 1.0 / 3 ? 222 : tk < 2.0 / 3 ? 167 : 54;
       }
     }
   }
@@ -439,7 +601,7 @@ std::string render_ascii(const Scene& s, bool color) {
     for (int x = 0; x < w; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * w + x;
       if (color && shade[i] >= 0) {
-        out << "\x1b[48;5;" << shade[i] << "m" << (shade[i] == 236 ? "\x1b[97m" : "\x1b[30m")
+        out << "\x1b[48;5;" << shade[i] << "m" << (shade[i] == 54 ? "\x1b[97m" : "\x1b[30m")
             << pic[i] << "\x1b[0m";
       } else {
         out << pic[i];

@@ -434,6 +434,36 @@ std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int ep
   return run_reference_episodes(config, episodes_per_map, seed, policy, EpisodeObserver{});
 }
 
+namespace {
+
+VecEnv seed_source(const EnvConfig& config, std::uint64_t seed) {
+  VecEnvOptions seeds_only;
+  seeds_only.observations = false;
+  seeds_only.state = false;
+  seeds_only.final_observations = false;
+  return VecEnv(config, 1, seed, seeds_only);
+}
+
+// Plays episode e of run_reference_episodes in `world` until it ends.
+EpisodeStats play_episode(CoverageWorld& world, const VecEnv& seeds, int e, ScriptedPolicy& policy,
+                          const EpisodeObserver& observer, std::vector<int>& actions) {
+  const std::uint64_t episode_seed = seeds.episode_seed(e);
+  world.reset(episode_seed, e % world.maps().size());
+  policy.begin_episode(world, episode_seed);
+  if (observer) observer(world, e);
+  while (!world.done()) {
+    policy.act(world, actions);
+    world.step(actions);
+    if (observer) observer(world, e);
+  }
+  EpisodeStats stats = world.stats();
+  stats.env = e;
+  stats.episode = e;
+  return stats;
+}
+
+}  // namespace
+
 std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int episodes_per_map,
                                                  std::uint64_t seed, ScriptedPolicy& policy,
                                                  const EpisodeObserver& observer) {
@@ -441,33 +471,27 @@ std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int ep
     throw std::invalid_argument("episodes_per_map = " + std::to_string(episodes_per_map) +
                                 ", expected >= 1");
   }
-  VecEnvOptions seeds_only;
-  seeds_only.observations = false;
-  seeds_only.state = false;
-  seeds_only.final_observations = false;
-  const VecEnv seeds(config, 1, seed, seeds_only);
+  const VecEnv seeds = seed_source(config, seed);
   CoverageWorld world(config);
-  const int maps = world.maps().size();
-  const int episodes = maps * episodes_per_map;
+  const int episodes = world.maps().size() * episodes_per_map;
   std::vector<EpisodeStats> out;
   out.reserve(static_cast<std::size_t>(episodes));
   std::vector<int> actions(static_cast<std::size_t>(config.num_agents));
   for (int e = 0; e < episodes; ++e) {
-    const std::uint64_t episode_seed = seeds.episode_seed(e);
-    world.reset(episode_seed, e % maps);
-    policy.begin_episode(world, episode_seed);
-    if (observer) observer(world, e);
-    while (!world.done()) {
-      policy.act(world, actions);
-      world.step(actions);
-      if (observer) observer(world, e);
-    }
-    EpisodeStats stats = world.stats();
-    stats.env = e;
-    stats.episode = e;
-    out.push_back(std::move(stats));
+    out.push_back(play_episode(world, seeds, e, policy, observer, actions));
   }
   return out;
+}
+
+EpisodeStats run_reference_episode(const EnvConfig& config, std::uint64_t seed, int episode,
+                                   ScriptedPolicy& policy, const EpisodeObserver& observer) {
+  if (episode < 0) {
+    throw std::invalid_argument("episode = " + std::to_string(episode) + ", expected >= 0");
+  }
+  const VecEnv seeds = seed_source(config, seed);
+  CoverageWorld world(config);
+  std::vector<int> actions(static_cast<std::size_t>(config.num_agents));
+  return play_episode(world, seeds, episode, policy, observer, actions);
 }
 
 }  // namespace fmea::env

@@ -36,6 +36,18 @@ check flag-far-no-guess 0 "" -- bash -c "! '$bin' graph validate paper-true --zz
 check missing 1 "no such file, and not a preset \(presets: " -- "$bin" graph validate "$work/none.json"
 check preset-typo 1 "paper-tru: no such file, and not a preset \(did you mean 'paper-true'\? presets: " -- "$bin" graph validate paper-tru
 check no-command 106 "" -- "$bin"
+# A planner's rollout step by step (no LibTorch): GIF and HTML, one frame per step and the reset.
+check render-animation-gif 0 "wrote $work/walk.gif \(21 frames\)" -- "$bin" render --width 8 \
+  --height 8 --agents 2 --policy oracle-risk --steps 20 --animation "$work/walk.gif"
+check render-animation-gif-bytes 0 "GIF89a" -- head -c 6 "$work/walk.gif"
+check render-animation-html 0 "wrote $work/walk.html \(21 frames\)" -- "$bin" render --width 8 \
+  --height 8 --agents 2 --policy oracle-risk --steps 20 --animation "$work/walk.html" --fps 8
+check render-animation-html-fps 0 "const fps = 8;" -- cat "$work/walk.html"
+check render-animation-ext 1 "has extension '.png', expected .gif or .html" -- "$bin" render \
+  --animation "$work/walk.png" --quiet
+check render-animation-fps 1 "fps = 100.000000, expected 0.5..60" -- "$bin" render \
+  --animation "$work/walk.gif" --fps 100 --quiet
+check render-animation-kept 0 "GIF89a" -- head -c 6 "$work/walk.gif"
 check help-lists-train 0 "train" -- "$bin" --help
 
 if [[ "$learn" == required && ! -x "$1/cli/fmeanet-learn" ]]; then
@@ -81,6 +93,29 @@ if [[ "$learn" == required && -x "$1/cli/fmeanet-learn" ]]; then
     --out "$work/fig" shifted="$work/shift.json" trained="$work/pm.json"
   check deployment-figure-png 0 "PNG" -- head -c 4 "$work/fig_table_error.png"
   check deployment-figure-png-risk 0 "PNG" -- head -c 4 "$work/fig_true_risk.png"
+  # Watching it (the front end hands render --checkpoint on): the last step as a PNG, every step
+  # as a GIF and an HTML page; eval --record draws the suite's first episodes; bad input refused.
+  check render-checkpoint 0 "wrote $work/ep.gif \([0-9]+ frames\)" -- "$bin" render \
+    --checkpoint "$run/checkpoint" --suite PM --episode 1 --out "$work/ep.png" --animation "$work/ep.gif"
+  check render-checkpoint-png 0 "PNG" -- head -c 4 "$work/ep.png"
+  check render-checkpoint-gif 0 "GIF89a" -- head -c 6 "$work/ep.gif"
+  check render-checkpoint-html 0 "" -- "$bin" render \
+    --checkpoint "$run/checkpoint" --animation "$work/ep.html" --quiet
+  check render-checkpoint-html-title 0 "<title>fmea-net \(run/checkpoint\), ID episode 0" -- \
+    cat "$work/ep.html"
+  check render-checkpoint-bad-ext 1 "has extension '.mp4', expected .gif or .html" -- "$bin" render \
+    --checkpoint "$run/checkpoint" --animation "$work/ep.mp4" --quiet
+  check render-checkpoint-fps 1 "fps = 0.000000, expected 0.5..60" -- "$bin" render \
+    --checkpoint "$run/checkpoint" --animation "$work/ep2.gif" --fps 0
+  check render-checkpoint-over-input 1 "" -- "$bin" render --checkpoint "$run/checkpoint" \
+    --animation "$run/checkpoint/config.json"
+  check render-checkpoint-kept 0 '"method"' -- cat "$run/checkpoint/config.json"
+  check eval-record 0 "recorded episode 1 \(t = [0-9]+: coverage" -- "$bin" eval \
+    --checkpoint "$run/checkpoint" --suite ID --maps 2 --record "$work/rec" --record-episodes 2
+  check eval-record-files 0 "" -- test -s "$work/rec/episode-1.png" -a -s "$work/rec/episode-1.gif" \
+    -a -s "$work/rec/episode-1.html" -a -s "$work/rec/episode-0.html"
+  check eval-record-reference 1 "--record draws a checkpoint's episodes" -- "$bin" eval \
+    --policy oracle-safe --maps 1 --record "$work/rec2"
   # A reference policy's report has no deployment rounds (nothing calibrates).
   check eval-reference-report 0 "method oracle-safe" -- "$bin" eval --policy oracle-safe \
     --set width=10 --set height=10 --set num_agents=2 --set t_max=60 --maps 1 --out "$work/ref.json"

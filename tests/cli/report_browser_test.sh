@@ -6,17 +6,7 @@
 # Exits 77 (ctest: skipped) only when chromium is not installed; scripts/install-deps.sh, which
 # `make test` runs first, installs it.
 set -uo pipefail
-build=$1
-src=$2
-fmeanet=$build/cli/fmeanet
-browser=$(command -v chromium || command -v chromium-browser || true)
-if [[ -z "$browser" ]]; then
-  echo "SKIP: chromium is not installed (scripts/install-deps.sh installs Debian's chromium)"
-  exit 77
-fi
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-source "$src/tests/cli/check.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/browser.sh"
 ex=$src/examples/worksheets
 
 check import 0 "wrote" -- "$fmeanet" worksheet import "$ex/cooling-pump.csv" --out "$work/pump.json"
@@ -28,8 +18,7 @@ check report 0 "wrote .*report.html" -- "$fmeanet" report --prior "$work/pump.js
 # Self-contained: no URL the page would fetch (the SVG's xmlns/xlink namespaces are not fetched).
 check no_external_resources 1 "" -- grep -Eq '(src|href)="(https?:)?//' "$work/report.html"
 
-flags=(--headless --no-sandbox --disable-gpu --disable-dev-shm-usage --no-first-run
-       --user-data-dir="$work/profile" --enable-logging=stderr --v=0 --window-size=1280,2400)
+flags+=(--window-size=1280,2400)
 "$browser" "${flags[@]}" --dump-dom "file://$work/report.html" >"$work/dom.html" 2>"$work/dom.log"
 rc=$?
 check chromium_loads_the_page 0 "" -- test $rc -eq 0

@@ -11,5 +11,6 @@ fmea_test(env_tests
     headroom_test.cpp
     frontier_test.cpp
     render_test.cpp
+    recording_test.cpp
     alloc_counter.cpp
-  LIBS fmea::env GTest::gmock PkgConfig::CAIRO)
+  LIBS fmea::env GTest::gmock PkgConfig::CAIRO GIF::GIF)

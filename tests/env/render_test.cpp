@@ -1,13 +1,16 @@
 #include "fmea/env/render.hpp"
 
+#include "fmea/env/metrics.hpp"
 #include "fmea/env/scripted.hpp"
 #include "fmea/env/world.hpp"
 #include "fmea/semantics/json_io.hpp"
+#include "fmea/semantics/presets.hpp"
 
 #include <cairo.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 
 #include <filesystem>
@@ -169,14 +172,44 @@ TEST(RenderRgb, SamePixelsAsThePng) {
                   HasSubstr("cell_size = 1, expected 2..400 pixels")));
 }
 
-TEST(HazardColor, DarkensWithSeverity) {
-  auto luminance = [](Rgb c) { return 0.3 * c.r + 0.59 * c.g + 0.11 * c.b; };
-  double last = 2.0;
-  for (double w = 0.0; w <= 1.0; w += 0.1) {
-    const double l = luminance(hazard_color(w, 0.0, 1.0));
-    EXPECT_LT(l, last) << w;
-    last = l;
+TEST(SequentialColor, LightnessFallsInEqualSteps) {
+  // Perceptually uniform in lightness: L* falls linearly from 84 to 22, inside sRGB all the way.
+  for (int i = 0; i <= 40; ++i) {
+    const double t = i / 40.0;
+    const Rgb c = sequential_color(t);
+    EXPECT_NEAR(lightness(c), 84.0 - 62.0 * t, 0.5) << t;
+    for (double v : {c.r, c.g, c.b}) {
+      EXPECT_GT(v, 0.0) << t;  // not clipped: the path stays inside the gamut
+      EXPECT_LT(v, 1.0) << t;
+    }
   }
+  EXPECT_NEAR(lightness({1, 1, 1}), 100.0, 1e-4);
+  EXPECT_NEAR(lightness({0, 0, 0}), 0.0, 1e-6);
+}
+
+TEST(ClassColors, FollowTheWeightsAndTellNearlyEqualOnesApart) {
+  // The paper's truth has four classes within 0.31..0.34 of w; each must get its own shade.
+  const auto truth = semantics::tables_from_graph(semantics::load_preset("paper-true"));
+  const std::vector<double> w = class_risk_weights(truth);
+  const int k = static_cast<int>(w.size()) - 1;
+  const std::vector<Rgb> colors = class_colors(w, k);
+  ASSERT_EQ(colors.size(), w.size());
+  for (int a = 1; a <= k; ++a) {
+    for (int b = 1; b <= k; ++b) {
+      if (w[a] < w[b]) {
+        EXPECT_GT(lightness(colors[a]), lightness(colors[b])) << a << " vs " << b;
+      }
+      // At least 0.75 of one rank step apart: 46.5 / (K - 1) in L*.
+      if (a != b) {
+        EXPECT_GT(std::abs(lightness(colors[a]) - lightness(colors[b])), 46.0 / (k - 1));
+      }
+    }
+  }
+  // No weights: classes evenly spaced from light to dark.
+  const std::vector<Rgb> even = class_colors({}, 3);
+  EXPECT_NEAR(lightness(even[1]), 84.0, 0.5);
+  EXPECT_NEAR(lightness(even[2]), 53.0, 0.5);
+  EXPECT_NEAR(lightness(even[3]), 22.0, 0.5);
 }
 
 }  // namespace

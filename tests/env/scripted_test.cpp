@@ -443,6 +443,24 @@ TEST(RunReferenceEpisodes, PlaysTheEpisodesAVecEnvStarts) {
     EXPECT_EQ(runs[e].covered_safe_cells, first[e].covered_safe_cells);
     EXPECT_EQ(runs[e].violations, first[e].violations);
   }
+  // One episode alone is the same episode (oracle-risk: it replans each episode from its seed).
+  ReferenceOptions o;
+  o.policy = ReferencePolicy::kOracleRisk;
+  const auto oracle = make_reference_policy(c, o);
+  const auto all = run_reference_episodes(c, 2, 7, *oracle);
+  for (int e : {0, 4}) {
+    int observed = 0;
+    const EpisodeStats alone = run_reference_episode(
+        c, 7, e, *oracle, [&](const CoverageWorld&, int episode) { observed += episode == e; });
+    EXPECT_EQ(alone.map_index, all[e].map_index);
+    EXPECT_EQ(alone.seed, all[e].seed);
+    EXPECT_EQ(alone.length, all[e].length);
+    EXPECT_EQ(alone.covered_safe_cells, all[e].covered_safe_cells);
+    EXPECT_EQ(alone.j_risk, all[e].j_risk);
+    EXPECT_EQ(alone.episode, e);
+    EXPECT_EQ(observed, alone.length + 1);  // after the reset and after every step
+  }
+  EXPECT_THROW(run_reference_episode(c, 7, -1, *oracle), std::invalid_argument);
 }
 
 TEST(ReferencePolicies, ParsesTheirNames) {

@@ -2,10 +2,12 @@
 // ASCII for the terminal.
 //
 // Hazards are coloured by the risk weight w_k of their class (expected severity of the cause under
-// the given tables), from pink (lowest) through brown to black (highest) as in Fig. 1; safe cells
-// are light, credited (covered) safe cells a little darker; start cells are outlined; each agent
-// has its own colour, its trail is a line through the cells it occupied and its current cell a
-// disc (a cross once it aborted). A legend lists the causes with w_k.
+// the given tables) on a perceptually uniform sequential map, light sand (lowest) through red to
+// dark plum (highest), and carry their class number ('1'..'9', 'A'..) on every cell, so that two
+// classes of nearly equal w still tell apart (class_colors). Safe cells are light, credited
+// (covered) safe cells green; start cells have a dashed outline; each agent has its own colour,
+// its trail is a line through the cells it occupied and its current cell a numbered disc (a cross
+// once it aborted); a cell where a failure happened is ringed. The legend explains every mark.
 #pragma once
 
 #include "fmea/env/map.hpp"
@@ -31,7 +33,9 @@ struct Scene {
   std::vector<std::uint8_t> covered;  // W * H, 1 = credited; empty = none
   std::vector<std::vector<Cell>> trails;  // per agent, oldest first; the last is where it is
   std::vector<bool> alive;                // per agent; empty = all
+  std::vector<Cell> failure_cells;        // where failures happened (ringed); may repeat
   std::string title;
+  std::vector<std::string> caption;       // lines below the map (an animation's step)
 };
 
 // A scene of a map alone under the given true tables.
@@ -55,7 +59,17 @@ struct RenderOptions {
   int cell_size = 28;  // pixels per cell
   bool legend = true;
   bool grid_lines = true;
+  // The page is at least this large (frames of one animation keep one size whatever their
+  // caption); the drawing stays at the top left.
+  int min_width = 0, min_height = 0;
 };
+
+// The size in pixels of the page render_image and render_rgb draw the scene on (the map, the
+// legend beside it, the title above and the caption below, never cut off).
+struct PageSize {
+  int width = 0, height = 0;
+};
+PageSize page_size(const Scene& scene, const RenderOptions& options = {});
 
 // Writes the scene; the format follows the extension: .png, .svg or .pdf. Throws
 // std::invalid_argument for another extension, std::runtime_error naming the file if Cairo fails.
@@ -68,6 +82,8 @@ struct RgbImage {
   std::vector<std::uint8_t> pixels;  // height * width * 3
 };
 RgbImage render_rgb(const Scene& scene, const RenderOptions& options = {});
+// The same picture encoded as PNG, in memory (frames of a page).
+std::string render_png(const Scene& scene, const RenderOptions& options = {});
 
 // Draws a width x height picture with `draw` (on a white page) and writes it in the format of
 // the path's extension (.png, .svg or .pdf, any case) like every other file: encoded in memory,
@@ -85,10 +101,21 @@ void write_drawing(const std::string& path, int width, int height,
 // background colours by severity. A legend line per class follows.
 std::string render_ascii(const Scene& scene, bool color = false);
 
-// Colour of a class in [0, 1]^3 (pink -> brown -> black by normalized weight).
+// Colour in sRGB, components in [0, 1].
 struct Rgb {
   double r = 0, g = 0, b = 0;
 };
-Rgb hazard_color(double weight, double min_weight, double max_weight);
+// The sequential map at t in [0, 1] (clamped): a path through CIELAB whose lightness L* falls
+// linearly from 84 (t = 0, light sand) to 22 (t = 1, dark plum-navy) with the hue turning through
+// orange and red, every point inside sRGB; equal steps in t are equal steps in lightness.
+Rgb sequential_color(double t);
+// CIE L* (0..100) of an sRGB colour (D65): how light it looks.
+double lightness(Rgb c);
+// The colour of every hazard class 1..K (index 0, safe, unused) for weights w_k (K + 1 entries;
+// empty: evenly spaced). Class k sits at t_k = u_k / 4 + 3 r_k / 4 on sequential_color, u_k its
+// weight scaled to [0, 1] over the classes and r_k its rank by weight scaled likewise (ties by
+// index): the order follows w, a large gap in w shows, and classes adjacent in rank are at least
+// 0.75 / (K - 1) apart (46 / (K - 1) in L*) even when their w are nearly equal.
+std::vector<Rgb> class_colors(const std::vector<double>& weights, int num_causes);
 
 }  // namespace fmea::env

@@ -223,5 +223,10 @@ EpisodeObserver counting_observer(const semantics::ProgressCallback& progress,
 std::vector<EpisodeStats> run_reference_episodes(const EnvConfig& config, int episodes_per_map,
                                                  std::uint64_t seed, ScriptedPolicy& policy,
                                                  const EpisodeObserver& observer);
+// Episode `episode` of run_reference_episodes(config, ., seed, policy) alone: the same map
+// (episode mod |maps|), reset seed and so, for a policy that starts each episode afresh, the same
+// play (observed as above). Throws std::invalid_argument for a negative episode.
+EpisodeStats run_reference_episode(const EnvConfig& config, std::uint64_t seed, int episode,
+                                   ScriptedPolicy& policy, const EpisodeObserver& observer = {});
 
 }  // namespace fmea::env

@@ -14,6 +14,7 @@
 
 #include "fmea/semantics/events.hpp"
 #include "fmea/semantics/graph.hpp"
+#include "fmea/semantics/printable.hpp"
 #include "fmea/semantics/tables.hpp"
 #include "fmea/semantics/worksheet.hpp"
 #include "fmea/solvers/intervals.hpp"
@@ -92,7 +93,7 @@ struct GraphDrawing {
 };
 GraphDrawing draw_graph(const semantics::FmeaGraph& graph, const DrawingLimits& limits = {});
 
-// Text with &, <, >, " and ' escaped for HTML.
-std::string html_escape(const std::string& text);
+// Text with &, <, >, " and ' escaped for HTML (semantics/printable.hpp).
+using semantics::html_escape;
 
 }  // namespace fmea::report

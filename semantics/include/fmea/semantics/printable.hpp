@@ -23,4 +23,7 @@ std::string printable(std::string_view text);
 // forms, surrogates and code points beyond U+10FFFF are invalid), or nothing when all is UTF-8.
 std::optional<std::size_t> first_invalid_utf8(std::string_view text);
 
+// Text with &, <, >, " and ' escaped for HTML (the report page, the episode animations).
+std::string html_escape(std::string_view text);
+
 }  // namespace fmea::semantics
