@@ -7,6 +7,7 @@ fmea_library(experiments
     src/curves.cpp
     src/figures.cpp
     src/demo.cpp
+    src/estimate.cpp
     src/job_pool.cpp
     src/reproduce.cpp
     src/reproduce_tables.cpp

@@ -546,7 +546,11 @@ int main(int argc, char** argv) {
                         "(repeatable)");
   reproduce->add_option("--rank", *repro_rank, "this process's share (default: $RANK)");
   reproduce->add_option("--world-size", *repro_size, "number of shares (default: $WORLD_SIZE)");
-  reproduce->add_flag("--dry-run", repro->dry_run, "print the jobs, run nothing");
+  reproduce->add_flag("--dry-run", repro->dry_run,
+                      "print the jobs and an estimated wall time (from a probe of a few "
+                      "training iterations per kind of run), run nothing");
+  reproduce->add_flag("!--no-estimate", repro->estimate,
+                      "with --dry-run: list the jobs only, no probe");
   reproduce->callback([repro, repro_rank, repro_size, argc, argv] {
     share_from_environment(repro.get());
     if (*repro_rank) repro->rank = **repro_rank;
@@ -589,7 +593,11 @@ int main(int argc, char** argv) {
   curves->add_option("--smooth", curves_options->smooth,
                      "logged iterations in the trailing mean (1 = none)")
       ->capture_default_str();
-  curves->add_flag("--dry-run", curves_options->dry_run, "print the runs, train nothing");
+  curves->add_flag("--dry-run", curves_options->dry_run,
+                   "print the runs and an estimated wall time (from a probe of a few training "
+                   "iterations per kind of run), train nothing");
+  curves->add_flag("!--no-estimate", curves_options->estimate,
+                   "with --dry-run: list the runs only, no probe");
   curves->callback([curves_options, argc, argv] {
     refuse_set_files_inside_out(curves_options->sets, curves_options->out);
     curves_options->learn_exe = std::filesystem::read_symlink("/proc/self/exe").string();

@@ -4,6 +4,7 @@
 #include "fmea/experiments/reproduce.hpp"
 
 #include "job_pool.hpp"
+#include "estimate.hpp"
 #include "runs.hpp"
 #include "table_specs.hpp"
 
@@ -151,6 +152,8 @@ int run_curves(const CurvesOptions& o) {
   say("[curves] " + o.command_line);
   const int threads = internal::threads_per_job(o.threads, o.jobs);
   std::vector<internal::Job> jobs;
+  std::vector<internal::JobCost> costs;  // parallel to jobs, for the dry run's estimate
+  std::map<std::string, policy::TrainConfig> kinds;
   int reused = 0;
   for (const auto& method_runs : runs) {
     for (const auto& t : method_runs) {
@@ -160,6 +163,11 @@ int run_curves(const CurvesOptions& o) {
         continue;
       }
       jobs.push_back(internal::train_job(o.learn_exe, o.out, t, status, threads, o.dry_run));
+      const std::string key = internal::speed_key(t.config);
+      costs.push_back({key, static_cast<double>(t.config.total_agent_steps -
+                                                internal::trained_agent_steps(t)),
+                       0.0});
+      kinds.emplace(key, t.config);
     }
   }
   say("[curves] preset " + preset.name + " (" + preset_text(preset, o.sets) + "), " +
@@ -169,6 +177,11 @@ int run_curves(const CurvesOptions& o) {
       " LibTorch thread(s) each");
   if (o.dry_run) {
     internal::list_jobs(jobs, say);
+    if (o.estimate) {
+      say("[curves] " + internal::estimate_dry_run(jobs, costs, kinds, {}, o.jobs, threads,
+                                                 o.learn_exe, say) +
+          "; the reference planners' episodes after training are left out");
+    }
     return 0;
   }
   const auto outcomes = internal::run_jobs(jobs, o.jobs, internal::child_unset_env(), say);

@@ -1,6 +1,7 @@
 #include "fmea/experiments/reproduce.hpp"
 
 #include "job_pool.hpp"
+#include "estimate.hpp"
 #include "runs.hpp"
 #include "table_specs.hpp"
 
@@ -260,11 +261,15 @@ int run_reproduce(const ReproduceOptions& options) {
   std::vector<std::vector<const EvalJob*>> evals_of(plan.train.size());
   for (const auto& e : plan.eval) evals_of[static_cast<std::size_t>(e.train)].push_back(&e);
   std::vector<internal::Job> jobs;
+  std::vector<internal::JobCost> costs;  // parallel to jobs, for the dry run's estimate
+  std::map<std::string, policy::TrainConfig> kinds;
+  std::map<std::string, policy::EvalOptions> kind_evals;
   int reused = 0, evals_reused = 0;
   for (std::size_t i = 0; i < plan.train.size(); ++i) {
     if (static_cast<int>(i) % options.world_size != options.rank) continue;  // another rank's
     const auto& t = plan.train[i];
     const RunStatus status = run_status(t);
+    const std::string key = internal::speed_key(t.config);
     std::vector<int> deps;
     if (status == RunStatus::kDone) {
       ++reused;
@@ -272,6 +277,10 @@ int run_reproduce(const ReproduceOptions& options) {
       deps.push_back(static_cast<int>(jobs.size()));
       jobs.push_back(
           internal::train_job(options.learn_exe, options.out, t, status, threads, options.dry_run));
+      costs.push_back({key, static_cast<double>(t.config.total_agent_steps -
+                                                internal::trained_agent_steps(t)),
+                       0.0});
+      kinds.emplace(key, t.config);
     }
     for (const EvalJob* e : evals_of[i]) {
       if (deps.empty() && eval_done(*e)) {
@@ -281,6 +290,12 @@ int run_reproduce(const ReproduceOptions& options) {
       jobs.push_back({"eval " + e->path.substr(options.out.size() + 1),
                       eval_argv(options.learn_exe, t, *e),
                       e->path.substr(0, e->path.size() - 5) + ".log", deps, "eval"});
+      const auto& eo = e->options;
+      costs.push_back(
+          {key, 0.0,
+           static_cast<double>(eo.num_maps) * eo.episodes_per_map * eo.deployment_rounds});
+      kinds.emplace(key, t.config);
+      kind_evals.emplace(key, eo);
     }
   }
   say("[reproduce] rank " + std::to_string(options.rank) + "/" +
@@ -290,6 +305,11 @@ int run_reproduce(const ReproduceOptions& options) {
       std::to_string(threads) + " LibTorch thread(s) each");
   if (options.dry_run) {
     internal::list_jobs(jobs, say);
+    if (options.estimate) {
+      say("[reproduce] " + internal::estimate_dry_run(jobs, costs, kinds, kind_evals,
+                                                      options.jobs, threads,
+                                                      options.learn_exe, say));
+    }
     return 0;
   }
 

@@ -59,8 +59,14 @@ RunStatus run_status(const TrainJob& job) {
     throw std::runtime_error(job.dir + " holds a run trained with other settings (" + diff +
                              "); use another --out or remove that folder");
   }
-  const auto steps = read_json(state).at("agent_steps").get<std::int64_t>();
-  return steps >= job.config.total_agent_steps ? RunStatus::kDone : RunStatus::kPartial;
+  return trained_agent_steps(job) >= job.config.total_agent_steps ? RunStatus::kDone
+                                                                  : RunStatus::kPartial;
+}
+
+std::int64_t trained_agent_steps(const TrainJob& job) {
+  const std::string state = job.dir + "/checkpoint/state.json";
+  if (!fs::exists(state)) return 0;
+  return read_json(state).at("agent_steps").get<std::int64_t>();
 }
 
 std::vector<std::string> train_argv(const std::string& exe, const TrainJob& job,

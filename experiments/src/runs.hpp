@@ -22,6 +22,8 @@ enum class RunStatus { kMissing, kPartial, kDone };
 
 // Throws std::runtime_error naming the file and field when the folder holds another run.
 RunStatus run_status(const TrainJob& job);
+// The agent-steps the run's checkpoint holds (0 when it has none): what a resume starts from.
+std::int64_t trained_agent_steps(const TrainJob& job);
 
 // `fmeanet-learn train` for a missing run (writes nothing: the caller writes DIR/request.json
 // first, see write_request), `train --resume` for a partial one.

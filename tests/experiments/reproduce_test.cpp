@@ -3,6 +3,7 @@
 // preset with the calibration check of the issue.
 #include "fmea/experiments/reproduce.hpp"
 
+#include "estimate.hpp"
 #include "job_pool.hpp"
 #include "table_specs.hpp"
 
@@ -195,6 +196,7 @@ TEST(ReproduceRun, RefusesAFolderTrainedWithOtherSettings) {
   o.seeds = 1;
   o.out = temp_dir("mismatch");
   o.dry_run = true;
+  o.estimate = false;  // the listing only (the estimate's probe is tested below)
   const Plan plan = make_plan(o);
   ASSERT_EQ(plan.train.size(), 1u);
   auto other = plan.train[0].config;
@@ -221,6 +223,7 @@ TEST(ReproduceRun, RanksTakeDisjointSharesOfThePlan) {
   o.tables = {"II"};
   o.seeds = 3;
   o.dry_run = true;
+  o.estimate = false;  // the listing only (the estimate's probe is tested below)
   std::vector<std::string> lines;
   int total = 0;
   for (int rank = 0; rank < 2; ++rank) {
@@ -486,4 +489,58 @@ TEST(ReproduceTiny, EveryTableEndToEndAndCalibrationCorrectsThePrior) {
 }
 
 }  // namespace
+// The estimate's schedule follows the pool's rule: a free slot takes the first job whose deps
+// have finished, so an evaluation waiting for its run does not hold a slot.
+TEST(Estimate, ScheduleFollowsThePoolsRule) {
+  using internal::Job;
+  const std::vector<Job> jobs = {{"train a", {}, "", {}, "train"},
+                                 {"eval a", {}, "", {0}, "eval"},
+                                 {"train b", {}, "", {}, "train"},
+                                 {"eval b", {}, "", {2}, "eval"},
+                                 {"train c", {}, "", {}, "train"}};
+  const std::vector<double> seconds = {10, 1, 10, 1, 10};
+  // Two slots: a and b from 0 to 10; then the first ready jobs by index, eval a and eval b
+  // (10-11), then c (11-21).
+  EXPECT_DOUBLE_EQ(internal::schedule_seconds(jobs, seconds, 2), 21.0);
+  // One slot: everything in a row.
+  EXPECT_DOUBLE_EQ(internal::schedule_seconds(jobs, seconds, 1), 32.0);
+  // Enough slots: the longest chain.
+  EXPECT_DOUBLE_EQ(internal::schedule_seconds(jobs, seconds, 8), 11.0);
+  EXPECT_DOUBLE_EQ(internal::schedule_seconds({}, {}, 2), 0.0);
+}
+
+TEST(Estimate, SpeedKeyIgnoresSeedPriorAndTotal) {
+  policy::TrainConfig a;
+  policy::TrainConfig b = a;
+  b.seed = 99;
+  b.prior_graph = "paper-true";
+  b.total_agent_steps = 123456;
+  b.out = "elsewhere";
+  EXPECT_EQ(internal::speed_key(a), internal::speed_key(b));
+  b.num_envs = a.num_envs * 2;
+  EXPECT_NE(internal::speed_key(a), internal::speed_key(b));
+}
+
+// A dry run with the estimate probes each kind of run in this process and says the wall time;
+// it still writes nothing.
+TEST(Estimate, DryRunSaysTheWallTimeAndWritesNothing) {
+  ReproduceOptions o;
+  o.tables = {"VII"};
+  o.preset = "tiny";
+  o.seeds = 2;
+  o.jobs = 2;
+  o.out = temp_dir("estimate");
+  o.dry_run = true;
+  ::testing::internal::CaptureStderr();
+  ASSERT_EQ(run_reproduce(o), 0);
+  const std::string log = ::testing::internal::GetCapturedStderr();
+  EXPECT_NE(log.find("[estimate] probe "), std::string::npos) << log;
+  EXPECT_NE(log.find(" agent-steps/s per run with 2 at once"), std::string::npos) << log;
+  const auto at = log.find("[reproduce] estimated wall time ");
+  ASSERT_NE(at, std::string::npos) << log;
+  EXPECT_NE(log.find("2 training run(s)", at), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(o.out + "/runs"));
+  EXPECT_FALSE(fs::exists(o.out + "/reproduce.log"));
+}
+
 }  // namespace fmea::experiments

@@ -31,6 +31,9 @@ struct CurvesOptions {
   int smooth = 5;                 // iterations in the trailing mean (1 = none)
   std::string learn_exe;          // the fmeanet-learn binary that trains
   bool dry_run = false;
+  // With dry_run: also estimate the wall time from a probe (a few training iterations of each
+  // kind of run in this process; seconds to a minute).
+  bool estimate = true;
   std::string command_line;
 
   bool is_valid(std::string* error) const;

@@ -77,6 +77,9 @@ struct ReproduceOptions {
   std::string learn_exe;          // the fmeanet-learn binary that runs the jobs
   std::vector<std::string> sets;  // key=value applied to every training run, after the preset
   bool dry_run = false;           // write the plan, run nothing
+  // With dry_run: also estimate the wall time from a probe (a few training iterations of each
+  // kind of run and one evaluation round, in this process; seconds to a minute).
+  bool estimate = true;
   std::string command_line;       // recorded in RESULTS.md
 
   bool is_valid(std::string* error) const;
