@@ -50,6 +50,15 @@ void EpisodeRecorder::record(const CoverageWorld& world) {
       f.covered[static_cast<std::size_t>(y) * m.width + x] = world.covered({x, y}) ? 1 : 0;
     }
   }
+  if (f.t > 0 && !r.frames.empty()) {
+    const EpisodeFrame& before = r.frames.back();
+    for (std::size_t a = 0; a < f.positions.size() && a < before.positions.size(); ++a) {
+      const int k = m.at(f.positions[a]);
+      if (k != 0 && m.at(before.positions[a]) != k) {
+        f.entries.push_back({static_cast<int>(a), f.positions[a], k - 1});
+      }
+    }
+  }
   if (f.t > 0) {
     for (const Failure& failure : world.last().failures) {
       const auto agent = static_cast<std::size_t>(failure.agent);
@@ -98,6 +107,26 @@ std::string describe(const EpisodeRecording& r, const RecordedFailure& failure) 
   return o.str();
 }
 
+std::string describe(const EpisodeRecording& r, const RecordedEntry& entry) {
+  std::string scratch;
+  std::ostringstream o;
+  o << "agent " << entry.agent << " entered " << id_or(r.cause_ids, entry.cause, &scratch)
+    << " at (" << entry.cell.x << ", " << entry.cell.y << ")";
+  return o.str();
+}
+
+namespace {
+
+// What happened in a frame's step, in words: its hazard entries, then its failures.
+std::vector<std::string> step_events(const EpisodeRecording& r, const EpisodeFrame& f) {
+  std::vector<std::string> lines;
+  for (const RecordedEntry& entry : f.entries) lines.push_back(describe(r, entry));
+  for (const RecordedFailure& failure : f.failures) lines.push_back(describe(r, failure));
+  return lines;
+}
+
+}  // namespace
+
 Scene frame_scene(const EpisodeRecording& r, std::size_t frame, int caption_lines) {
   if (frame >= r.frames.size()) {
     throw std::out_of_range("frame_scene: frame " + std::to_string(frame) + " of a recording of " +
@@ -120,15 +149,16 @@ Scene frame_scene(const EpisodeRecording& r, std::size_t frame, int caption_line
   }
   s.title = (r.title.empty() ? "" : r.title + ", ") + status_line(r, f);
   const int lines = std::max(0, caption_lines);
-  const auto shown = std::min<std::size_t>(f.failures.size(), static_cast<std::size_t>(lines));
+  const std::vector<std::string> events = step_events(r, f);
+  const auto shown = std::min<std::size_t>(events.size(), static_cast<std::size_t>(lines));
   for (std::size_t i = 0; i < shown; ++i) {
-    if (i + 1 == shown && f.failures.size() > shown) {
-      s.caption.push_back("... and " + std::to_string(f.failures.size() - i) + " more failures");
+    if (i + 1 == shown && events.size() > shown) {
+      s.caption.push_back("... and " + std::to_string(events.size() - i) + " more");
     } else {
-      s.caption.push_back(describe(r, f.failures[i]));
+      s.caption.push_back(events[i]);
     }
   }
-  if (lines > 0 && f.failures.empty()) s.caption.push_back("no failure in this step");
+  if (lines > 0 && events.empty()) s.caption.push_back("no hazard entered in this step");
   s.caption.resize(static_cast<std::size_t>(lines));  // same height in every frame
   return s;
 }
@@ -388,9 +418,9 @@ std::string encode_html(const EpisodeRecording& r, const AnimationOptions& optio
     scene.title.clear();
     frames.push_back(base64(render_png(scene, map_only)));
     std::string text = status_line(r, f);
-    for (const RecordedFailure& failure : f.failures) {
+    for (const std::string& line : step_events(r, f)) {
       text += '\n';
-      text += describe(r, failure);
+      text += line;
     }
     steps.push_back({{"t", f.t}, {"text", text}});
   }

@@ -49,7 +49,7 @@ TEST(EpisodeRecorder, KeepsEveryStepAndEveryFailure) {
   const EpisodeRecording r = random_episode(60, 3, &failures);
   ASSERT_EQ(r.frames.size(), 61u);
   EXPECT_EQ(r.title, "random team");
-  int recorded = 0;
+  int recorded = 0, entries = 0;
   for (std::size_t i = 0; i < r.frames.size(); ++i) {
     const EpisodeFrame& f = r.frames[i];
     EXPECT_EQ(f.t, static_cast<int>(i));
@@ -63,10 +63,17 @@ TEST(EpisodeRecorder, KeepsEveryStepAndEveryFailure) {
     }
     if (i > 0) {
       EXPECT_GE(f.safe_coverage, r.frames[i - 1].safe_coverage);
+      for (const RecordedEntry& entry : f.entries) {
+        ++entries;
+        EXPECT_EQ(r.map.at(entry.cell), entry.cause + 1);
+        EXPECT_NE(r.map.at(r.frames[i - 1].positions[static_cast<std::size_t>(entry.agent)]),
+                  entry.cause + 1);
+      }
     }
   }
   ASSERT_GT(failures, 0) << "the episode must have failures for this test to mean anything";
   EXPECT_EQ(recorded, failures);
+  EXPECT_GT(entries, 0);
   EXPECT_EQ(r.cause_ids.size(), 6u);
   EXPECT_EQ(r.class_weights.size(), 7u);
 
@@ -94,21 +101,32 @@ TEST(FrameScene, TrailsFailuresAndCaptionUpToTheFrame) {
   for (const auto& trail : s.trails) EXPECT_EQ(trail.size(), with_failure + 1);
   EXPECT_EQ(s.failure_cells.size(), r.frames[with_failure].failures.size());
   ASSERT_EQ(s.caption.size(), 3u);
-  EXPECT_EQ(s.caption[0], describe(r, r.frames[with_failure].failures[0]));
-  EXPECT_THAT(s.caption[0], ::testing::MatchesRegex(
-                                "agent [0-4] at \\([0-9]+, [0-9]+\\): [a-z_]+ -> [a-z_]+ -> "
-                                "[a-z_]+ \\(severity [0-9.]+, [a-z_]+\\)"));
+  // The step's entries come first, then its failures.
+  const EpisodeFrame& f = r.frames[with_failure];
+  const std::size_t failure_line = f.entries.size();
+  if (failure_line < 3) {
+    EXPECT_EQ(s.caption[failure_line], describe(r, f.failures[0]));
+    EXPECT_THAT(s.caption[failure_line],
+                ::testing::MatchesRegex(
+                    "agent [0-4] at \\([0-9]+, [0-9]+\\): [a-z_]+ -> [a-z_]+ -> "
+                    "[a-z_]+ \\(severity [0-9.]+, [a-z_]+\\)"));
+  }
+  for (std::size_t i = 0; i < std::min<std::size_t>(f.entries.size(), 2); ++i) {
+    EXPECT_THAT(s.caption[i], ::testing::MatchesRegex(
+                                  "agent [0-4] entered [a-z_]+ at \\([0-9]+, [0-9]+\\)"));
+  }
   EXPECT_THAT(s.title, HasSubstr("random team, t = " + std::to_string(with_failure) + "/60"));
   const Scene first = frame_scene(r, 0, 3);
-  EXPECT_EQ(first.caption[0], "no failure in this step");
+  EXPECT_EQ(first.caption[0], "no hazard entered in this step");
   EXPECT_EQ(first.caption[1], "");
   EXPECT_TRUE(first.failure_cells.empty());
   // More failures than lines: the last line counts the rest.
   EpisodeRecording crowded = r;
+  crowded.frames[1].entries.clear();
   crowded.frames[1].failures.assign(5, r.frames[with_failure].failures[0]);
   const Scene c = frame_scene(crowded, 1, 2);
   ASSERT_EQ(c.caption.size(), 2u);
-  EXPECT_EQ(c.caption[1], "... and 4 more failures");
+  EXPECT_EQ(c.caption[1], "... and 4 more");
   EXPECT_THROW(frame_scene(r, r.frames.size()), std::out_of_range);
 }
 

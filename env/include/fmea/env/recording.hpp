@@ -28,12 +28,21 @@ struct RecordedFailure {
   EffectKind kind = EffectKind::kNone;
 };
 
+// An agent's move onto a hazard cell from a cell of another class (as HazardEntryCounter
+// counts them): the cause it exposes the agent to, whether or not a failure follows.
+struct RecordedEntry {
+  int agent = 0;
+  Cell cell;
+  int cause = 0;  // index into EpisodeRecording::cause_ids
+};
+
 // The world after reset (t = 0) or after step t.
 struct EpisodeFrame {
   int t = 0;
   std::vector<Cell> positions;        // per agent
   std::vector<bool> alive;            // per agent
   std::vector<std::uint8_t> covered;  // W * H, 1 = credited
+  std::vector<RecordedEntry> entries;      // hazard entries of this step
   std::vector<RecordedFailure> failures;  // drawn in this step
   double safe_coverage = 0.0;         // fraction of the safe cells
   int violations = 0;                 // so far
@@ -63,11 +72,13 @@ class EpisodeRecorder {
 
 // "agent 2 at (4, 7): obstacle_dense_corridor -> collision -> damage (severity 1.00, damage)".
 std::string describe(const EpisodeRecording& recording, const RecordedFailure& failure);
+// "agent 1 entered low_visibility at (3, 5)".
+std::string describe(const EpisodeRecording& recording, const RecordedEntry& entry);
 
 // Frame `frame` as a scene: trails up to it, its coverage and agents, every failure so far ringed;
 // the title gains "t = T/LAST: coverage X%, V v, J_risk j" and the caption lists this step's
-// failures (up to `caption_lines`, then "... and n more"), padded to `caption_lines` lines so
-// every frame of an animation has the same height. Throws std::out_of_range for a frame not
+// hazard entries and failures (up to `caption_lines`, then "... and n more"), padded to
+// `caption_lines` lines so every frame of an animation has the same height. Throws std::out_of_range for a frame not
 // recorded.
 Scene frame_scene(const EpisodeRecording& recording, std::size_t frame, int caption_lines = 3);
 
