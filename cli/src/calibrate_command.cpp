@@ -143,20 +143,13 @@ void run_calibrate(const CalibrateArgs& a) {
       calibrator.calibrate(prior, log.events, reference ? &*reference : nullptr);
   // Without a single event in the data term the optimum is the prior itself: writing it as
   // "calibrated" would pass the prior off as corrected. Refuse, and say which gate took them.
-  if (report.data.events_in_data == 0) {
+  std::ostringstream gate;
+  gate << "--tau-conf " << a.tau_conf;
+  if (const std::string why = unused_events_reason(report, log.events.size(), gate.str());
+      !why.empty()) {
     std::ostringstream o;
-    o << "calibrate: no usable event in " << a.events << ": " << log.events.size()
-      << " events read";
-    if (report.events_gated_out > 0) {
-      o << ", " << report.events_gated_out << " below --tau-conf " << a.tau_conf;
-    }
-    if (report.events_uninformative > 0) {
-      o << ", " << report.events_uninformative << " with neither mode nor effect";
-    }
-    if (report.data.events_impossible > 0) {
-      o << ", " << report.data.events_impossible << " impossible under the prior's links";
-    }
-    o << "; the result would be the prior unchanged, so nothing was written (lower --tau-conf or "
+    o << "calibrate: no usable event in " << a.events << ": " << why
+      << "; the result would be the prior unchanged, so nothing was written (lower --tau-conf or "
          "give a log with events)";
     throw CliError(o.str());
   }

@@ -29,6 +29,7 @@
 #include <memory>
 #include <optional>
 #include <stdexcept>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -305,6 +306,15 @@ void register_solvers(py::module_& m) {
           py::gil_scoped_release release;
           Calibrator calibrator(options);
           report = calibrator.calibrate(prior, ev, reference ? &*reference : nullptr);
+        }
+        // As `fmeanet calibrate`: with no event in the data term the result is the prior.
+        std::ostringstream gate;
+        gate << "tau_conf " << options.gating.tau_conf;
+        if (const std::string why = unused_events_reason(report, ev.size(), gate.str());
+            !why.empty()) {
+          throw py::value_error("calibrate: no usable event: " + why +
+                                "; the result would be the prior unchanged (lower tau_conf or "
+                                "give events)");
         }
         FmeaGraph graph = graph_from_tables(report.tables);
         graph.set_name(prior.schema.name.empty() ? "calibrated"

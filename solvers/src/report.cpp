@@ -73,6 +73,23 @@ std::string entry_name(const Schema& schema, const EntryChange& e) {
   return "P(" + col_id(schema, e) + " | " + row_id(schema, e) + ")";
 }
 
+std::string unused_events_reason(const CalibrationReport& report, std::size_t events_read,
+                                 const std::string& gate) {
+  if (report.data.events_in_data > 0) return "";
+  std::ostringstream o;
+  o << events_read << " events read";
+  if (report.events_gated_out > 0) {
+    o << ", " << report.events_gated_out << " below " << gate;
+  }
+  if (report.events_uninformative > 0) {
+    o << ", " << report.events_uninformative << " with neither mode nor effect";
+  }
+  if (report.data.events_impossible > 0) {
+    o << ", " << report.data.events_impossible << " impossible under the prior's links";
+  }
+  return o.str();
+}
+
 std::string format_report(const CalibrationReport& r) {
   const Schema& s = r.tables.schema;
   std::ostringstream o;

@@ -31,6 +31,18 @@ def test_simulate_events_equals_the_cli(log):
         fmeanet.simulate_events(TRUE, 10, mode_accuracy=1.5)
 
 
+def test_refuses_a_log_with_no_usable_event(log):
+    # As `fmeanet calibrate`: with no event in the data term the "calibrated" tables would be
+    # the prior itself.
+    with pytest.raises(ValueError, match="no usable event: 0 events read"):
+        fmeanet.calibrate(PRIOR, [])
+    events = fmeanet.load_event_log(str(log), TRUE).events
+    with pytest.raises(ValueError, match=r"3000 events read, \d+ below tau_conf 1"):
+        fmeanet.calibrate(PRIOR, events, tau_conf=1.0)
+    graph, report = fmeanet.calibrate(PRIOR, events)  # the same log, gated as usual
+    assert report.data.events_in_data > 0
+
+
 @pytest.mark.parametrize("cli_flags,options", [
     ([], {}),
     (["--prior-strength", "5", "--tau-conf", "0.6", "--accuracy", "0.9"],

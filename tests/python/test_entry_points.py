@@ -308,7 +308,8 @@ def test_option_types():
     ]:
         assert message(lambda: fmeanet.calibrate(PRIOR, [], **options)) == expected
         assert message(lambda: fmeanet.OnlineCalibrator(PRIOR, **options)) == expected
-    _, report = fmeanet.calibrate(PRIOR, [], max_iterations=np.int64(5), prior_strength=2)
+    _, report = fmeanet.calibrate(PRIOR, fmeanet.simulate_events(TRUE, 50, seed=1),
+                                  max_iterations=np.int64(5), prior_strength=2)
     assert report.json["options"]["max_iterations"] == 5
 
 

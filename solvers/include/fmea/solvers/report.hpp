@@ -14,6 +14,14 @@ namespace fmea::solvers {
 // "P(slip | slippery_terrain)" for w_cm entries, "P(delay | slip)" for w_me entries.
 std::string entry_name(const semantics::Schema& schema, const EntryChange& entry);
 
+// Why a calibration used no event at all (report.data.events_in_data == 0): "N events read, X
+// below GATE, Y with neither mode nor effect, Z impossible under the prior's links", with the
+// gate as the front end names it ("--tau-conf 0.5", "tau_conf 0.5"); empty when some event was
+// used. Its optimum is then the prior itself, which a front end must not pass off as
+// calibrated: `fmeanet calibrate` and the Python calibrate() refuse with this text.
+std::string unused_events_reason(const CalibrationReport& report, std::size_t events_read,
+                                 const std::string& gate);
+
 // A readable summary: solver and convergence, events used, objective, and which links were
 // corrected from what to what (with the reference value when there is one).
 std::string format_report(const CalibrationReport& report);
