@@ -35,9 +35,10 @@ env::EnvConfig make_env_config(const TrainConfig& c) {
   if (e.layout == env::MapLayout::kRooms) {
     // The env config reader checks the rooms settings (and ranks mismatch doorways against the
     // world's truth), naming the field.
+    // With the view radius: the rooms check compares the map with the agents' view.
     const nlohmann::json world = {{"width", c.width}, {"height", c.height},
                                   {"num_agents", c.num_agents}, {"truth", c.world_graph},
-                                  {"layout", c.layout}};
+                                  {"layout", c.layout}, {"r_obs", c.r_obs}, {"r_com", c.r_com}};
     std::string text = world.dump();
     if (!c.rooms.empty()) text.insert(text.size() - 1, ",\"rooms\":" + c.rooms);
     e.rooms = env::env_config_from_json(text, "train config field 'rooms'").rooms;

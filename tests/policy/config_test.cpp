@@ -67,6 +67,20 @@ TEST(TrainConfig, RoomsLayoutReachesTheWorld) {
   } catch (const std::invalid_argument& ex) {
     EXPECT_NE(std::string(ex.what()).find("rooms"), std::string::npos) << ex.what();
   }
+  // The rooms check compares the map with the agents' view of the config's r_obs (it once used
+  // the default 4, whatever r_obs was set to).
+  TrainConfig small;
+  small.width = small.height = 9;
+  small.num_agents = 2;
+  small.layout = "rooms";
+  EXPECT_EQ(make_env_config(small).layout, env::MapLayout::kRooms);
+  small.r_obs = 5;
+  try {
+    make_env_config(small);
+    ADD_FAILURE() << "a 9x9 rooms map with an 11x11 view accepted";
+  } catch (const std::invalid_argument& ex) {
+    EXPECT_NE(std::string(ex.what()).find("r_obs = 5"), std::string::npos) << ex.what();
+  }
   c.layout = "regions";
   EXPECT_FALSE(c.is_valid(&error));
   EXPECT_NE(error.find("layout=rooms"), std::string::npos) << error;
