@@ -97,3 +97,6 @@ add_test(NAME cli.worksheet
           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_worksheet_work
           -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_worksheet_test.cmake)
 set_tests_properties(cli.worksheet PROPERTIES TIMEOUT 300)
+
+# Every command block of README.md, docs/python.md and docs/worksheets.md runs (issue 32).
+add_subdirectory(tour)
