@@ -37,6 +37,7 @@ from ._fmeanet import (  # noqa: F401
     corrupt,
     distance,
     fmea_ranking,
+    gated_accuracy,
     format_event,
     format_ranking,
     forward,

@@ -17,6 +17,8 @@
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/tables.hpp"
 #include "fmea/solvers/calibrator.hpp"
+#include "fmea/solvers/diagnostic_noise.hpp"
+#include "fmea/solvers/intervals.hpp"
 #include "fmea/solvers/online_calibrator.hpp"
 #include "fmea/solvers/report.hpp"
 
@@ -297,15 +299,22 @@ void register_solvers(py::module_& m) {
   m.def(
       "calibrate",
       [](const Tables& prior, const py::object& events, std::optional<Tables> reference,
-         bool skip_bad, const py::kwargs& kwargs) {
+         bool skip_bad, std::optional<double> intervals, const py::kwargs& kwargs) {
         CalibrationOptions options;
         apply_options(options, kwargs);
         const std::vector<Event> ev = events_argument(events, prior.schema, skip_bad);
         CalibrationReport report;
+        std::optional<EntryIntervals> entry_intervals;
         {
           py::gil_scoped_release release;
           Calibrator calibrator(options);
           report = calibrator.calibrate(prior, ev, reference ? &*reference : nullptr);
+          // As `calibrate --intervals LEVEL`: only at a converged optimum.
+          if (intervals && report.converged && report.data.events_in_data > 0) {
+            entry_intervals = calibration_intervals(
+                report.tables, prior, aggregate(ev, prior.schema, options.gating), options,
+                *intervals);
+          }
         }
         // As `fmeanet calibrate`: with no event in the data term the result is the prior.
         std::ostringstream gate;
@@ -320,16 +329,50 @@ void register_solvers(py::module_& m) {
         graph.set_name(prior.schema.name.empty() ? "calibrated"
                                                  : prior.schema.name + "-calibrated");
         py::object json = report_json(report, options);
+        py::object interval_json = py::none();
+        if (entry_intervals) {
+          interval_json = py::module_::import("json").attr("loads")(
+              intervals_to_json(*entry_intervals, prior, report.tables).dump());
+          json["intervals"] = interval_json;
+        } else if (intervals) {
+          throw py::value_error("calibrate: no intervals: the calibration did not converge (" +
+                                report.termination + ")");
+        }
         py::object r = py::cast(std::move(report));
         r.attr("json") = json;
+        r.attr("intervals") = interval_json;
         return py::make_tuple(std::move(graph), r);
       },
       py::arg("prior"), py::arg("events"), py::arg("reference") = py::none(),
-      py::arg("skip_bad") = false,
-      "calibrate(prior, events, reference=None, skip_bad=False, **options) -> (graph, report).\n"
+      py::arg("skip_bad") = false, py::arg("intervals") = py::none(),
+      "calibrate(prior, events, reference=None, skip_bad=False, intervals=None, **options) -> "
+      "(graph, report).\n"
       "Offline calibration (eq. (5)) of `prior` (Graph or Tables) on `events`; the graph is the "
       "calibrated tables (named '<prior>-calibrated', as `fmeanet calibrate` writes it), the "
-      "report a CalibrationReport whose .json is the `--report` JSON.");
+      "report a CalibrationReport whose .json is the `--report` JSON. With intervals=LEVEL "
+      "(e.g. 0.95), report.intervals (and report.json['intervals']) is the `--intervals LEVEL` "
+      "object: per-table lower/upper/sd and the entries whose prior lies outside.");
+
+  m.def(
+      "gated_accuracy",
+      [](const Tables& tables, double mode_accuracy, double effect_accuracy,
+         double correct_confidence_low, double wrong_confidence_high, double tau_conf) {
+        DiagnosticModel d;
+        d.mode_accuracy = mode_accuracy;
+        d.effect_accuracy = effect_accuracy;
+        d.correct_confidence_low = correct_confidence_low;
+        d.wrong_confidence_high = wrong_confidence_high;
+        const GatedAccuracy a =
+            gated_report_accuracy(d, tables.num_modes(), tables.num_effects(), tau_conf);
+        return py::make_tuple(a.mode_accuracy, a.effect_accuracy, a.pass_rate);
+      },
+      py::arg("tables"), py::arg("mode_accuracy") = 0.9, py::arg("effect_accuracy") = 0.9,
+      py::arg("correct_confidence_low") = 0.5, py::arg("wrong_confidence_high") = 0.6,
+      py::arg("tau_conf") = 0.5,
+      "gated_accuracy(tables, mode_accuracy=0.9, ...) -> (mode, effect, pass_rate): the "
+      "accuracy of the reports of simulate_events' diagnostic that pass the confidence gate "
+      "(what `fmeanet simulate-events` prints; the values to give calibrate's mode_accuracy and "
+      "effect_accuracy for such a log).");
 
   using Use = ExclusiveUse::Use;
   using Self = PyOnlineCalibrator;

@@ -68,6 +68,20 @@ def test_same_tables_as_the_cli(tmp_path, log, fmeanet_cli, cli_flags, options):
     assert report.backend in str(report)  # the readable report of format_report
 
 
+def test_intervals_are_the_clis(tmp_path, log, fmeanet_cli):
+    report_path = tmp_path / "report.json"
+    run([fmeanet_cli, "calibrate", "--prior", "paper-misspecified", "--events", str(log),
+         "--out", str(tmp_path / "cal.json"), "--report", str(report_path),
+         "--intervals", "0.9"])
+    cli = json.loads(report_path.read_text())["intervals"]
+    _, report = fmeanet.calibrate(PRIOR, str(log), intervals=0.9)
+    assert report.intervals == cli
+    assert report.json["intervals"] == cli
+    assert report.intervals["level"] == 0.9
+    _, plain = fmeanet.calibrate(PRIOR, str(log))
+    assert plain.intervals is None and "intervals" not in plain.json
+
+
 def test_event_forms_give_the_same_tables(log):
     by_path = fmeanet.calibrate(PRIOR, str(log))[0].tables()
     dicts = [json.loads(line) for line in log.read_text().splitlines()]
