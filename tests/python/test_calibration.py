@@ -82,6 +82,18 @@ def test_intervals_are_the_clis(tmp_path, log, fmeanet_cli):
     assert plain.intervals is None and "intervals" not in plain.json
 
 
+def test_gated_accuracy_is_what_simulate_events_prints(tmp_path, fmeanet_cli):
+    out, _ = run([fmeanet_cli, "simulate-events", "--truth", "paper-true", "--n", "10",
+                  "--mode-accuracy", "0.8", "--effect-accuracy", "0.7",
+                  "--out", str(tmp_path / "e.jsonl")])
+    mode, effect, passing = fmeanet.gated_accuracy(TRUE, mode_accuracy=0.8, effect_accuracy=0.7)
+    assert f"{100 * passing:.1f}% of them pass" in out
+    assert f"a reported mode is right with probability {mode:.3f}" in out
+    assert f"an effect with {effect:.3f}" in out
+    with pytest.raises(ValueError, match="diagnostic model"):
+        fmeanet.gated_accuracy(TRUE, mode_accuracy=1.5)
+
+
 def test_event_forms_give_the_same_tables(log):
     by_path = fmeanet.calibrate(PRIOR, str(log))[0].tables()
     dicts = [json.loads(line) for line in log.read_text().splitlines()]
