@@ -112,6 +112,9 @@ def main():
     ap.add_argument("--accuracies", default="0.8,0.9,0.99")
     ap.add_argument("--option", action="append", default=[],
                     help="a calibrate option key=value (numbers parsed), repeatable")
+    ap.add_argument("--audit-fraction", type=float, default=0.0,
+                    help="fraction of the simulated events audited (confirmed mode and effect; "
+                         "calibrate estimates the accuracy from them)")
     ap.add_argument("--given-accuracy", action="store_true",
                     help="calibrate with the accuracy of the reports that pass the gate given "
                          "(mode_accuracy, effect_accuracy: what simulate-events prints), not "
@@ -139,7 +142,8 @@ def main():
                 errors, errors_given = [], []
                 for log in range(a.logs):
                     events = fmeanet.simulate_events(truth, n, seed=1000 + log,
-                                                     mode_accuracy=acc, effect_accuracy=acc)
+                                                     mode_accuracy=acc, effect_accuracy=acc,
+                                                     audit_fraction=a.audit_fraction)
                     given = fmeanet.gated_accuracy(truth, mode_accuracy=acc, effect_accuracy=acc)
                     run_options = dict(options)
                     if a.given_accuracy:
@@ -162,7 +166,8 @@ def main():
     text = "\n".join(rows) + "\n"
     print(f"\n{len(rows) - 2} cells, {a.logs} logs each, {time.time() - start:.0f} s; options "
           f"{options or 'the defaults'}"
-          f"{', the gated accuracy given' if a.given_accuracy else ''}")
+          f"{', the gated accuracy given' if a.given_accuracy else ''}"
+          f"{f', {a.audit_fraction:.0%} of the events audited' if a.audit_fraction else ''}")
     if a.out:
         with open(a.out, "w") as f:
             f.write(text)

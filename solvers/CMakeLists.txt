@@ -14,6 +14,7 @@ fmea_library(solvers
     src/objective.cpp
     src/ceres_minimizer.cpp
     src/nlopt_minimizer.cpp
+    src/accuracy.cpp
     src/calibrator.cpp
     src/online_calibrator.cpp
     src/report.cpp

@@ -75,7 +75,10 @@ CalibrationOptions make_options(const CalibrateArgs& a) {
   if (a.prior_strength) o.prior_strength = *a.prior_strength;
   o.lambda_kl = a.lambda_kl;
   o.gating.tau_conf = a.tau_conf;
-  if (a.accuracy) o.mode_accuracy = o.effect_accuracy = *a.accuracy;
+  if (a.accuracy) {  // given: the log's audits, if any, are not used to estimate it
+    o.mode_accuracy = o.effect_accuracy = *a.accuracy;
+    o.accuracy_from_audits = false;
+  }
   o.max_step = a.max_step;
   o.moved_threshold = a.threshold;
   std::string error;
@@ -160,7 +163,8 @@ void run_calibrate(const CalibrateArgs& a) {
       std::cerr << "fmeanet: warning: no intervals: the calibration did not converge\n";
     } else {
       const EventStatistics stats = aggregate(log.events, prior.schema, options.gating);
-      intervals = calibration_intervals(report.tables, prior, stats, options, *a.intervals);
+      intervals = calibration_intervals(report.tables, prior, stats, options, *a.intervals,
+                                        &report.accuracy);
       std::cout << format_intervals(*intervals, prior, report.tables);
     }
   }
@@ -205,12 +209,20 @@ void run_calibrate(const CalibrateArgs& a) {
 
 constexpr std::uint64_t kMaxSimulatedEvents = 100'000'000;
 
+constexpr double kDefaultAuditFraction = 0.05;
+
 struct SimulateArgs {
   std::string truth;
   std::size_t n = 20000;
   std::uint64_t seed = 1;
   std::string out;
-  DiagnosticModel diagnostic;
+  // A log as a reliability process keeps one: 5% of the failures audited (their true mode and
+  // effect confirmed), which is what lets calibrate estimate the diagnostic's accuracy.
+  DiagnosticModel diagnostic = [] {
+    DiagnosticModel d;
+    d.audit_fraction = kDefaultAuditFraction;
+    return d;
+  }();
   double belief_sharpness = 0.0;
   double tau_conf = 0.5;
 };
@@ -250,8 +262,17 @@ void run_simulate(const SimulateArgs& a) {
   std::cout << std::fixed << std::setprecision(1) << 100.0 * g.pass_rate
             << "% of them pass --tau-conf " << std::setprecision(2) << a.tau_conf
             << "; of those, a reported mode is right with probability " << std::setprecision(3)
-            << g.mode_accuracy << " and an effect with " << g.effect_accuracy
-            << " (calibrate --accuracy models this)\n";
+            << g.mode_accuracy << " and an effect with " << g.effect_accuracy << "\n";
+  std::size_t audited = 0;
+  for (const Event& e : events) audited += e.confirmed_mode >= 0 ? 1 : 0;
+  if (audited > 0) {
+    std::cout << audited << " events audited (--audit-fraction " << std::setprecision(2)
+              << a.diagnostic.audit_fraction
+              << "): calibrate estimates the accuracy from them (--accuracy gives it instead)\n";
+  } else {
+    std::cout << "no event audited: calibrate takes every gated report as right unless given "
+                 "--accuracy\n";
+  }
   if (a.belief_sharpness > 0.0) {
     std::cout << "causes are given as beliefs with " << a.belief_sharpness
               << " on the true cause\n";
@@ -286,7 +307,9 @@ void register_calibrate_commands(CLI::App& app) {
       ->check(finite_number())
       ->capture_default_str();
   cal->add_option("--accuracy", c->accuracy,
-                  "diagnostic noise model: probability a gated report is right (default: off)")
+                  "diagnostic noise model: probability a gated report is right (default: "
+                  "estimated from the log's audited events, confirmed_mode / confirmed_effect; "
+                  "off for a kind of report without audits)")
       ->check(finite_number());
   cal->add_option("--noise-model", c->noise_model,
                   "with --accuracy: marginal (true mode summed out) or factorized")
@@ -328,6 +351,12 @@ void register_calibrate_commands(CLI::App& app) {
       ->capture_default_str();
   sim->add_option("--effect-accuracy", s->diagnostic.effect_accuracy,
                   "probability the diagnostic reports the true effect")
+      ->check(finite_number())
+      ->capture_default_str();
+  sim->add_option("--audit-fraction", s->diagnostic.audit_fraction,
+                  "fraction of events whose true mode and effect an audit confirms (written as "
+                  "confirmed_mode / confirmed_effect; calibrate estimates the diagnostic's "
+                  "accuracy from them)")
       ->check(finite_number())
       ->capture_default_str();
   sim->add_option("--mode-observed", s->diagnostic.mode_observed,

@@ -46,7 +46,10 @@ void run_report(const ReportArgs& a) {
   CalibrationOptions options;
   if (a.prior_strength) options.prior_strength = *a.prior_strength;
   options.gating.tau_conf = a.tau_conf;
-  if (a.accuracy) options.mode_accuracy = options.effect_accuracy = *a.accuracy;
+  if (a.accuracy) {  // as calibrate --accuracy: given, the log's audits not used
+    options.mode_accuracy = options.effect_accuracy = *a.accuracy;
+    options.accuracy_from_audits = false;
+  }
   std::string error;
   if (!options.is_valid(&error)) throw CliError(error);
 
@@ -91,7 +94,8 @@ void run_report(const ReportArgs& a) {
       in.intervals_note = o.str();
     } else {
       in.calibrated = re.tables;
-      in.intervals = calibration_intervals(re.tables, prior, stats, options, a.level);
+      in.intervals = calibration_intervals(re.tables, prior, stats, options, a.level,
+                                           &re.accuracy);
     }
   } else {
     in.intervals_note = "no event log given (--events)";
@@ -131,7 +135,8 @@ void register_report_command(CLI::App& app) {
   r->add_option("--tau-conf", a->tau_conf, "the confidence gate calibrate used")
       ->check(finite_number())
       ->capture_default_str();
-  r->add_option("--accuracy", a->accuracy, "the --accuracy calibrate used (default: off)")
+  r->add_option("--accuracy", a->accuracy, "the --accuracy calibrate used (default: estimated from the log's audits, "
+                  "else off)")
       ->check(finite_number());
   r->add_option("--scales", a->scales, "rating scales (JSON; default: shipped)");
   r->add_option("--title", a->title, "page title");

@@ -405,6 +405,8 @@ void register_semantics(py::module_& m) {
       .def_readwrite("cause_belief", &Event::cause_belief)
       .def_readwrite("mode", &Event::mode)
       .def_readwrite("effect", &Event::effect)
+      .def_readwrite("confirmed_mode", &Event::confirmed_mode)
+      .def_readwrite("confirmed_effect", &Event::confirmed_effect)
       .def_readwrite("confidence", &Event::confidence)
       .def(py::self == py::self)
       .def("__repr__", [](const Event& e) {
@@ -459,10 +461,14 @@ void register_semantics(py::module_& m) {
       "simulate_events",
       [](const Tables& truth, std::size_t n, std::uint64_t seed, double mode_accuracy,
          double effect_accuracy, double correct_confidence_low, double wrong_confidence_high,
-         double mode_observed, double effect_observed, const py::object& weights) {
-        const DiagnosticModel d =
+         double mode_observed, double effect_observed, const py::object& weights,
+         double audit_fraction) {
+        DiagnosticModel d =
             diagnostic_model(mode_accuracy, effect_accuracy, correct_confidence_low,
                              wrong_confidence_high, mode_observed, effect_observed);
+        d.audit_fraction = audit_fraction;
+        std::string error;
+        if (!d.is_valid(&error)) throw std::invalid_argument("diagnostic: " + error);
         const Vector w = weights.is_none()
                              ? Vector()
                              : weight_vector(weights, truth.num_causes(), "cause_weights");
@@ -473,8 +479,10 @@ void register_semantics(py::module_& m) {
       py::arg("effect_accuracy") = 0.9, py::arg("correct_confidence_low") = 0.5,
       py::arg("wrong_confidence_high") = 0.6, py::arg("mode_observed") = 1.0,
       py::arg("effect_observed") = 1.0, py::arg("cause_weights") = py::none(),
+      py::arg("audit_fraction") = 0.05,
       "n events drawn from the true tables through the diagnostic model (as `fmeanet "
-      "simulate-events`, whose defaults these are).");
+      "simulate-events`, whose defaults these are: 5% of the events audited, their true mode "
+      "and effect in confirmed_mode / confirmed_effect).");
 }
 
 }  // namespace fmea::python

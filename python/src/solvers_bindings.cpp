@@ -6,7 +6,8 @@
 // when the Calibrator is made, so a bad value gets the C++ message. Events are a JSONL path, a
 // list of dicts in the JSONL form (parsed by the C++ reader, "line" i + 1 being element i), a list
 // of fmeanet.Event, or a dict of NumPy arrays of indices {"cause", "mode", "effect"[,
-// "confidence", "episode", "t", "agent"]} with -1 for "not reported".
+// "confidence", "episode", "t", "agent", "confirmed_mode", "confirmed_effect"]} with -1 for "not
+// reported" (or "not audited").
 //
 // OnlineCalibrator is not thread-safe (as in C++): one call at a time (ExclusiveUse, bindings.hpp),
 // a second thread's call while update() runs raises RuntimeError.
@@ -44,7 +45,8 @@ using namespace fmea::solvers;
 
 const char* const kOptionNames =
     "prior_strength, lambda_kl, prior_floor, tau_conf, weight_by_confidence, mode_accuracy, "
-    "effect_accuracy, noise_model, max_step, backend, nlopt_algorithm, coupled_solve, "
+    "effect_accuracy, accuracy_from_audits, noise_model, max_step, backend, nlopt_algorithm, "
+    "coupled_solve, "
     "max_em_iterations, max_iterations, gradient_tolerance, function_tolerance, "
     "stationarity_tolerance, moved_threshold";
 
@@ -82,7 +84,10 @@ T option_value(const std::string& name, const py::handle& value) {
 
 // Sets the options named in `kwargs` on `o`; unknown names are errors listing the known ones.
 // Values are checked later, all at once, by CalibrationOptions::is_valid.
+// As the CLI's --accuracy: an accuracy given is used as given (the log's audits are not used to
+// estimate it), unless accuracy_from_audits is given too.
 void apply_options(CalibrationOptions& o, const py::dict& kwargs) {
+  bool accuracy_given = false, from_audits_given = false;
   for (const auto& [key, value] : kwargs) {
     const auto name = key.cast<std::string>();
     if (name == "prior_strength") {
@@ -98,8 +103,13 @@ void apply_options(CalibrationOptions& o, const py::dict& kwargs) {
       o.gating.weight_by_confidence = option_value<bool>(name, value);
     } else if (name == "mode_accuracy") {
       o.mode_accuracy = option_value<double>(name, value);
+      accuracy_given = true;
     } else if (name == "effect_accuracy") {
       o.effect_accuracy = option_value<double>(name, value);
+      accuracy_given = true;
+    } else if (name == "accuracy_from_audits") {
+      o.accuracy_from_audits = option_value<bool>(name, value);
+      from_audits_given = true;
     } else if (name == "noise_model") {
       o.noise_model = parse_noise_model(option_value<std::string>(name, value));
     } else if (name == "max_step") {
@@ -127,25 +137,29 @@ void apply_options(CalibrationOptions& o, const py::dict& kwargs) {
                                   kOptionNames);
     }
   }
+  if (accuracy_given && !from_audits_given) o.accuracy_from_audits = false;
 }
 
 std::vector<Event> events_from_arrays(const py::dict& arrays) {
   for (const auto& [key, value] : arrays) {
     const auto k = key.cast<std::string>();
     if (k != "cause" && k != "mode" && k != "effect" && k != "confidence" && k != "episode" &&
-        k != "t" && k != "agent") {
+        k != "t" && k != "agent" && k != "confirmed_mode" && k != "confirmed_effect") {
       throw std::invalid_argument("events: unknown array '" + k +
-                                  "', expected cause, mode, effect, confidence, episode, t, agent");
+                                  "', expected cause, mode, effect, confidence, episode, t, "
+                                  "agent, confirmed_mode, confirmed_effect");
     }
   }
   if (!arrays.contains("cause")) throw std::invalid_argument("events: no \"cause\" array");
   // The cause column sets the length n the others must have; index_column checks each value is
   // an index or -1 (the tables' ranges are checked by the calibrator, per event).
-  const char* const names[] = {"cause", "mode", "effect", "episode", "t", "agent"};
-  py::array_t<long long> columns[6];
-  const long long* data[6];  // nullptr: absent, every value -1
+  const char* const names[] = {"cause", "mode",  "effect",         "episode",
+                               "t",     "agent", "confirmed_mode", "confirmed_effect"};
+  constexpr int kColumns = 8;
+  py::array_t<long long> columns[kColumns];
+  const long long* data[kColumns];  // nullptr: absent, every value -1
   py::ssize_t n = -1;
-  for (int k = 0; k < 6; ++k) {
+  for (int k = 0; k < kColumns; ++k) {
     data[k] = nullptr;
     if (!arrays.contains(names[k])) continue;
     columns[k] = index_column(arrays[names[k]], names[k], n);
@@ -184,6 +198,8 @@ std::vector<Event> events_from_arrays(const py::dict& arrays) {
     e.episode = value(3, i);
     e.t = value(4, i);
     e.agent = value(5, i);
+    e.confirmed_mode = value(6, i);
+    e.confirmed_effect = value(7, i);
     e.confidence = conf ? conf[i] : 1.0;
   }
   return events;
@@ -313,7 +329,7 @@ void register_solvers(py::module_& m) {
           if (intervals && report.converged && report.data.events_in_data > 0) {
             entry_intervals = calibration_intervals(
                 report.tables, prior, aggregate(ev, prior.schema, options.gating), options,
-                *intervals);
+                *intervals, &report.accuracy);
           }
         }
         // As `fmeanet calibrate`: with no event in the data term the result is the prior.

@@ -114,6 +114,8 @@ Event parse_event(const std::string& line, const Schema& schema, double tol) {
   }
   ev.mode = optional_id(j, "mode", schema.mode_ids, "mode");
   ev.effect = optional_id(j, "effect", schema.effect_ids, "effect");
+  ev.confirmed_mode = optional_id(j, "confirmed_mode", schema.mode_ids, "mode");
+  ev.confirmed_effect = optional_id(j, "confirmed_effect", schema.effect_ids, "effect");
   if (auto it = j.find("confidence"); it != j.end() && !it->is_null()) {
     if (!it->is_number()) throw BadLine{"bad confidence", "\"confidence\" must be a number"};
     ev.confidence = it->get<double>();
@@ -319,7 +321,8 @@ bool scan_belief(Scanner& s, const SchemaIndex& index, Vector* belief) {
 bool parse_event_fast(std::string_view line, const SchemaIndex& index, double tol, Event* ev) {
   enum Key : unsigned {
     kEpisode = 1u << 0, kT = 1u << 1, kAgent = 1u << 2, kCause = 1u << 3, kBelief = 1u << 4,
-    kMode = 1u << 5, kEffect = 1u << 6, kConfidence = 1u << 7,
+    kMode = 1u << 5, kEffect = 1u << 6, kConfidence = 1u << 7, kConfirmedMode = 1u << 8,
+    kConfirmedEffect = 1u << 9,
   };
   Scanner s(line);
   s.skip_ws();
@@ -345,6 +348,12 @@ bool parse_event_fast(std::string_view line, const SchemaIndex& index, double to
     } else if (key == "effect") {
       bit = kEffect;
       ok = scan_id_field(s, index.effects, &ev->effect);
+    } else if (key == "confirmed_mode") {
+      bit = kConfirmedMode;
+      ok = scan_id_field(s, index.modes, &ev->confirmed_mode);
+    } else if (key == "confirmed_effect") {
+      bit = kConfirmedEffect;
+      ok = scan_id_field(s, index.effects, &ev->confirmed_effect);
     } else if (key == "confidence") {
       bit = kConfidence;
       bool is_null = false;
@@ -392,7 +401,8 @@ bool Event::operator==(const Event& o) const {
   return episode == o.episode && t == o.t && agent == o.agent && cause == o.cause &&
          cause_belief.size() == o.cause_belief.size() &&
          (cause_belief.size() == 0 || cause_belief == o.cause_belief) && mode == o.mode &&
-         effect == o.effect && confidence == o.confidence;
+         effect == o.effect && confidence == o.confidence && confirmed_mode == o.confirmed_mode &&
+         confirmed_effect == o.confirmed_effect;
 }
 
 std::string format_event(const Schema& schema, const Event& e) {
@@ -412,6 +422,9 @@ std::string format_event(const Schema& schema, const Event& e) {
   j["mode"] = e.mode >= 0 ? json(schema.mode_ids.at(e.mode)) : json(nullptr);
   j["effect"] = e.effect >= 0 ? json(schema.effect_ids.at(e.effect)) : json(nullptr);
   j["confidence"] = e.confidence;
+  // Only audited events carry the audit's finding (older readers ignore the keys).
+  if (e.confirmed_mode >= 0) j["confirmed_mode"] = schema.mode_ids.at(e.confirmed_mode);
+  if (e.confirmed_effect >= 0) j["confirmed_effect"] = schema.effect_ids.at(e.confirmed_effect);
   return j.dump();
 }
 
@@ -557,7 +570,8 @@ bool DiagnosticModel::is_valid(std::string* error) const {
   return prob(mode_accuracy, "mode_accuracy") && prob(effect_accuracy, "effect_accuracy") &&
          prob(correct_confidence_low, "correct_confidence_low") &&
          prob(wrong_confidence_high, "wrong_confidence_high") &&
-         prob(mode_observed, "mode_observed") && prob(effect_observed, "effect_observed");
+         prob(mode_observed, "mode_observed") && prob(effect_observed, "effect_observed") &&
+         prob(audit_fraction, "audit_fraction");
 }
 
 namespace {
@@ -625,11 +639,18 @@ std::vector<Event> simulate_events(const Tables& truth, std::size_t n, std::uint
     if (!(cause_weights.sum() > 0.0)) throw std::invalid_argument("cause_weights are all 0");
   }
   std::discrete_distribution<int> pick(w.begin(), w.end());
+  // The audits from a generator of their own: the reports do not depend on audit_fraction.
+  std::mt19937_64 audits(seed ^ 0x6a09e667f3bcc909ULL);
+  std::bernoulli_distribution audited(diagnostic.audit_fraction);
   std::vector<Event> events;
   events.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
     FailureSample s = sample_failure(truth, pick(rng), diagnostic, rng);
     s.event.t = static_cast<int>(i);
+    if (diagnostic.audit_fraction > 0.0 && audited(audits)) {
+      s.event.confirmed_mode = s.true_mode;
+      s.event.confirmed_effect = s.true_effect;
+    }
     events.push_back(std::move(s.event));
   }
   return events;

@@ -127,8 +127,17 @@ CalibrationReport Calibrator::calibrate(const Tables& prior, const Tables& start
     throw std::invalid_argument(o.str());
   }
 
-  Problem problem(prior, stats, options_);
   CalibrationReport report;
+  // Given (accuracy_from_audits false): the options' values, whatever audits the log holds.
+  if (options_.accuracy_from_audits) {
+    report.accuracy = estimate_accuracy(stats, options_);
+  } else {
+    report.accuracy = {estimate_accuracy(0, 0, prior.num_modes(), options_.mode_accuracy),
+                       estimate_accuracy(0, 0, prior.num_effects(), options_.effect_accuracy)};
+    report.accuracy.mode.given = report.accuracy.effect.given = true;
+  }
+  const CalibrationOptions options = with_accuracy(options_, report.accuracy);
+  Problem problem(prior, stats, options);
   report.backend = impl_->minimizer->name();
   report.data = problem.summary();
   report.events = stats.num_events();

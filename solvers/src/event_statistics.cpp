@@ -65,7 +65,32 @@ void EventStatistics::check(const Event& e) const {
     o << "confidence " << e.confidence << " is outside [0, 1]";
     bad(o.str());
   }
+  if (e.confirmed_mode >= num_modes_ || e.confirmed_mode < -1) {
+    bad("confirmed_mode " + std::to_string(e.confirmed_mode) + " is outside [-1, " +
+        std::to_string(num_modes_) + ")");
+  }
+  if (e.confirmed_effect >= num_effects_ || e.confirmed_effect < -1) {
+    bad("confirmed_effect " + std::to_string(e.confirmed_effect) + " is outside [-1, " +
+        std::to_string(num_effects_) + ")");
+  }
 }
+
+namespace {
+
+// Adds (step +1) or removes (step -1) a used event's audits.
+void count_audits(const Event& e, long long step, EventStatistics::Audits* a) {
+  auto apply = [step](std::size_t* n, bool yes) {
+    if (yes) *n = static_cast<std::size_t>(static_cast<long long>(*n) + step);
+  };
+  const bool mode = e.mode >= 0 && e.confirmed_mode >= 0;
+  const bool effect = e.effect >= 0 && e.confirmed_effect >= 0;
+  apply(&a->modes, mode);
+  apply(&a->modes_agreeing, mode && e.mode == e.confirmed_mode);
+  apply(&a->effects, effect);
+  apply(&a->effects_agreeing, effect && e.effect == e.confirmed_effect);
+}
+
+}  // namespace
 
 int EventStatistics::one_hot_cause(const Event& e) const {
   if (e.cause >= 0) return e.cause;
@@ -170,6 +195,7 @@ void EventStatistics::add(const Event& e) {
     return;
   }
   const double w = gating_.weight_by_confidence ? e.confidence : 1.0;
+  count_audits(e, +1, &audits_);
   const int c = one_hot_cause(e);
   if (c >= 0) {
     const std::size_t i = cell(c, e.mode, e.effect);
@@ -249,6 +275,7 @@ void EventStatistics::remove(const Event& e) {
     }
     --num_belief_events_;
   }
+  count_audits(e, -1, &audits_);
   --num_events_;
 }
 
@@ -259,6 +286,7 @@ void EventStatistics::clear() {
   belief_hashes_.clear();
   slots_.clear();
   num_events_ = num_gated_out_ = num_uninformative_ = num_belief_events_ = 0;
+  audits_ = {};
 }
 
 EventStatistics aggregate(const std::vector<Event>& events, const semantics::Schema& schema,

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -33,7 +34,10 @@ double logistic(double x) { return 1.0 / (1.0 + std::exp(-x)); }
 EntryIntervals calibration_intervals(const semantics::Tables& calibrated,
                                      const semantics::Tables& prior,
                                      const EventStatistics& statistics,
-                                     const CalibrationOptions& options, double level) {
+                                     const CalibrationOptions& given_options, double level,
+                                     const DiagnosticAccuracy* accuracy) {
+  const CalibrationOptions options =
+      accuracy != nullptr ? with_accuracy(given_options, *accuracy) : given_options;
   if (!(level > 0.0 && level < 1.0)) {
     throw std::invalid_argument("interval level " + std::to_string(level) +
                                 ": expected a number in (0, 1), e.g. 0.95");
@@ -93,17 +97,95 @@ EntryIntervals calibration_intervals(const semantics::Tables& calibrated,
   }
   hessian = 0.5 * (hessian + hessian.transpose()).eval();
 
-  // Tangent space of the simplex: per free row of k entries, the k - 1 directions e_j - e_last.
-  const int groups = static_cast<int>(group_begin.size()) - 1;
-  const int m = n - groups;
-  Eigen::MatrixXd basis = Eigen::MatrixXd::Zero(n, m);
-  for (int g = 0, col = 0; g < groups; ++g) {
-    const int last = group_begin[g + 1] - 1;
-    for (int j = group_begin[g]; j < last; ++j, ++col) {
-      basis(j, col) = 1.0;
-      basis(last, col) = -1.0;
+  // The estimated accuracies as further coordinates (after the n entries): J's derivatives in
+  // them by differences of objectives rebuilt at a perturbed accuracy (backward differences at 1,
+  // where the accuracy cannot grow), plus the audits' information 1 / sd^2.
+  std::vector<std::pair<double CalibrationOptions::*, double>> extra;  // field, audit sd
+  if (accuracy != nullptr) {
+    if (accuracy->mode.estimated && accuracy->mode.sd > 0.0) {
+      extra.emplace_back(&CalibrationOptions::mode_accuracy, accuracy->mode.sd);
+    }
+    if (accuracy->effect.estimated && accuracy->effect.sd > 0.0) {
+      extra.emplace_back(&CalibrationOptions::effect_accuracy, accuracy->effect.sd);
     }
   }
+  const int q = static_cast<int>(extra.size());
+  if (q > 0) {
+    Eigen::MatrixXd joint = Eigen::MatrixXd::Zero(n + q, n + q);
+    joint.topLeftCorner(n, n) = hessian;
+    // J and its gradient in the entries at the calibrated tables, the accuracies shifted.
+    auto at = [&](const std::vector<double>& shift, Eigen::VectorXd* g) {
+      CalibrationOptions o = options;
+      for (int k = 0; k < q; ++k) o.*(extra[static_cast<std::size_t>(k)].first) += shift[k];
+      const internal::Problem shifted(prior, statistics, o);
+      Matrix gc = Matrix::Zero(w_cm.rows(), w_cm.cols());
+      Matrix ge = Matrix::Zero(w_me.rows(), w_me.cols());
+      const double value = shifted.evaluate_all(w_cm, w_me, &gc, &ge).total;
+      if (g != nullptr) {
+        g->resize(n);
+        for (int i = 0; i < n; ++i) {
+          (*g)[i] = entries[i].cm ? gc(entries[i].row, entries[i].col)
+                                  : ge(entries[i].row, entries[i].col);
+        }
+      }
+      return value;
+    };
+    std::vector<double> step(static_cast<std::size_t>(q), 0.0), sign(step.size(), 1.0);
+    for (int k = 0; k < q; ++k) {
+      const double a = options.*(extra[static_cast<std::size_t>(k)].first);
+      step[k] = 1e-4 * std::max(a, 1e-3);
+      sign[k] = a + step[k] <= 1.0 ? 1.0 : -1.0;  // central, or backward at the bound
+    }
+    auto shift = [&](std::initializer_list<std::pair<int, double>> by) {
+      std::vector<double> s(static_cast<std::size_t>(q), 0.0);
+      for (const auto& [k, times] : by) s[k] = times * step[k];
+      return s;
+    };
+    const double j0 = at(shift({}), nullptr);
+    for (int k = 0; k < q; ++k) {
+      Eigen::VectorXd g1, g2;
+      double dk2 = 0.0;
+      if (sign[k] > 0) {  // central: cross terms and curvature
+        const double up = at(shift({{k, 1.0}}), &g1), down = at(shift({{k, -1.0}}), &g2);
+        joint.block(0, n + k, n, 1) = (g1 - g2) / (2.0 * step[k]);
+        dk2 = (up - 2.0 * j0 + down) / (step[k] * step[k]);
+      } else {  // backward, second order
+        Eigen::VectorXd g0;
+        at(shift({}), &g0);
+        const double down = at(shift({{k, -1.0}}), &g1), down2 = at(shift({{k, -2.0}}), &g2);
+        joint.block(0, n + k, n, 1) = (3.0 * g0 - 4.0 * g1 + g2) / (2.0 * step[k]);
+        dk2 = (j0 - 2.0 * down + down2) / (step[k] * step[k]);
+      }
+      joint.block(n + k, 0, 1, n) = joint.block(0, n + k, n, 1).transpose();
+      const double sd = extra[static_cast<std::size_t>(k)].second;
+      joint(n + k, n + k) = dk2 + 1.0 / (sd * sd);
+    }
+    for (int k = 0; k < q; ++k) {  // the accuracies' cross term
+      for (int l = k + 1; l < q; ++l) {
+        const double a = at(shift({{k, sign[k]}, {l, sign[l]}}), nullptr);
+        const double b = at(shift({{k, sign[k]}}), nullptr);
+        const double c = at(shift({{l, sign[l]}}), nullptr);
+        const double cross = sign[k] * sign[l] * (a - b - c + j0) / (step[k] * step[l]);
+        joint(n + k, n + l) = joint(n + l, n + k) = cross;
+      }
+    }
+    hessian = joint;
+  }
+
+  // Tangent space of the simplex: per free row of k entries, the k - 1 directions e_j - e_last;
+  // the accuracies (if any) are free coordinates of their own.
+  const int groups = static_cast<int>(group_begin.size()) - 1;
+  const int m = n - groups + q;
+  Eigen::MatrixXd basis = Eigen::MatrixXd::Zero(n + q, m);
+  int next_column = 0;
+  for (int g = 0; g < groups; ++g) {
+    const int last = group_begin[g + 1] - 1;
+    for (int j = group_begin[g]; j < last; ++j, ++next_column) {
+      basis(j, next_column) = 1.0;
+      basis(last, next_column) = -1.0;
+    }
+  }
+  for (int k = 0; k < q; ++k) basis(n + k, next_column++) = 1.0;
   const Eigen::MatrixXd reduced = basis.transpose() * hessian * basis;
   const Eigen::LLT<Eigen::MatrixXd> llt(reduced);
   if (m > 0 && llt.info() != Eigen::Success) {

@@ -90,6 +90,34 @@ std::string unused_events_reason(const CalibrationReport& report, std::size_t ev
   return o.str();
 }
 
+namespace {
+
+json accuracy_json(const AccuracyEstimate& a) {
+  return {{"source", a.estimated ? "audits" : a.given ? "given" : "assumed"},
+          {"value", a.value},
+          {"sd", a.sd},
+          {"lower", a.lower},
+          {"upper", a.upper},
+          {"audited", a.audited},
+          {"agreeing", a.agreeing}};
+}
+
+// "mode 0.981 [0.975, 0.986] from 1000 audits (981 agreeing)", "mode 0.900 (given)" or
+// "mode 1.000 (assumed: no audit in the log)".
+std::string accuracy_text(const char* kind, const AccuracyEstimate& a) {
+  std::ostringstream o;
+  o << kind << " " << std::fixed << std::setprecision(3) << a.value;
+  if (a.estimated) {
+    o << " [" << a.lower << ", " << a.upper << "] from " << a.audited << " audits (" << a.agreeing
+      << " agreeing)";
+  } else {
+    o << (a.given ? " (given)" : " (assumed: no audit in the log)");
+  }
+  return o.str();
+}
+
+}  // namespace
+
 std::string format_report(const CalibrationReport& r) {
   const Schema& s = r.tables.schema;
   std::ostringstream o;
@@ -105,6 +133,8 @@ std::string format_report(const CalibrationReport& r) {
   }
   if (r.belief_events > 0) o << "; " << r.belief_events << " with a cause belief";
   o << "\n";
+  o << "diagnostic accuracy: " << accuracy_text("mode", r.accuracy.mode) << "; "
+    << accuracy_text("effect", r.accuracy.effect) << "\n";
   o << "objective " << r.objective.total << " (data " << r.objective.data << " + anchor "
     << r.objective.anchor << ", prior strength " << r.data.prior_strength
     << " pseudo-events per row), from " << r.start_objective.total << "\n";
@@ -161,6 +191,7 @@ json report_to_json(const CalibrationReport& r, const CalibrationOptions& option
       {"mode_accuracy", options.mode_accuracy},
       {"effect_accuracy", options.effect_accuracy},
       {"noise_model", std::string(to_string(options.noise_model))},
+      {"accuracy_from_audits", options.accuracy_from_audits},
       {"max_step", options.max_step},
       {"coupled_solve", std::string(to_string(options.coupled_solve))},
       {"max_em_iterations", options.max_em_iterations},
@@ -193,6 +224,8 @@ json report_to_json(const CalibrationReport& r, const CalibrationOptions& option
         {"impossible", r.data.events_impossible},
         {"with_belief", r.belief_events},
         {"data_weight", r.data.data_weight}}},
+      {"accuracy", {{"mode", accuracy_json(r.accuracy.mode)},
+                    {"effect", accuracy_json(r.accuracy.effect)}}},
       {"objective",
        {{"total", r.objective.total},
         {"data", r.objective.data},

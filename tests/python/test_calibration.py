@@ -103,7 +103,10 @@ def test_event_forms_give_the_same_tables(log):
     arrays = {"cause": np.array([e.cause for e in events]),
               "mode": np.array([e.mode for e in events]),
               "effect": np.array([e.effect for e in events]),
-              "confidence": np.array([e.confidence for e in events])}
+              "confidence": np.array([e.confidence for e in events]),
+              "confirmed_mode": np.array([e.confirmed_mode for e in events]),
+              "confirmed_effect": np.array([e.confirmed_effect for e in events])}
+    assert (arrays["confirmed_mode"] >= 0).any()  # the log is audited: the accuracy estimated
     by_arrays = fmeanet.calibrate(PRIOR, arrays)[0].tables()
     for t in (by_dicts, by_events, by_arrays):
         np.testing.assert_array_equal(t.w_cm, by_path.w_cm)

@@ -147,6 +147,59 @@ TEST(Events, FormatParseRoundTrip) {
   }
 }
 
+// An audit's finding (confirmed_mode / confirmed_effect) is read by the fast scanner and the full
+// parser alike, written only when present, and refused when it names an unknown id.
+TEST(Events, AuditedEventsRoundTrip) {
+  const Tables t = paper_tables();
+  const std::string plain =
+      R"({"cause":"slippery_terrain","mode":"slip","effect":"delay","confidence":0.9,)"
+      R"("confirmed_mode":"collision","confirmed_effect":"damage"})";
+  // The same line with an escape, which only the full parser reads.
+  const std::string escaped =
+      R"({"cause":"slippery_terrain","mode":"slip","effect":"delay","confidence":0.9,)"
+      R"("confirmed_mode":"collision","confirmed_effect":"damage"})";
+  for (const std::string& line : {plain, escaped}) {
+    const EventLog log = parse_event_log(line + "\n", t.schema);
+    ASSERT_EQ(log.events.size(), 1u);
+    const Event& e = log.events[0];
+    EXPECT_EQ(e.confirmed_mode, *t.schema.mode_index("collision"));
+    EXPECT_EQ(e.confirmed_effect, *t.schema.effect_index("damage"));
+    EXPECT_EQ(e.mode, *t.schema.mode_index("slip"));
+    const std::string written = format_event(t.schema, e);
+    EXPECT_THAT(written, HasSubstr(R"("confirmed_mode":"collision")"));
+    EXPECT_TRUE(parse_event_log(written + "\n", t.schema).events[0] == e);
+  }
+  Event unaudited;
+  unaudited.cause = 0;
+  EXPECT_EQ(format_event(t.schema, unaudited).find("confirmed"), std::string::npos);
+  EXPECT_THAT(log_error(R"({"cause":"slippery_terrain","confirmed_mode":"fire"})" "\n", t.schema),
+              HasSubstr("events.jsonl:1: unknown mode \"fire\""));
+}
+
+// Audits are drawn from a generator of their own: the reports are those of an unaudited log.
+TEST(Events, SimulatedAuditsLeaveTheReportsAlone) {
+  const Tables t = paper_tables();
+  DiagnosticModel d;
+  const auto plain = simulate_events(t, 4000, 5, d);
+  d.audit_fraction = 0.25;
+  const auto audited = simulate_events(t, 4000, 5, d);
+  ASSERT_EQ(plain.size(), audited.size());
+  int audits = 0;
+  for (std::size_t i = 0; i < plain.size(); ++i) {
+    EXPECT_EQ(plain[i].mode, audited[i].mode);
+    EXPECT_EQ(plain[i].effect, audited[i].effect);
+    EXPECT_EQ(plain[i].confidence, audited[i].confidence);
+    EXPECT_EQ(plain[i].confirmed_mode, -1);
+    if (audited[i].confirmed_mode >= 0) {
+      ++audits;
+      EXPECT_GE(audited[i].confirmed_effect, 0);
+    }
+  }
+  expect_frequency(audits, 4000, 0.25, "audited events");
+  d.audit_fraction = 1.5;
+  EXPECT_THROW(simulate_events(t, 10, 5, d), std::invalid_argument);
+}
+
 // A JSON string for `id`, sometimes with one character written as a \u escape.
 std::string quoted(const std::string& id, std::mt19937_64& rng) {
   std::string out = "\"";

@@ -8,6 +8,7 @@ fmea_test(solvers_tests
     report_test.cpp
     diagnostic_noise_test.cpp
     intervals_test.cpp
+    accuracy_test.cpp
   LIBS fmea::solvers)
 
 if(TARGET fmeanet)

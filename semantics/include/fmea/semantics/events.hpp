@@ -33,6 +33,11 @@ struct Event {
   int mode = -1;        // -1: not observed
   int effect = -1;      // -1: not observed
   double confidence = 1.0;
+  // An audit's finding (a teardown, a review of the recording): the true mode and effect of this
+  // failure, whatever the diagnostic reported; -1: not audited. Calibration estimates the
+  // diagnostic's accuracy from the audited events (solvers/accuracy.hpp).
+  int confirmed_mode = -1;
+  int confirmed_effect = -1;
 
   bool operator==(const Event& other) const;
 };
@@ -77,6 +82,10 @@ struct DiagnosticModel {
   // Probability that the mode / effect is observed at all (else reported as null).
   double mode_observed = 1.0;
   double effect_observed = 1.0;
+  // Fraction of failures an audit confirms (their true mode and effect written as
+  // confirmed_mode / confirmed_effect), in [0, 1]. Drawn from a generator of its own, so the
+  // reports are the same whatever the fraction.
+  double audit_fraction = 0.0;
 
   bool is_valid(std::string* error) const;
 };

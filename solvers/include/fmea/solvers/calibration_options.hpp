@@ -110,6 +110,11 @@ struct CalibrationOptions {
   double mode_accuracy = 1.0;
   double effect_accuracy = 1.0;
   NoiseModel noise_model = NoiseModel::kMarginal;
+  // When the used events carry audits (semantics::Event::confirmed_mode / confirmed_effect), the
+  // accuracy of each kind of report that has audits is estimated from them (solvers/accuracy.hpp)
+  // and replaces mode_accuracy / effect_accuracy; the report says which were estimated. false:
+  // the two fields always (what giving an accuracy means).
+  bool accuracy_from_audits = true;
 
   // Bounded step (the paper's clipped updates): no entry ends farther than max_step from the
   // starting tables. Each row moves from its start toward its optimum, scaled down if needed, so it

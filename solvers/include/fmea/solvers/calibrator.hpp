@@ -25,6 +25,7 @@
 #include "fmea/semantics/distance.hpp"
 #include "fmea/semantics/events.hpp"
 #include "fmea/semantics/tables.hpp"
+#include "fmea/solvers/accuracy.hpp"
 #include "fmea/solvers/calibration_options.hpp"
 #include "fmea/solvers/event_statistics.hpp"
 #include "fmea/solvers/objective.hpp"
@@ -75,6 +76,11 @@ struct CalibrationReport {
   std::size_t events_gated_out = 0;      // confidence < tau_conf
   std::size_t events_uninformative = 0;  // used, but neither mode nor effect reported
   std::size_t belief_events = 0;         // in the data term with a cause belief
+
+  // ---- The diagnostic ----
+  // The accuracies the noise model used: estimated from the log's audits where it has some (and
+  // options.accuracy_from_audits), else the options' values, marked as assumed.
+  DiagnosticAccuracy accuracy;
 
   // ---- The step bound ----
   int step_limited_rows = 0;           // rows scaled down to max_step

@@ -8,7 +8,8 @@
 // one. A belief with a single entry equal to 1 counts as a known cause.
 //
 // Gating happens here: events with confidence < gating.tau_conf are counted, not used. add() and
-// remove() are exact inverses (the online calibrator's replay buffer evicts with remove()).
+// remove() are exact inverses (the online calibrator's replay buffer evicts with remove()). The
+// audits of the used events are counted too (audits()).
 #pragma once
 
 #include "fmea/semantics/events.hpp"
@@ -67,6 +68,16 @@ class EventStatistics {
   std::size_t num_uninformative() const { return num_uninformative_; }  // used, nothing reported
   std::size_t num_belief_events() const { return num_belief_events_; }
 
+  // Audits of the used events (semantics::Event::confirmed_mode / confirmed_effect): how many
+  // reported a mode that an audit confirmed or corrected, and how many of those reports agreed
+  // with the audit; likewise for effects. What the diagnostic's accuracy is estimated from
+  // (solvers/accuracy.hpp); the data term itself does not use the audits.
+  struct Audits {
+    std::size_t modes = 0, modes_agreeing = 0;
+    std::size_t effects = 0, effects_agreeing = 0;
+  };
+  const Audits& audits() const { return audits_; }
+
  private:
   std::size_t cell(int cause, int mode, int effect) const {
     return (static_cast<std::size_t>(cause) * (num_modes_ + 1) + (mode + 1)) * (num_effects_ + 1) +
@@ -93,6 +104,7 @@ class EventStatistics {
   std::vector<std::uint32_t> slots_;          // size a power of 2, at most half full
   std::size_t num_events_ = 0, num_gated_out_ = 0, num_uninformative_ = 0;
   std::size_t num_belief_events_ = 0;
+  Audits audits_;
 };
 
 // Statistics of `events` under the schema's shape.

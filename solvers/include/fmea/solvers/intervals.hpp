@@ -21,6 +21,7 @@
 #pragma once
 
 #include "fmea/semantics/tables.hpp"
+#include "fmea/solvers/accuracy.hpp"
 #include "fmea/solvers/calibration_options.hpp"
 #include "fmea/solvers/event_statistics.hpp"
 
@@ -45,10 +46,21 @@ struct EntryIntervals {
 // Throws std::invalid_argument if the arguments do not match (as evaluate_objective), if the level
 // is outside (0, 1), if max_step is set, or if the Hessian on the tangent space is not positive
 // definite (the tables are not at a minimum).
+//
+// `accuracy` (a CalibrationReport's): the accuracies the calibration used. Where one was
+// estimated from audits its uncertainty is part of the intervals: the objective's Hessian is
+// taken over the tables and that accuracy together (its curvature in the accuracy, and the
+// tables' gradients' change with it, by differences of rebuilt objectives), the audits adding
+// 1 / sd^2 on the accuracy's diagonal, and the tables' covariance is that joint precision's
+// inverse restricted to them (the Schur complement): so a table that trades with the accuracy
+// (P(E|M) with the effect accuracy, exactly, when every link is present) gets the accuracy's
+// uncertainty in its intervals. Without it (nullptr, or nothing estimated) the options'
+// accuracies are taken as known.
 EntryIntervals calibration_intervals(const semantics::Tables& calibrated,
                                      const semantics::Tables& prior,
                                      const EventStatistics& statistics,
-                                     const CalibrationOptions& options, double level = 0.95);
+                                     const CalibrationOptions& options, double level = 0.95,
+                                     const DiagnosticAccuracy* accuracy = nullptr);
 
 }  // namespace fmea::solvers
 
