@@ -100,9 +100,36 @@ def check(truth, report, masks):
         inside = (lower <= true_w) & (true_w <= upper)
         covered += int(inside[mask].sum())
         checked += int(mask.sum())
-    error = max(float(np.abs(np.asarray(report.tables.w_cm) - np.asarray(truth.w_cm)).max()),
-                float(np.abs(np.asarray(report.tables.w_me) - np.asarray(truth.w_me)).max()))
-    return covered, checked, error
+    return covered, checked, largest_error(report.tables, truth)
+
+
+def largest_error(tables, truth):
+    return max(float(np.abs(np.asarray(tables.w_cm) - np.asarray(truth.w_cm)).max()),
+               float(np.abs(np.asarray(tables.w_me) - np.asarray(truth.w_me)).max()))
+
+
+def measure(truth, prior, accuracy, n, logs, audit_fraction=0.0, given_accuracy=False,
+            options=None):
+    """One cell: (coverage in [0, 1], entries checked, mean largest error, mean largest error
+    with the gated accuracy given) over `logs` simulated logs (seeds 1000...)."""
+    masks = free_entries(truth)
+    given = fmeanet.gated_accuracy(truth, mode_accuracy=accuracy, effect_accuracy=accuracy)
+    covered = checked = 0
+    errors, errors_given = [], []
+    for log in range(logs):
+        events = fmeanet.simulate_events(truth, n, seed=1000 + log, mode_accuracy=accuracy,
+                                         effect_accuracy=accuracy, audit_fraction=audit_fraction)
+        run_options = dict(options or {})
+        if given_accuracy:
+            run_options.update(mode_accuracy=given[0], effect_accuracy=given[1])
+        _, report = fmeanet.calibrate(prior, events, intervals=0.95, **run_options)
+        c, k, e = check(truth, report, masks)
+        covered += c
+        checked += k
+        errors.append(e)
+        _, g = fmeanet.calibrate(prior, events, mode_accuracy=given[0], effect_accuracy=given[1])
+        errors_given.append(largest_error(g.tables, truth))
+    return covered / checked, checked, float(np.mean(errors)), float(np.mean(errors_given))
 
 
 def main():
@@ -135,32 +162,12 @@ def main():
             "|---|---|---|---|---|---|"]
     start = time.time()
     for name, truth, prior in graphs():
-        masks = free_entries(truth)
         for acc in accuracies:
             for n in sizes:
-                covered = checked = 0
-                errors, errors_given = [], []
-                for log in range(a.logs):
-                    events = fmeanet.simulate_events(truth, n, seed=1000 + log,
-                                                     mode_accuracy=acc, effect_accuracy=acc,
-                                                     audit_fraction=a.audit_fraction)
-                    given = fmeanet.gated_accuracy(truth, mode_accuracy=acc, effect_accuracy=acc)
-                    run_options = dict(options)
-                    if a.given_accuracy:
-                        run_options.update(mode_accuracy=given[0], effect_accuracy=given[1])
-                    _, report = fmeanet.calibrate(prior, events, intervals=0.95, **run_options)
-                    c, k, e = check(truth, report, masks)
-                    covered += c
-                    checked += k
-                    errors.append(e)
-                    _, g = fmeanet.calibrate(prior, events, mode_accuracy=given[0],
-                                             effect_accuracy=given[1])
-                    errors_given.append(max(
-                        float(np.abs(np.asarray(g.tables.w_cm) - np.asarray(truth.w_cm)).max()),
-                        float(np.abs(np.asarray(g.tables.w_me) - np.asarray(truth.w_me)).max())))
-                row = (f"| {name} | {acc} | {n:,} | {100.0 * covered / checked:.1f}% "
-                       f"({checked:,} entries) | {np.mean(errors):.4f} | "
-                       f"{np.mean(errors_given):.4f} |")
+                coverage, checked, error, error_given = measure(
+                    truth, prior, acc, n, a.logs, a.audit_fraction, a.given_accuracy, options)
+                row = (f"| {name} | {acc} | {n:,} | {100.0 * coverage:.1f}% "
+                       f"({checked:,} entries) | {error:.4f} | {error_given:.4f} |")
                 rows.append(row)
                 print(row, flush=True)
     text = "\n".join(rows) + "\n"

@@ -82,6 +82,7 @@ void run_report(const ReportArgs& a) {
     const EventStatistics stats = aggregate(log.events, prior.schema, options.gating);
     Calibrator calibrator(options);
     const CalibrationReport re = calibrator.calibrate(prior, calibrated, stats);
+    if (re.data.events_in_data > 0) in.accuracy = re.accuracy;
     const double gap = std::max((re.tables.w_cm - calibrated.w_cm).cwiseAbs().maxCoeff(),
                                 (re.tables.w_me - calibrated.w_me).cwiseAbs().maxCoeff());
     if (re.data.events_in_data == 0) {

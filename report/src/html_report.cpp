@@ -1,5 +1,7 @@
 #include "fmea/report/html_report.hpp"
 
+#include "fmea/solvers/report.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -62,6 +64,17 @@ struct Entry {
   bool moved;
 };
 
+// "[0.123, 0.456]" (appended piece by piece: GCC 12 warns wrongly of -Wrestrict on
+// "[" + std::string).
+std::string interval_text(double lower, double upper) {
+  std::string text = "[";
+  text += fixed(lower);
+  text += ", ";
+  text += fixed(upper);
+  text += "]";
+  return text;
+}
+
 }  // namespace
 
 
@@ -123,6 +136,11 @@ std::string html_report(const ReportInputs& in) {
     h << " (|change| &gt; " << fixed(in.moved_threshold, 3) << "; no intervals: "
       << html_escape(in.intervals_note) << ")";
   }
+  if (in.accuracy) {
+    h << "<br><span class=\"accuracy\">Diagnostic accuracy (the probability that a report "
+         "passing the confidence gate is right): "
+      << html_escape(solvers::format_accuracy(*in.accuracy)) << "</span>";
+  }
   h << "</p>\n";
 
   h << "<h2 id=\"graph\">The graph (calibrated)</h2>\n";
@@ -142,7 +160,7 @@ std::string html_report(const ReportInputs& in) {
       if (!e.moved) continue;
       h << "<tr class=\"moved\"><td class=\"text\">" << html_escape(entry_name(e)) << "</td><td>"
         << fixed(e.prior) << "</td><td>" << fixed(e.calibrated) << "</td><td>"
-        << (std::isnan(e.lower) ? "" : "[" + fixed(e.lower) + ", " + fixed(e.upper) + "]")
+        << (std::isnan(e.lower) ? std::string() : interval_text(e.lower, e.upper))
         << "</td><td>" << fixed(e.calibrated - e.prior) << "</td></tr>\n";
     }
     h << "</tbody></table>\n";

@@ -118,6 +118,10 @@ std::string accuracy_text(const char* kind, const AccuracyEstimate& a) {
 
 }  // namespace
 
+std::string format_accuracy(const DiagnosticAccuracy& accuracy) {
+  return accuracy_text("mode", accuracy.mode) + "; " + accuracy_text("effect", accuracy.effect);
+}
+
 std::string format_report(const CalibrationReport& r) {
   const Schema& s = r.tables.schema;
   std::ostringstream o;
@@ -133,8 +137,7 @@ std::string format_report(const CalibrationReport& r) {
   }
   if (r.belief_events > 0) o << "; " << r.belief_events << " with a cause belief";
   o << "\n";
-  o << "diagnostic accuracy: " << accuracy_text("mode", r.accuracy.mode) << "; "
-    << accuracy_text("effect", r.accuracy.effect) << "\n";
+  o << "diagnostic accuracy: " << format_accuracy(r.accuracy) << "\n";
   o << "objective " << r.objective.total << " (data " << r.objective.data << " + anchor "
     << r.objective.anchor << ", prior strength " << r.data.prior_strength
     << " pseudo-events per row), from " << r.start_objective.total << "\n";

@@ -97,6 +97,16 @@ TEST(HtmlReport, WithoutIntervalsTheThresholdDecidesAndTheReasonIsShown) {
   EXPECT_THAT(html, HasSubstr("no intervals: no event log given (--events)"));
   EXPECT_THAT(html, HasSubstr("Not drawn: dot not run"));
   EXPECT_THAT(html, HasSubstr("3 events in the log."));
+  EXPECT_THAT(html, Not(HasSubstr("Diagnostic accuracy")));  // not known: not shown
+  // The accuracies the calibration used, as the text report says them.
+  solvers::DiagnosticAccuracy accuracy;
+  accuracy.mode = solvers::estimate_accuracy(400, 390, 5, 1.0);
+  in.accuracy = accuracy;
+  const std::string with = html_report(in);
+  EXPECT_THAT(with, HasSubstr("Diagnostic accuracy (the probability that a report passing the "
+                              "confidence gate is right): mode 0."));
+  EXPECT_THAT(with, HasSubstr("from 400 audits (390 agreeing); effect 1.000 (assumed: no audit "
+                              "in the log)"));
 }
 
 TEST(HtmlReport, RefusesTablesOfAnotherGraph) {

@@ -37,6 +37,9 @@ struct ReportInputs {
   // Intervals of the calibrated entries, or nullopt with the reason in intervals_note.
   std::optional<solvers::EntryIntervals> intervals;
   std::string intervals_note;
+  // The diagnostic accuracies the calibration's noise model used (estimated from the log's
+  // audits, given or assumed), shown under the header; nullopt: not known (no event log).
+  std::optional<solvers::DiagnosticAccuracy> accuracy;
   // The event log, if given (counts per cause), and the confidence gate that was used.
   const std::vector<semantics::Event>* events = nullptr;
   double tau_conf = 0.5;

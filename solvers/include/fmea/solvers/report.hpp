@@ -22,6 +22,10 @@ std::string entry_name(const semantics::Schema& schema, const EntryChange& entry
 std::string unused_events_reason(const CalibrationReport& report, std::size_t events_read,
                                  const std::string& gate);
 
+// "mode 0.981 [0.975, 0.986] from 1000 audits (981 agreeing); effect 1.000 (assumed: no audit in
+// the log)": the accuracies a calibration's noise model used and where they came from.
+std::string format_accuracy(const DiagnosticAccuracy& accuracy);
+
 // A readable summary: solver and convergence, events used, objective, and which links were
 // corrected from what to what (with the reference value when there is one).
 std::string format_report(const CalibrationReport& report);
