@@ -3,6 +3,7 @@
 #include "fmea/env/world.hpp"
 #include "fmea/semantics/json_io.hpp"
 #include "fmea/semantics/printable.hpp"
+#include "image_path.hpp"
 
 #include <boost/archive/iterators/base64_from_binary.hpp>
 #include <boost/archive/iterators/transform_width.hpp>
@@ -11,7 +12,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <functional>
 #include <iomanip>
 #include <limits>
@@ -475,18 +475,12 @@ void write_animation(const EpisodeRecording& r, const std::string& path,
   if (r.frames.empty()) {
     throw std::invalid_argument("'" + path + "': the recording holds no frame");
   }
-  std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const std::string ext = internal::lowercase_extension(path);
   if (ext != ".gif" && ext != ".html") {
     throw std::invalid_argument("'" + path + "' has extension '" + ext +
                                 "', expected .gif or .html");
   }
-  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-  if (!parent.empty() && !std::filesystem::is_directory(parent)) {
-    throw std::runtime_error("cannot write '" + path + "': folder '" + parent.string() +
-                             "' does not exist");
-  }
+  internal::require_existing_folder(path);
   const std::string bytes = ext == ".gif"
                                 ? encode_gif(r, options, frame_options(r, options), path)
                                 : encode_html(r, options);

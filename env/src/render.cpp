@@ -3,6 +3,7 @@
 #include "fmea/env/metrics.hpp"
 #include "fmea/env/world.hpp"
 #include "fmea/semantics/json_io.hpp"
+#include "image_path.hpp"
 
 #include <cairo-pdf.h>
 #include <cairo-svg.h>
@@ -13,7 +14,6 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -448,12 +448,7 @@ PageSize page_size(const Scene& scene, const RenderOptions& options) {
 
 void render_image(const Scene& scene, const std::string& path, const RenderOptions& options) {
   const Page page = page_of(scene, options);
-  // Unlike data files, an image is not given folders it lacks (a typo in --out stays an error).
-  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-  if (!parent.empty() && !std::filesystem::is_directory(parent)) {
-    throw std::runtime_error("render: cannot write '" + path + "': folder '" + parent.string() +
-                             "' does not exist");
-  }
+  internal::require_existing_folder(path, "render: ");
   try {
     write_drawing(path, page.width, page.height,
                   [&](cairo_t* cr) { draw(cr, scene, options, page.title_h); });
@@ -527,8 +522,7 @@ std::string render_png(const Scene& scene, const RenderOptions& options) {
 
 void write_drawing(const std::string& path, int width, int height,
                    const std::function<void(cairo_t*)>& draw) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  const std::string ext = internal::lowercase_extension(path);
   if (width < 1 || height < 1 || width > 32767 || height > 32767) {  // Cairo's largest
     throw std::invalid_argument("'" + path + "': a " + std::to_string(width) + " x " +
                                 std::to_string(height) + " picture, expected 1..32767 each way");
